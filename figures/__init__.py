@@ -1,0 +1,1 @@
+"""Figure scripts: each ``figures/fig*.py`` is runnable alone and exposes ``main()``."""

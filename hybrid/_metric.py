@@ -1,0 +1,123 @@
+"""The kinetic metric (a, b) = aᵀ A b and the contact frame of one constraint.
+
+Every impact law works in the metric of the mass matrix A(q°) (paper eq. 2.1): the normal to
+the constraint surface f = 0 is N = A⁻¹ ∇f (not ∇f), and "tangential" means A-orthogonal to N.
+Computing jumps this way makes them independent of the choice of generalized coordinates.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+__all__ = ["ContactFrame", "check_mass_matrix", "check_vector"]
+
+_SYMMETRY_RTOL = 1e-10
+
+
+def check_vector(x, name: str, n: int | None = None) -> np.ndarray:
+    """Return `x` as a finite float array of shape (n,), or raise a ValueError naming `name`."""
+    arr = np.asarray(x, dtype=float)
+    if arr.ndim != 1 or (n is not None and arr.shape[0] != n):
+        want = f"({n},)" if n is not None else "(n,)"
+        raise ValueError(f"`{name}` must have shape {want}; got shape {arr.shape}.")
+    if not np.all(np.isfinite(arr)):
+        bad = int(np.flatnonzero(~np.isfinite(arr))[0])
+        raise ValueError(f"`{name}` must be finite; got {arr[bad]} at index {bad}.")
+    return arr
+
+
+def check_mass_matrix(A, n: int | None = None, name: str = "mass", where: str = "") -> np.ndarray:
+    """Validate a mass matrix and return its lower Cholesky factor.
+
+    Parameters
+    ----------
+    A : array_like, shape (n, n)
+        Candidate mass matrix: must be finite, square, symmetric and positive definite.
+    n : int, optional
+        Expected dimension.
+    name : str
+        Name used in error messages.
+    where : str
+        Context appended to error messages (e.g. ``" at t=0.3, q=[...]"``).
+
+    Returns
+    -------
+    L : ndarray, shape (n, n)
+        Lower-triangular Cholesky factor, ``A = L Lᵀ``.
+    """
+    A = np.asarray(A, dtype=float)
+    if A.ndim != 2 or A.shape[0] != A.shape[1]:
+        raise ValueError(f"`{name}` must be a square matrix; got shape {A.shape}{where}.")
+    if n is not None and A.shape[0] != n:
+        raise ValueError(f"`{name}` must have shape ({n}, {n}); got shape {A.shape}{where}.")
+    if not np.all(np.isfinite(A)):
+        raise ValueError(f"`{name}` must be finite; got non-finite entries{where}.")
+    scale = np.max(np.abs(A)) if A.size else 0.0
+    if np.max(np.abs(A - A.T), initial=0.0) > _SYMMETRY_RTOL * scale:
+        raise ValueError(f"`{name}` must be symmetric; got |A - Aᵀ| = "
+                         f"{np.max(np.abs(A - A.T)):.3g}{where}.")
+    try:
+        return np.linalg.cholesky(A)
+    except np.linalg.LinAlgError:
+        eig = np.linalg.eigvalsh(A).min()
+        raise ValueError(f"`{name}` must be positive definite; got smallest eigenvalue "
+                         f"{eig:.3g}{where}.") from None
+
+
+@dataclass(frozen=True)
+class ContactFrame:
+    """Geometry of one contact in the kinetic metric.
+
+    Attributes
+    ----------
+    A : ndarray, shape (n, n)
+        Mass matrix at the contact configuration.
+    grad : ndarray, shape (n,)
+        Gradient ∇f of the constraint.
+    N : ndarray, shape (n,)
+        Normal N = A⁻¹∇f (points into f > 0).
+    norm2 : float
+        |N|² = (N, N) = ∇fᵀ A⁻¹ ∇f.
+    """
+
+    A: np.ndarray
+    grad: np.ndarray
+    N: np.ndarray
+    norm2: float
+
+    @classmethod
+    def from_metric(cls, A, grad_f, *, validate: bool = True) -> ContactFrame:
+        """Build the frame from A and ∇f (validating A and ∇f when `validate`)."""
+        grad = check_vector(grad_f, "grad_f") if validate else np.asarray(grad_f, dtype=float)
+        n = grad.shape[0]
+        if validate:
+            L = check_mass_matrix(A, n, name="A")
+        else:
+            L = np.linalg.cholesky(np.asarray(A, dtype=float))
+        y = np.linalg.solve(L, grad)
+        norm2 = float(y @ y)
+        if not norm2 > 0.0:
+            raise ValueError("`grad_f` must be nonzero at an impact; got the zero vector.")
+        N = np.linalg.solve(L.T, y)
+        return cls(np.asarray(A, dtype=float), grad, N, norm2)
+
+    @property
+    def n(self) -> np.ndarray:
+        """Unit normal n = N / |N|, shape (n,)."""
+        return self.N / np.sqrt(self.norm2)
+
+    def dot(self, a, b) -> float:
+        """Metric inner product (a, b) = aᵀ A b."""
+        return float(np.asarray(a) @ self.A @ np.asarray(b))
+
+    def normal_speed(self, v) -> float:
+        """Normal speed ḟ = ∇f·v = (N, v)."""
+        return float(self.grad @ v)
+
+    def split(self, v) -> tuple[np.ndarray, np.ndarray]:
+        """Split v into its normal part (along N) and its A-orthogonal tangential part."""
+        v = np.asarray(v, dtype=float)
+        vn = (self.grad @ v) / self.norm2 * self.N
+        return vn, v - vn

@@ -1,0 +1,206 @@
+"""What the world is: a Lagrangian system with unilateral constraints.
+
+A :class:`MechanicalSystem` has generalized coordinates q ∈ Rⁿ, kinetic energy ½ q̇ᵀA(q)q̇,
+generalized forces F(t, q, q̇) with A(q) q̈ = F between impacts, and unilateral constraints
+f(t, q) ≥ 0 (:class:`Constraint`), each with its impact law.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ._metric import check_mass_matrix, check_vector
+from .laws import ImpactLaw, Newton
+
+__all__ = ["Constraint", "MechanicalSystem"]
+
+
+def _fmt(x) -> str:
+    return np.array2string(np.asarray(x), precision=6, separator=", ")
+
+
+@dataclass(frozen=True)
+class Constraint:
+    """A unilateral constraint f(t, q) ≥ 0 and the law of its impacts.
+
+    Parameters
+    ----------
+    gap : callable ``gap(t, q) -> float``
+        The constraint function f; admissible configurations have f ≥ 0.
+    gradient : callable ``gradient(t, q) -> ndarray, shape (n,)``
+        ∇f = ∂f/∂q.
+    velocity : callable ``velocity(t, q) -> ndarray, shape (n,)``, optional
+        Generalized velocity w of the constraint surface, so that ∂f/∂t = −∇f·w and the
+        relative normal velocity is ḟ = ∇f·(q̇ − w). Default: the surface is at rest.
+    law : ImpactLaw
+        Impact law, applied to the velocity relative to the surface, q̇ − w.
+        Default: elastic Newton impact ``Newton(1.0)``.
+    name : str
+        Label used in the impact record and in messages.
+    """
+
+    gap: Callable
+    gradient: Callable
+    velocity: Callable | None = None
+    law: ImpactLaw = field(default_factory=lambda: Newton(1.0))
+    name: str = ""
+
+    def __post_init__(self):
+        for arg in ("gap", "gradient"):
+            if not callable(getattr(self, arg)):
+                raise ValueError(f"`{arg}` must be callable as {arg}(t, q); "
+                                 f"got {type(getattr(self, arg)).__name__}.")
+        if self.velocity is not None and not callable(self.velocity):
+            raise ValueError("`velocity` must be None or callable as velocity(t, q); "
+                             f"got {type(self.velocity).__name__}.")
+        if not isinstance(self.law, ImpactLaw):
+            raise ValueError("`law` must be an ImpactLaw (e.g. hybrid.Newton(0.8)); "
+                             f"got {type(self.law).__name__}.")
+        if not isinstance(self.name, str):
+            raise ValueError(f"`name` must be a str; got {type(self.name).__name__}.")
+
+    def surface_velocity(self, t: float, q: np.ndarray) -> np.ndarray:
+        """Generalized velocity w(t, q) of the surface, shape (n,) (zeros when at rest)."""
+        if self.velocity is None:
+            return np.zeros_like(q)
+        return np.asarray(self.velocity(t, q), dtype=float)
+
+    def normal_speed(self, t: float, q: np.ndarray, v: np.ndarray) -> float:
+        """Relative normal velocity ḟ = ∇f·(q̇ − w) = ∂f/∂t + ∇f·q̇."""
+        grad = np.asarray(self.gradient(t, q), dtype=float)
+        return float(grad @ (v - self.surface_velocity(t, q)))
+
+
+@dataclass(frozen=True)
+class MechanicalSystem:
+    """A mechanical system A(q) q̈ = F(t, q, q̇) with unilateral constraints.
+
+    Parameters
+    ----------
+    mass : array_like, shape (n, n), or callable ``mass(t, q) -> ndarray, shape (n, n)``
+        Mass matrix A (symmetric positive definite). A callable is validated every time it
+        is evaluated.
+    force : callable ``force(t, q, v) -> ndarray, shape (n,)``
+        Generalized force F, gyroscopic (Christoffel) terms included by the user.
+    constraints : sequence of Constraint
+        Unilateral constraints f_i(t, q) ≥ 0.
+    period : float, optional
+        Period of the explicit time dependence (forcing, moving surfaces); used by return
+        maps (stroboscopic sections, phases modulo the period).
+    """
+
+    mass: object
+    force: Callable
+    constraints: Sequence[Constraint] = ()
+    period: float | None = None
+
+    def __post_init__(self):
+        if callable(self.mass):
+            object.__setattr__(self, "_L", None)
+        else:
+            L = check_mass_matrix(self.mass)
+            object.__setattr__(self, "mass", np.asarray(self.mass, dtype=float))
+            object.__setattr__(self, "_L", L)
+        if not callable(self.force):
+            raise ValueError("`force` must be callable as force(t, q, v); "
+                             f"got {type(self.force).__name__}.")
+        if isinstance(self.constraints, Constraint):
+            object.__setattr__(self, "constraints", (self.constraints,))
+        cons = tuple(self.constraints)
+        for i, c in enumerate(cons):
+            if not isinstance(c, Constraint):
+                raise ValueError(f"`constraints[{i}]` must be a hybrid.Constraint; "
+                                 f"got {type(c).__name__}.")
+        object.__setattr__(self, "constraints", cons)
+        if self.period is not None:
+            p = float(self.period)
+            if not (np.isfinite(p) and p > 0):
+                raise ValueError(f"`period` must be a positive finite number or None; "
+                                 f"got {self.period!r}.")
+            object.__setattr__(self, "period", p)
+
+    @property
+    def dim(self) -> int | None:
+        """Number of degrees of freedom n, or None when `mass` is a callable."""
+        return None if self._L is None else self._L.shape[0]
+
+    def mass_matrix(self, t: float, q: np.ndarray) -> np.ndarray:
+        """A(t, q), validated: shape (n, n), symmetric, positive definite."""
+        if self._L is not None:
+            return self.mass
+        A = np.asarray(self.mass(t, q), dtype=float)
+        check_mass_matrix(A, q.shape[0], where=f" at t={t:.17g}, q={_fmt(q)}")
+        return A
+
+    def cholesky(self, t: float, q: np.ndarray) -> np.ndarray:
+        """Lower Cholesky factor of A(t, q) (validated)."""
+        if self._L is not None:
+            return self._L
+        A = np.asarray(self.mass(t, q), dtype=float)
+        return check_mass_matrix(A, q.shape[0], where=f" at t={t:.17g}, q={_fmt(q)}")
+
+    def generalized_force(self, t: float, q: np.ndarray, v: np.ndarray) -> np.ndarray:
+        """F(t, q, v), validated: shape (n,), finite."""
+        F = np.asarray(self.force(t, q, v), dtype=float)
+        if F.shape != q.shape:
+            raise ValueError(f"`force` must return shape {q.shape}; got shape {F.shape} "
+                             f"at t={t:.17g}.")
+        if not np.all(np.isfinite(F)):
+            raise ValueError(f"`force` returned a non-finite value at t={t:.17g}, "
+                             f"q={_fmt(q)}, v={_fmt(v)}.")
+        return F
+
+    def acceleration(self, t: float, q: np.ndarray, v: np.ndarray) -> np.ndarray:
+        """q̈ = A(q)⁻¹ F(t, q, v), shape (n,)."""
+        F = self.generalized_force(t, q, v)
+        L = self.cholesky(t, q)
+        if L.shape[0] == 1:
+            return F / (L[0, 0] * L[0, 0])
+        return np.linalg.solve(L.T, np.linalg.solve(L, F))
+
+    def vector_field(self, t: float, y: np.ndarray) -> np.ndarray:
+        """First-order form ẏ = (v, A⁻¹F) for y = (q, v), shape (2n,)."""
+        n = y.shape[0] // 2
+        q, v = y[:n], y[n:]
+        return np.concatenate((v, self.acceleration(t, q, v)))
+
+    def kinetic_energy(self, t: float, q, v) -> float:
+        """T = ½ vᵀ A(q) v."""
+        v = np.asarray(v, dtype=float)
+        return 0.5 * float(v @ self.mass_matrix(t, np.asarray(q, dtype=float)) @ v)
+
+    def validate_state(self, t: float, q, v) -> tuple[np.ndarray, np.ndarray]:
+        """Check a state (q, v) against the model: shapes, finiteness, A, F, constraints.
+
+        Returns
+        -------
+        q, v : ndarray, shape (n,)
+        """
+        q = check_vector(q, "q0")
+        n = q.shape[0]
+        v = check_vector(v, "v0", n)
+        if self._L is not None and self._L.shape[0] != n:
+            raise ValueError(f"`q0` must have shape ({self._L.shape[0]},) to match `mass`; "
+                             f"got shape {q.shape}.")
+        self.cholesky(t, q)
+        self.generalized_force(t, q, v)
+        for i, c in enumerate(self.constraints):
+            label = f"{i} ({c.name!r})" if c.name else f"{i}"
+            gap = float(c.gap(t, q))
+            if not np.isfinite(gap):
+                raise ValueError(f"constraint {label}: `gap` returned {gap} at t={t:.17g}.")
+            if gap < 0:
+                raise ValueError(f"`q0` violates constraint {label}: gap = {gap:.6g} < 0 "
+                                 f"at t={t:.17g}; start on the admissible side (gap >= 0).")
+            grad = np.asarray(c.gradient(t, q), dtype=float)
+            if grad.shape != (n,):
+                raise ValueError(f"constraint {label}: `gradient` must return shape ({n},); "
+                                 f"got shape {grad.shape}.")
+            w = c.surface_velocity(t, q)
+            if w.shape != (n,):
+                raise ValueError(f"constraint {label}: `velocity` must return shape ({n},); "
+                                 f"got shape {w.shape}.")
+        return q, v

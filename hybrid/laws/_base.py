@@ -1,0 +1,85 @@
+"""The impact-law interface.
+
+An impact law maps the pre-impact velocity relative to the constraint surface to the
+post-impact one, at fixed configuration, in the metric of the mass matrix:
+
+    v_rel_plus = law(A, grad_f, v_rel)
+
+The public template method :meth:`ImpactLaw.__call__` validates the arguments, builds the
+:class:`~hybrid._metric.ContactFrame` (N = A⁻¹∇f, |N|²) and calls the abstract hook
+:meth:`ImpactLaw._post_velocity`. Laws are leaves: they import nothing from the engine.
+"""
+
+from __future__ import annotations
+
+from abc import ABC, abstractmethod
+
+import numpy as np
+
+from .._metric import ContactFrame, check_vector
+
+__all__ = ["ImpactLaw"]
+
+
+class ImpactLaw(ABC):
+    """Base class of impact laws ``v_rel_plus = law(A, grad_f, v_rel)``.
+
+    Subclasses implement :meth:`_post_velocity`; they may override :meth:`_jacobian` with an
+    exact derivative (the default is a central finite difference).
+    """
+
+    def __call__(self, A, grad_f, v_rel) -> np.ndarray:
+        """Post-impact relative velocity.
+
+        Parameters
+        ----------
+        A : array_like, shape (n, n)
+            Mass matrix A(q°) at the impact configuration (symmetric positive definite).
+        grad_f : array_like, shape (n,)
+            Gradient of the constraint f at the impact, nonzero.
+        v_rel : array_like, shape (n,)
+            Pre-impact generalized velocity relative to the constraint surface.
+
+        Returns
+        -------
+        v_rel_plus : ndarray, shape (n,)
+            Post-impact relative velocity.
+        """
+        frame = ContactFrame.from_metric(A, grad_f)
+        v = check_vector(v_rel, "v_rel", frame.grad.shape[0])
+        return np.asarray(self._post_velocity(frame, v), dtype=float)
+
+    def jacobian(self, A, grad_f, v_rel) -> np.ndarray:
+        """Derivative ∂v_rel_plus / ∂v_rel at fixed A and ∇f.
+
+        Parameters
+        ----------
+        A : array_like, shape (n, n)
+        grad_f : array_like, shape (n,)
+        v_rel : array_like, shape (n,)
+
+        Returns
+        -------
+        J : ndarray, shape (n, n)
+            ``J[i, j] = ∂(v_rel_plus)_i / ∂(v_rel)_j``.
+        """
+        frame = ContactFrame.from_metric(A, grad_f)
+        v = check_vector(v_rel, "v_rel", frame.grad.shape[0])
+        return np.asarray(self._jacobian(frame, v), dtype=float)
+
+    @abstractmethod
+    def _post_velocity(self, frame: ContactFrame, v: np.ndarray) -> np.ndarray:
+        """Hook: the post-impact relative velocity for a validated frame and velocity."""
+
+    def _jacobian(self, frame: ContactFrame, v: np.ndarray) -> np.ndarray:
+        """Hook: ∂v₊/∂v₋; default central differences with a relative step (error ~1e-10)."""
+        n = v.shape[0]
+        scale = max(float(np.sqrt(frame.dot(v, v))), np.finfo(float).tiny)
+        h = 1e-6 * scale / np.sqrt(np.diag(frame.A))
+        J = np.empty((n, n))
+        for j in range(n):
+            e = np.zeros(n)
+            e[j] = h[j]
+            J[:, j] = (self._post_velocity(frame, v + e)
+                       - self._post_velocity(frame, v - e)) / (2 * h[j])
+        return J

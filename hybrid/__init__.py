@@ -14,5 +14,14 @@ from .laws import ImpactLaw as ImpactLaw
 from .laws import Newton as Newton
 
 # --- engine ---
+from ._engine import EngineOptions as EngineOptions
+from ._engine import simulate as simulate
+from ._flow import Flow as Flow
+from ._flow import NumericFlow as NumericFlow
+from ._trajectory import Impact as Impact
+from ._trajectory import ImpactKind as ImpactKind
+from ._trajectory import SimulationError as SimulationError
+from ._trajectory import Status as Status
+from ._trajectory import Trajectory as Trajectory
 
 __version__ = "0.1.0"

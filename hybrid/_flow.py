@@ -1,0 +1,101 @@
+"""How time passes between impacts: the flow interface.
+
+A :class:`Flow` starts a *stepper* on the smooth dynamics ẏ = (v, A⁻¹F) from a state y = (q, v).
+A stepper follows scipy's :class:`~scipy.integrate.OdeSolver` protocol: attributes ``t``,
+``t_old``, ``y``, ``status`` ("running", "finished", "failed"), and methods ``step()`` (returns
+None or a failure message) and ``dense_output()`` (a callable ``sol(t)``, vectorized over t,
+returning shape (2n,) or (2n, k)). The engine needs nothing else, so a closed-form flow (a
+parabola, a linear oscillator) plugs in by returning its own stepper.
+"""
+
+from __future__ import annotations
+
+from abc import ABC, abstractmethod
+from dataclasses import dataclass, field
+
+import numpy as np
+from scipy.integrate import OdeSolver
+from scipy.integrate._ivp.ivp import METHODS
+
+__all__ = ["Flow", "NumericFlow"]
+
+# Degree of each scipy method's dense-output polynomial (exactly representable by the
+# engine's piecewise Chebyshev storage with degree + 1 samples).
+_DENSE_DEGREE = {"RK23": 3, "RK45": 4, "DOP853": 7, "Radau": 3, "BDF": 5, "LSODA": 12}
+_MIN_SAMPLES = 8
+
+
+class Flow(ABC):
+    """Base class of flows between impacts (template :meth:`start`, hook :meth:`_start`)."""
+
+    #: samples per step for the guard check and dense storage (Chebyshev–Lobatto points)
+    samples: int = _MIN_SAMPLES
+
+    def start(self, system, t0: float, y0: np.ndarray, t_bound: float):
+        """Start a stepper at (t0, y0) that stops at `t_bound`.
+
+        Parameters
+        ----------
+        system : MechanicalSystem
+        t0 : float
+        y0 : ndarray, shape (2n,)
+            State (q, v).
+        t_bound : float
+            Final time, > t0.
+        """
+        if not t_bound > t0:
+            raise ValueError(f"`t_bound` must exceed t0={t0!r}; got {t_bound!r}.")
+        return self._start(system, float(t0), np.asarray(y0, dtype=float), float(t_bound))
+
+    @abstractmethod
+    def _start(self, system, t0: float, y0: np.ndarray, t_bound: float):
+        """Hook: return an OdeSolver-like stepper."""
+
+
+@dataclass(frozen=True)
+class NumericFlow(Flow):
+    """Numerical flow with any scipy ``solve_ivp`` method.
+
+    Parameters
+    ----------
+    method : str or OdeSolver subclass
+        "DOP853" (default), "RK45", "RK23", "Radau", "BDF", "LSODA" or a custom OdeSolver.
+    rtol, atol : float
+        Tolerances passed to the solver.
+    max_step : float
+        Largest step (default: unbounded).
+    options : dict
+        Further keyword arguments for the solver.
+    """
+
+    method: object = "DOP853"
+    rtol: float = 1e-10
+    atol: float = 1e-12
+    max_step: float = np.inf
+    options: dict = field(default_factory=dict)
+
+    def __post_init__(self):
+        m = self.method
+        if isinstance(m, str):
+            if m not in METHODS:
+                raise ValueError(f"`method` must be one of {sorted(METHODS)} or an OdeSolver "
+                                 f"subclass; got {m!r}.")
+        elif not (isinstance(m, type) and issubclass(m, OdeSolver)):
+            raise ValueError(f"`method` must be a solve_ivp method name or an OdeSolver "
+                             f"subclass; got {m!r}.")
+        for name in ("rtol", "atol"):
+            val = getattr(self, name)
+            if not (np.isfinite(val) and val > 0):
+                raise ValueError(f"`{name}` must be a positive finite number; got {val!r}.")
+        if not self.max_step > 0:
+            raise ValueError(f"`max_step` must be positive; got {self.max_step!r}.")
+
+    @property
+    def samples(self) -> int:  # type: ignore[override]
+        name = self.method if isinstance(self.method, str) else self.method.__name__
+        return max(_MIN_SAMPLES, _DENSE_DEGREE.get(name, 7) + 1)
+
+    def _start(self, system, t0, y0, t_bound):
+        solver = METHODS[self.method] if isinstance(self.method, str) else self.method
+        return solver(system.vector_field, t0, y0, t_bound, rtol=self.rtol, atol=self.atol,
+                      max_step=self.max_step, vectorized=False, **self.options)

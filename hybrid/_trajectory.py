@@ -1,0 +1,168 @@
+"""What happened: trajectories, impacts, and how a run ended."""
+
+from __future__ import annotations
+
+import enum
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from ._dense import PiecewiseChebyshev
+
+__all__ = ["Impact", "ImpactKind", "SimulationError", "Status", "Trajectory"]
+
+
+class Status(enum.Enum):
+    """How a simulation ended."""
+
+    #: reached the end of ``t_span``
+    COMPLETED = "completed"
+    #: stopped after ``max_impacts`` impacts
+    MAX_IMPACTS = "max_impacts"
+    #: impacts accumulate towards a finite time (chattering); see the message for the estimate
+    ZENO = "zeno"
+    #: persistent contact began (the post-impact normal velocity vanished); not yet a mode
+    CONTACT = "contact"
+    #: the solver failed (step size underflow, ...); the record up to the failure is kept
+    FAILED = "failed"
+
+
+class ImpactKind(enum.Enum):
+    """What kind of event an :class:`Impact` record is."""
+
+    #: an impact: f reached 0 with ḟ < 0 and the law was applied
+    IMPACT = "impact"
+    #: tangential contact (ḟ ≈ 0 at f = 0): recorded, no impulse, v_plus == v_minus
+    GRAZING = "grazing"
+    #: one of several constraints hit at the same instant (resolved sequentially by index)
+    SIMULTANEOUS = "simultaneous"
+
+
+@dataclass(frozen=True)
+class Impact:
+    """One impact (or grazing contact).
+
+    Attributes
+    ----------
+    t : float
+        Time of the impact.
+    q : ndarray, shape (n,)
+        Configuration (the same on both sides).
+    v_minus, v_plus : ndarray, shape (n,)
+        Generalized velocity before and after.
+    constraint : int
+        Index of the constraint in ``system.constraints``.
+    name : str
+        The constraint's name.
+    kind : ImpactKind
+    """
+
+    t: float
+    q: np.ndarray
+    v_minus: np.ndarray
+    v_plus: np.ndarray
+    constraint: int
+    name: str
+    kind: ImpactKind = ImpactKind.IMPACT
+
+
+class Trajectory:
+    """The record of a simulation.
+
+    Attributes
+    ----------
+    t : ndarray, shape (k,)
+        Output times: every solver step, and each impact time twice (both sides).
+    q, v : ndarray, shape (k, n)
+        Configuration and velocity at ``t``.
+    impacts : list of Impact
+    status : Status
+    message : str
+
+    Calling ``traj(t)`` returns ``(q, v)`` anywhere in the simulated span from the dense output
+    (shapes (n,) for scalar t, (k, n) for an array); at an impact time it returns the right
+    limit (the post-impact velocity).
+    """
+
+    def __init__(self, t, q, v, impacts, status: Status, message: str,
+                 dense: PiecewiseChebyshev):
+        self.t = np.asarray(t, dtype=float)
+        self.q = np.asarray(q, dtype=float)
+        self.v = np.asarray(v, dtype=float)
+        self.impacts = list(impacts)
+        self.status = Status(status)
+        self.message = str(message)
+        self._dense = dense
+
+    @property
+    def dim(self) -> int:
+        """Number of degrees of freedom n."""
+        return self.q.shape[1]
+
+    @property
+    def success(self) -> bool:
+        """True when the run reached the end of its span."""
+        return self.status is Status.COMPLETED
+
+    @property
+    def impact_times(self) -> np.ndarray:
+        """Times of the recorded impacts (grazing contacts excluded), shape (m,)."""
+        return np.array([i.t for i in self.impacts if i.kind is not ImpactKind.GRAZING])
+
+    def __call__(self, t):
+        y = self._dense(t)
+        n = self.dim
+        return y[..., :n], y[..., n:]
+
+    def __repr__(self) -> str:
+        return (f"Trajectory(t=[{self.t[0]:.6g}, {self.t[-1]:.6g}], dim={self.dim}, "
+                f"impacts={len(self.impacts)}, status={self.status.name})")
+
+    # --- persistence -----------------------------------------------------------------
+    def save(self, path) -> Path:
+        """Save to a ``.npz`` file (no pickling); returns the path."""
+        path = Path(path)
+        imp = self.impacts
+        n = self.dim
+        np.savez_compressed(
+            path, t=self.t, q=self.q, v=self.v,
+            impact_t=np.array([i.t for i in imp], dtype=float),
+            impact_q=np.array([i.q for i in imp], dtype=float).reshape(-1, n),
+            impact_v_minus=np.array([i.v_minus for i in imp], dtype=float).reshape(-1, n),
+            impact_v_plus=np.array([i.v_plus for i in imp], dtype=float).reshape(-1, n),
+            impact_constraint=np.array([i.constraint for i in imp], dtype=int),
+            impact_name=np.array([i.name for i in imp], dtype=str),
+            impact_kind=np.array([i.kind.value for i in imp], dtype=str),
+            status=np.array(self.status.value), message=np.array(self.message),
+            **self._dense.to_arrays(),
+        )
+        return path if path.suffix == ".npz" else path.with_name(path.name + ".npz")
+
+    @classmethod
+    def load(cls, path) -> Trajectory:
+        """Load a trajectory written by :meth:`save`."""
+        with np.load(Path(path), allow_pickle=False) as d:
+            impacts = [
+                Impact(float(t), q, vm, vp, int(c), str(nm), ImpactKind(str(k)))
+                for t, q, vm, vp, c, nm, k in zip(
+                    d["impact_t"], d["impact_q"], d["impact_v_minus"], d["impact_v_plus"],
+                    d["impact_constraint"], d["impact_name"], d["impact_kind"])
+            ]
+            dense = PiecewiseChebyshev.from_arrays(d["dense_a"], d["dense_b"], d["dense_c"])
+            return cls(d["t"], d["q"], d["v"], impacts, Status(str(d["status"])),
+                       str(d["message"]), dense)
+
+
+class SimulationError(ValueError):
+    """A model error in mid-run (e.g. A(q) not positive definite, F not finite).
+
+    Attributes
+    ----------
+    trajectory : Trajectory
+        Everything computed up to the failure (status FAILED).
+    """
+
+    def __init__(self, message: str, trajectory: Trajectory):
+        super().__init__(message)
+        self.trajectory = trajectory

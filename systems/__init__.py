@@ -1,0 +1,1 @@
+"""Concrete systems built on :mod:`hybrid`: each module builds a ``MechanicalSystem``."""

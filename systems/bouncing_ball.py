@@ -1,0 +1,232 @@
+"""The bouncing ball: on a fixed floor, and on a harmonically vibrating table.
+
+The table height is s(t) = a sin ωt with a = Γ g / ω² (Γ: dimensionless acceleration). The ball
+has q = [height], A = [[1]], F = [−g] and the constraint f = q − s(t) ≥ 0 with surface velocity
+ṡ(t) = aω cos ωt. Between impacts the flight is an exact parabola, which gives an impact
+sequence independent of any integrator (:func:`exact_table_impacts`).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.optimize import brentq
+
+from hybrid import Constraint, MechanicalSystem, Newton
+from hybrid.laws.newton import check_restitution
+
+__all__ = [
+    "PeriodicOrbitData",
+    "exact_table_impacts",
+    "fixed_floor",
+    "floor_impact_times",
+    "period_m_orbit",
+    "period_m_stability_interval",
+    "vibrating_table",
+]
+
+
+def _check_positive(x, name):
+    x = float(x)
+    if not (np.isfinite(x) and x > 0):
+        raise ValueError(f"`{name}` must be positive and finite; got {x!r}.")
+    return x
+
+
+def vibrating_table(restitution, gamma, omega=2 * np.pi, g=9.81, law=None):
+    """A ball bouncing on a table that oscillates as s(t) = a sin ωt, a = Γ g / ω².
+
+    Parameters
+    ----------
+    restitution : float
+        Newton's coefficient r in [0, 1] (ignored when `law` is given).
+    gamma : float
+        Dimensionless table acceleration Γ = a ω² / g, ≥ 0.
+    omega : float
+        Angular frequency ω of the table.
+    g : float
+        Gravity.
+    law : ImpactLaw, optional
+        Impact law (default ``Newton(restitution)``).
+
+    Returns
+    -------
+    MechanicalSystem
+        q = [height], constraint "table" f = q − a sin ωt, ``period = 2π/ω``.
+    """
+    r = check_restitution(restitution, "restitution")
+    gamma = float(gamma)
+    if not (np.isfinite(gamma) and gamma >= 0):
+        raise ValueError(f"`gamma` must be a finite number >= 0; got {gamma!r}.")
+    omega = _check_positive(omega, "omega")
+    g = _check_positive(g, "g")
+    a = gamma * g / omega**2
+    law = Newton(r) if law is None else law
+    grad = np.array([1.0])
+    table = Constraint(
+        gap=lambda t, q: q[0] - a * np.sin(omega * t),
+        gradient=lambda t, q: grad,
+        velocity=lambda t, q: np.array([a * omega * np.cos(omega * t)]),
+        law=law,
+        name="table",
+    )
+    force = np.array([-g])
+    return MechanicalSystem(np.eye(1), lambda t, q, v: force, [table], period=2 * np.pi / omega)
+
+
+def fixed_floor(restitution, g=9.81):
+    """A ball above a fixed floor q ≥ 0 under gravity (Newton impacts with `restitution`)."""
+    r = check_restitution(restitution, "restitution")
+    g = _check_positive(g, "g")
+    grad = np.array([1.0])
+    floor = Constraint(lambda t, q: q[0], lambda t, q: grad, law=Newton(r), name="floor")
+    force = np.array([-g])
+    return MechanicalSystem(np.eye(1), lambda t, q, v: force, [floor])
+
+
+def floor_impact_times(height, restitution, count, g=9.81, velocity=0.0, t0=0.0):
+    """Closed-form impact times of a ball released at `height` with upward `velocity`.
+
+    The first impact is at t₁ = t₀ + (w + √(w² + 2gh))/g with speed u₁ = √(w² + 2gh); the k-th
+    flight lasts 2 r^k u₁ / g.
+
+    Returns
+    -------
+    ndarray, shape (count,)
+    """
+    r = check_restitution(restitution, "restitution")
+    u1 = np.sqrt(velocity**2 + 2 * g * height)
+    t1 = t0 + (velocity + u1) / g
+    flights = 2 * u1 / g * r ** np.arange(1, count)
+    return t1 + np.concatenate(([0.0], np.cumsum(flights)))
+
+
+def exact_table_impacts(restitution, gamma, t0, z0, w0, count, omega=2 * np.pi, g=9.81):
+    """The exact impact sequence on the vibrating table, by root finding on the parabola.
+
+    Between impacts the ball follows z(t) = z₀ + w₀ (t − t₀) − g (t − t₀)²/2 exactly; the next
+    impact is the first root of z(t) − a sin ωt. The first root is bracketed by a sampling
+    that starts at the guaranteed-positive flight time 2 ẇ/(g + aω²) and refines near every
+    sampled local minimum, so double crossings are not missed. Independent of the engine.
+
+    Parameters
+    ----------
+    restitution, gamma, omega, g : float
+        As in :func:`vibrating_table`.
+    t0, z0, w0 : float
+        Start time, height (≥ table) and velocity.
+    count : int
+        Number of impacts.
+
+    Returns
+    -------
+    t, w_minus, w_plus : ndarray, shape (k,)
+        Impact times and ball velocities before/after; k < count when the flights shrink
+        below 1e-12 (chattering) before `count` impacts.
+    """
+    r = check_restitution(restitution, "restitution")
+    a = gamma * g / omega**2
+    T = 2 * np.pi / omega
+    ts, wm, wp = [], [], []
+    t, z, w = float(t0), float(z0), float(w0)
+    for _ in range(count):
+        def h(tau, t=t, z=z, w=w):
+            return z + w * tau - 0.5 * g * tau**2 - a * np.sin(omega * (t + tau))
+        rel = w - a * omega * np.cos(omega * t)
+        lo = 2 * max(rel, 0.0) / (g + a * omega**2) * (1 - 1e-9) if z - a * np.sin(omega * t) <= 1e-15 else 0.0
+        # a surely-negative time: the parabola below the table's lowest point
+        hi = (w + np.sqrt(w * w + 2 * g * (z + a))) / g + T
+        if hi - lo < 1e-12:
+            break
+        du = T / 400
+        if 0 < lo < du:  # geometric sampling from the shortest possible flight up to du
+            head = lo * 1.02 ** np.arange(int(np.log(du / lo) / np.log(1.02)) + 1)
+            grid = np.concatenate((head, np.arange(head[-1] + du, hi + du, du)))
+        else:
+            grid = np.arange(lo, hi + du, du)
+        vals = h(grid)
+        # refine near sampled local minima (a dip below the table between two samples)
+        root = None
+        for j in range(1, grid.size):
+            if vals[j] <= 0:
+                root = brentq(h, grid[j - 1], grid[j], xtol=1e-15, rtol=4 * np.finfo(float).eps)
+                break
+            if j + 1 < grid.size and vals[j] <= vals[j - 1] and vals[j] <= vals[j + 1]:
+                def dh(tau, t=t, w=w):
+                    return w - g * tau - a * omega * np.cos(omega * (t + tau))
+                if dh(grid[j - 1]) < 0 < dh(grid[j + 1]):
+                    tm = brentq(dh, grid[j - 1], grid[j + 1], xtol=1e-15)
+                    if h(tm) <= 0:
+                        root = brentq(h, grid[j - 1], tm, xtol=1e-15, rtol=4 * np.finfo(float).eps)
+                        break
+        if root is None:
+            break
+        t_new = t + root
+        w_minus = w - g * root
+        s_dot = a * omega * np.cos(omega * t_new)
+        w_plus = s_dot - r * (w_minus - s_dot)
+        ts.append(t_new)
+        wm.append(w_minus)
+        wp.append(w_plus)
+        t, z, w = t_new, a * np.sin(omega * t_new), w_plus
+        if root < 1e-12:
+            break
+    return np.array(ts), np.array(wm), np.array(wp)
+
+
+@dataclass(frozen=True)
+class PeriodicOrbitData:
+    """The analytic period-m orbit of the vibrating table (one impact every m periods).
+
+    Attributes
+    ----------
+    phase : float
+        Impact phase φ* = ω t* mod 2π, with sin φ* > 0 (the branch that can be stable).
+    t : float
+        An impact time, φ*/ω.
+    height : float
+        Table height at impact, a sin φ*.
+    v_minus, v_plus : float
+        Ball velocity just before and after the impact (v_plus = π m g / ω = −v_minus).
+    stable : bool
+        Whether Γ lies in the stability interval.
+    """
+
+    phase: float
+    t: float
+    height: float
+    v_minus: float
+    v_plus: float
+    stable: bool
+
+
+def period_m_stability_interval(restitution, m):
+    """(Γ_m, Γ_pd): the period-m orbit exists for Γ > Γ_m and is stable up to Γ_pd.
+
+    Γ_m = π m (1 − r)/(1 + r) and Γ_pd = √(Γ_m² + (2(1 + r²)/(1 + r)²)²) (NOTES.md).
+    """
+    r = check_restitution(restitution, "restitution")
+    gm = np.pi * m * (1 - r) / (1 + r)
+    return gm, float(np.hypot(gm, 2 * (1 + r * r) / (1 + r) ** 2))
+
+
+def period_m_orbit(restitution, gamma, m=1, omega=2 * np.pi, g=9.81) -> PeriodicOrbitData:
+    """The analytic period-m orbit: cos φ* = π m (1 − r)/((1 + r) Γ), v₊ = π m g / ω.
+
+    Raises
+    ------
+    ValueError
+        If Γ ≤ Γ_m (no such orbit).
+    """
+    r = check_restitution(restitution, "restitution")
+    if not (isinstance(m, (int, np.integer)) and m >= 1):
+        raise ValueError(f"`m` must be a positive int; got {m!r}.")
+    gm, gpd = period_m_stability_interval(r, m)
+    c = gm / gamma if gamma > 0 else np.inf
+    if not c < 1:
+        raise ValueError(f"`gamma` must exceed Γ_m = {gm:.6g} for a period-{m} orbit; got {gamma!r}.")
+    phase = float(np.arccos(c))  # in (0, π/2]: sin φ* > 0
+    a = gamma * g / omega**2
+    u = np.pi * m * g / omega
+    return PeriodicOrbitData(phase, phase / omega, a * np.sin(phase), -u, u, bool(gm < gamma < gpd))

@@ -14,7 +14,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ._dense import PiecewiseChebyshev, lobatto_nodes
-from ._events import scan_guards
+from ._events import Event, EventRecord, ImpactEvent, scan_guards
 from ._flow import Flow, NumericFlow
 from ._metric import ContactFrame, check_vector
 from ._trajectory import Impact, ImpactKind, SimulationError, Status, Trajectory
@@ -46,6 +46,11 @@ class EngineOptions:
         start of that run of shrinking intervals.
     project : bool
         Project the impact configuration onto f = 0 (one Newton step along N).
+    sample_spacing : float, optional
+        Longest time between two guard samples. Features of f(t, q(t)) shorter than this
+        can be missed (as with any sampled event detection), so it must resolve the time scale
+        of moving constraints. Default: ``system.period / 16`` for periodically forced
+        systems, otherwise only the solver's own steps (`flow.samples` points per step).
     """
 
     grazing_rtol: float = 1e-8
@@ -53,8 +58,12 @@ class EngineOptions:
     zeno_impacts: int = 10
     zeno_speed_ratio: float = 1e-3
     project: bool = True
+    sample_spacing: float | None = None
 
     def __post_init__(self):
+        if self.sample_spacing is not None and not self.sample_spacing > 0:
+            raise ValueError(f"`sample_spacing` must be positive or None; "
+                             f"got {self.sample_spacing!r}.")
         for name in ("grazing_rtol", "simultaneity_rtol", "zeno_speed_ratio"):
             val = getattr(self, name)
             if not (np.isfinite(val) and 0 <= val < 1):
@@ -104,8 +113,8 @@ def _check_span(t_span) -> tuple[float, float]:
 
 
 def simulate(system, q0, v0, t_span, *, max_impacts=None, method="DOP853", rtol=1e-10,
-             atol=1e-12, flow: Flow | None = None, options: EngineOptions | None = None,
-             ) -> Trajectory:
+             atol=1e-12, events=(), flow: Flow | None = None,
+             options: EngineOptions | None = None) -> Trajectory:
     """Simulate a mechanical system through its impacts.
 
     Parameters
@@ -121,6 +130,9 @@ def simulate(system, q0, v0, t_span, *, max_impacts=None, method="DOP853", rtol=
         Any ``solve_ivp`` method; ignored when `flow` is given.
     rtol, atol : float
         Solver tolerances; ignored when `flow` is given.
+    events : sequence of Event or ImpactEvent
+        Flow crossings of hypersurfaces and impact counts to record in ``traj.events``; a
+        terminal one stops the run (status EVENT).
     flow : Flow, optional
         The flow between impacts (default ``NumericFlow(method, rtol, atol)``).
     options : EngineOptions, optional
@@ -129,7 +141,7 @@ def simulate(system, q0, v0, t_span, *, max_impacts=None, method="DOP853", rtol=
     Returns
     -------
     Trajectory
-        With ``status`` COMPLETED, MAX_IMPACTS, ZENO (impacts accumulating; the message gives
+        With ``status`` COMPLETED, EVENT (a terminal event), MAX_IMPACTS, ZENO (impacts accumulating; the message gives
         the accumulation time), CONTACT (persistent contact began) or FAILED (solver failure).
 
     Raises
@@ -150,15 +162,27 @@ def simulate(system, q0, v0, t_span, *, max_impacts=None, method="DOP853", rtol=
     elif not isinstance(flow, Flow):
         raise ValueError(f"`flow` must be a hybrid Flow; got {type(flow).__name__}.")
     options = EngineOptions() if options is None else options
+    events = tuple(events)
+    for k, ev in enumerate(events):
+        if not isinstance(ev, (Event, ImpactEvent)):
+            raise ValueError(f"`events[{k}]` must be a hybrid.Event or hybrid.ImpactEvent; "
+                             f"got {type(ev).__name__}.")
+        if isinstance(ev, ImpactEvent) and ev.constraint >= len(system.constraints):
+            raise ValueError(f"`events[{k}].constraint` must index one of the "
+                             f"{len(system.constraints)} constraints; got {ev.constraint}.")
     q, v = system.validate_state(t0, q0, v0)
-    return _Run(system, flow, options, max_impacts).run(t0, t1, q, v)
+    return _Run(system, flow, options, max_impacts, events).run(t0, t1, q, v)
 
 
 class _Run:
     """State of one simulation: the record so far, the armed flags, the monitors."""
 
-    def __init__(self, system, flow, options, max_impacts):
+    def __init__(self, system, flow, options, max_impacts, events=()):
         self.system = system
+        self.user_events = tuple(events)
+        self.event_counts = [0] * len(self.user_events)
+        self.events: list[EventRecord] = []
+        self.stop_message = ""
         self.flow = flow
         self.opt = options
         self.max_impacts = max_impacts
@@ -174,7 +198,7 @@ class _Run:
         n = self.n
         Y = np.array(self.rec_y).reshape(-1, 2 * n)
         return Trajectory(np.array(self.rec_t), Y[:, :n], Y[:, n:], self.impacts, status,
-                          message, self.dense)
+                          message, self.dense, events=self.events)
 
     def _record(self, t, y):
         self.rec_t.append(t)
@@ -206,9 +230,11 @@ class _Run:
             if outcome is not None:
                 return outcome
             y = self.rec_y[-1]
-        t = t0
-        lob = lobatto_nodes(self.flow.samples)
-        stepper = self.flow.start(self.system, t, y, t1)
+        spacing = self.opt.sample_spacing
+        if spacing is None and self.system.period is not None:
+            spacing = self.system.period / 16
+        m0 = self.flow.samples
+        stepper = self.flow.start(self.system, t0, y, t1)
         while True:
             message = stepper.step()
             if stepper.status == "failed":
@@ -216,6 +242,8 @@ class _Run:
                 return self._trajectory(Status.FAILED, msg)
             ta, tb = stepper.t_old, stepper.t
             sol = stepper.dense_output()
+            m = m0 if spacing is None else max(m0, int(np.ceil((tb - ta) / spacing)) + 1)
+            lob = lobatto_nodes(m)
             nodes = ta + (tb - ta) * lob
             nodes[-1] = tb
             Y = np.asarray(sol(nodes)).T.copy()
@@ -227,41 +255,68 @@ class _Run:
                        f"t={ta:.17g}: the motion stays on the surface after the last impact; "
                        "contact modes are not supported yet.")
                 return self._trajectory(Status.CONTACT, msg)
-            if not scan.crossings:
-                self.dense.append(ta, tb, Y)
-                self._record(tb, Y[-1])
-                for i in scan.armed_at:
-                    self.armed[i] = True
-                if stepper.status == "finished":
-                    return self._trajectory(Status.COMPLETED, "reached the end of t_span.")
-                continue
-            t_star = min(tc for tc, _ in scan.crossings)
-            window = self.opt.simultaneity_rtol * max(1.0, abs(t_star))
-            hit = sorted(i for tc, i in scan.crossings if tc - t_star <= window)
+            if scan.crossings:
+                t_star = min(tc for tc, _ in scan.crossings)
+                window = self.opt.simultaneity_rtol * max(1.0, abs(t_star))
+                hit = sorted(i for tc, i in scan.crossings if tc - t_star <= window)
+                if t_star > ta:
+                    nodes = ta + (t_star - ta) * lob
+                    nodes[-1] = t_star
+                    Y = np.asarray(sol(nodes)).T.copy()
+            else:
+                t_star, hit = tb, []
+            t_event = self._user_events(nodes, Y, sol) if self.user_events else None
+            if t_event is not None:
+                nodes = ta + (t_event - ta) * lob
+                nodes[-1] = t_event
+                Y = np.asarray(sol(nodes)).T.copy()
+                self.dense.append(ta, t_event, Y)
+                self._record(t_event, Y[-1])
+                return self._trajectory(Status.EVENT, self.stop_message)
             for i, ti in scan.armed_at.items():
                 if ti <= t_star:
                     self.armed[i] = True
             if t_star > ta:
-                Ys = np.asarray(sol(ta + (t_star - ta) * lob)).T.copy()
-                self.dense.append(ta, t_star, Ys)
-                y_minus = Ys[-1]
-            else:
-                y_minus = Y[0]
-            outcome = self._resolve(t_star, y_minus.copy(), hit)
+                self.dense.append(ta, t_star, Y)
+            if not hit:
+                self._record(tb, Y[-1])
+                if stepper.status == "finished":
+                    return self._trajectory(Status.COMPLETED, "reached the end of t_span.")
+                continue
+            outcome = self._resolve(t_star, Y[-1].copy(), hit)
             if outcome is not None:
                 return outcome
-            t = t_star
-            if t >= t1:
+            if t_star >= t1:
                 return self._trajectory(Status.COMPLETED, "reached the end of t_span.")
-            stepper = self.flow.start(self.system, t, self.rec_y[-1], t1)
+            stepper = self.flow.start(self.system, t_star, self.rec_y[-1], t1,
+                                      first_step=tb - ta)
+
+    # ------------------------------------------------------------------ events
+    def _user_events(self, nodes, Y, sol):
+        """Record the flow events in one piece; return the stop time of a terminal one."""
+        n = self.n
+        found = []
+        for k, ev in enumerate(self.user_events):
+            if isinstance(ev, Event):
+                found.extend((t, k) for t in ev.crossings(nodes, Y, sol, n))
+        for t, k in sorted(found):
+            ev = self.user_events[k]
+            y = np.asarray(sol(t))
+            self.events.append(EventRecord(t, y[:n].copy(), y[n:].copy(), k, ev.name))
+            self.event_counts[k] += 1
+            if ev.terminal is not None and self.event_counts[k] >= ev.terminal:
+                self.stop_message = f"event {k} ({ev.name!r}) reached {ev.terminal} crossing(s)."
+                return t
+        return None
 
     # ------------------------------------------------------------------ resets
     def _frame(self, i, t, q):
         c = self.cons[i]
         grad = np.asarray(c.gradient(t, q), dtype=float)
-        A = self.system.mass_matrix(t, q)
         try:
-            return ContactFrame.from_metric(A, grad)
+            check_vector(grad, "gradient", self.n)
+            return ContactFrame.from_cholesky(self.system.mass_matrix(t, q),
+                                              self.system.cholesky(t, q), grad)
         except ValueError as err:
             raise ValueError(f"constraint {i} ({c.name!r}) at t={t:.17g}: {err}") from None
 
@@ -286,7 +341,7 @@ class _Run:
                 fdot = frame.normal_speed(v_rel)
                 threshold = self.opt.grazing_rtol * np.sqrt(frame.norm2 * frame.dot(v_rel, v_rel))
                 if fdot < -threshold:
-                    v_plus = check_vector(c.law(frame.A, frame.grad, v_rel), "law output", n) + w
+                    v_plus = c.law.post_velocity(frame, v_rel) + w
                     new.append(Impact(t, q.copy(), v.copy(), v_plus.copy(), i, c.name, kind))
                     v = v_plus
                     changed = True
@@ -311,6 +366,14 @@ class _Run:
                 msg = (f"Zeno: impacts on constraint {imp.constraint} ({c.name!r}) accumulate "
                        f"towards t≈{t_acc:.12g} (chattering; stopped at t={t:.17g}).")
                 return self._trajectory(Status.ZENO, msg)
+            for k, ev in enumerate(self.user_events):
+                if isinstance(ev, ImpactEvent) and ev.constraint == imp.constraint:
+                    self.events.append(EventRecord(t, q.copy(), imp.v_plus.copy(), k, ev.name))
+                    self.event_counts[k] += 1
+                    if ev.terminal is not None and self.event_counts[k] >= ev.terminal:
+                        return self._trajectory(
+                            Status.EVENT, f"event {k} ({ev.name!r}): {ev.terminal} impact(s) on "
+                                          f"constraint {ev.constraint}.")
             if self.max_impacts is not None and self.n_impacts >= self.max_impacts:
                 return self._trajectory(Status.MAX_IMPACTS,
                                         f"stopped after max_impacts={self.max_impacts} impacts.")

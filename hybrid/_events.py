@@ -11,28 +11,69 @@ of ḟ is checked too, so an excursion below f = 0 that enters and leaves betwee
 
 from __future__ import annotations
 
+import enum
+from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import numpy as np
 from scipy.optimize import brentq
 
-__all__ = ["GuardScan", "locate_root", "scan_guards"]
+__all__ = ["Direction", "Event", "EventRecord", "GuardScan", "ImpactEvent", "locate_root",
+           "scan_guards"]
 
 _EPS = np.finfo(float).eps
 
 
-def locate_root(fun, a: float, b: float, fa: float | None = None) -> float:
-    """Root of `fun` in [a, b] with fun(a) > 0 ≥ fun(b), to ~2 ulp of t (Brent's method).
-
-    Returns the smallest bracketing point found on the ≤ 0 side when Brent's estimate is
-    still on the > 0 side, so the returned time is never before the crossing.
-    """
-    fb = fun(b)
-    if fb == 0.0:
+def locate_root(fun, a: float, b: float) -> float:
+    """Root of `fun` in [a, b] with fun(a) > 0 ≥ fun(b), to ~2 ulp of t (Brent's method)."""
+    if fun(b) == 0.0:
         return b
     xtol = 2.0 * _EPS * max(abs(a), abs(b)) + 1e-300
-    t = brentq(fun, a, b, xtol=xtol, rtol=4 * _EPS, maxiter=200)
-    return t
+    return brentq(fun, a, b, xtol=xtol, rtol=4 * _EPS, maxiter=200)
+
+
+def _hermite_root(a, b, fa, fb, da, db) -> float:
+    """Root in [a, b] of the cubic Hermite interpolant of (f, ḟ) at a and b (fa > 0 ≥ fb)."""
+    h = b - a
+    c0, c1 = float(fa), float(h * da)
+    c2 = float(-3 * fa - 2 * h * da + 3 * fb - h * db)
+    c3 = float(2 * fa + h * da - 2 * fb + h * db)
+    lo, hi = 0.0, 1.0
+    for _ in range(40):  # bisection on the cubic: plain float arithmetic
+        mid = 0.5 * (lo + hi)
+        if ((c3 * mid + c2) * mid + c1) * mid + c0 > 0.0:
+            lo = mid
+        else:
+            hi = mid
+    return a + h * 0.5 * (lo + hi)
+
+
+def locate_crossing(c, sol, n, a, b, fa, fb, da, db) -> float:
+    """First crossing of constraint `c` in [a, b]: f(a) > 0 ≥ f(b) along the dense output.
+
+    A cubic Hermite estimate from the samples (f, ḟ at a and b) is polished by Newton's
+    method on the true f(t, q(t)) with derivative ḟ (quadratic convergence, two or three
+    evaluations); if Newton leaves the bracket or stalls, Brent's method on [a, b] decides.
+    """
+    t = _hermite_root(a, b, fa, fb, da, db)
+    tol = 2.0 * _EPS * max(abs(a), abs(b)) + 1e-300
+    for _ in range(6):
+        y = sol(t)
+        q, v = y[:n], y[n:]
+        f = float(c.gap(t, q))
+        d = c.normal_speed(t, q, v)
+        if f == 0.0:
+            return t
+        if not d < 0.0:
+            break
+        step = f / d
+        t_new = t - step
+        if not a <= t_new <= b:
+            break
+        t = t_new
+        if abs(step) <= tol:
+            return t
+    return locate_root(_gap_along(c, sol, n), a, b)
 
 
 @dataclass
@@ -75,17 +116,23 @@ def scan_guards(constraints, armed, nodes, Y, sol, n) -> GuardScan:
     out = GuardScan()
     m = nodes.shape[0]
     for i, c in enumerate(constraints):
-        f = np.array([float(c.gap(nodes[j], Y[j, :n])) for j in range(m)])
-        speed = {}
+        if c.vectorized:
+            f, fd = c.sample(nodes, Y[:, :n], Y[:, n:])
 
-        def fdot(j, c=c, speed=speed):
-            if j not in speed:
-                speed[j] = c.normal_speed(nodes[j], Y[j, :n], Y[j, n:])
-            return speed[j]
+            def fdot(j, fd=fd):
+                return fd[j]
+        else:
+            f = c.sample(nodes, Y[:, :n])
+            speed = {}
+
+            def fdot(j, c=c, speed=speed):
+                if j not in speed:
+                    speed[j] = c.normal_speed(nodes[j], Y[j, :n], Y[j, n:])
+                return speed[j]
 
         is_armed = bool(armed[i])
+        gap = _gap_along(c, sol, n)
         for j in range(1, m):
-            gap = _gap_along(c, sol, n)
             if not is_armed:
                 if f[j] > 0.0:
                     is_armed = True
@@ -93,9 +140,9 @@ def scan_guards(constraints, armed, nodes, Y, sol, n) -> GuardScan:
                     continue
                 # separated and came back between two samples: f rose above 0 (ḟ > 0 → < 0)
                 if fdot(j - 1) > 0.0 > fdot(j):
-                    t_max = brentq(_speed_along(c, sol, n), nodes[j - 1], nodes[j],
-                                   xtol=2 * _EPS * max(abs(nodes[j - 1]), abs(nodes[j])) + 1e-300)
-                    if gap(t_max) > 0.0:
+                    t_max, f_max = _extremum(c, sol, n, nodes[j - 1], nodes[j], f[j - 1], f[j],
+                                             fdot(j - 1), fdot(j), maximum=True)
+                    if f_max > 0.0:
                         out.armed_at[i] = t_max
                         if f[j] <= 0.0:
                             out.crossings.append((locate_root(gap, t_max, nodes[j]), i))
@@ -107,25 +154,66 @@ def scan_guards(constraints, armed, nodes, Y, sol, n) -> GuardScan:
                     break
                 continue
             if f[j] <= 0.0:
-                out.crossings.append((locate_root(gap, nodes[j - 1], nodes[j]), i))
+                out.crossings.append((locate_crossing(c, sol, n, nodes[j - 1], nodes[j], f[j - 1],
+                                                      f[j], fdot(j - 1), fdot(j)), i))
                 break
             # both samples positive: look for an excursion below 0 between them, only where
             # the sampled f has a local minimum next to this interval
-            left_min = j - 1 == 0 or f[j - 1] <= f[j - 2]
+            left_min = f[j - 1] <= f[j - 2] if j >= 2 else f[0] <= f[1]
             right_min = j == m - 1 or f[j] <= f[j + 1]
             if not (left_min or right_min):
                 continue
             if not (fdot(j - 1) < 0.0 < fdot(j)):
                 continue
-            speed_fun = _speed_along(c, sol, n)
-            t_min = brentq(speed_fun, nodes[j - 1], nodes[j],
-                           xtol=2 * _EPS * max(abs(nodes[j - 1]), abs(nodes[j])) + 1e-300)
-            if gap(t_min) <= 0.0:
+            t_min, f_min = _extremum(c, sol, n, nodes[j - 1], nodes[j], f[j - 1], f[j],
+                                     fdot(j - 1), fdot(j))
+            if f_min <= 0.0:
                 out.crossings.append((locate_root(gap, nodes[j - 1], t_min), i))
                 break
         if out.contact is not None:
             break
     return out
+
+
+def _extremum(c, sol, n, a, b, fa, fb, da, db, maximum=False):
+    """Locate the extremum of f in [a, b] where ḟ changes sign (da·db < 0).
+
+    Starts from the extremum of the cubic Hermite interpolant of the samples and refines by
+    the Illinois (modified regula falsi) method on the true ḟ(t) until the step is below
+    1e-7 (b − a): f there is within ~1e-14 (b − a)² |f̈| of its extremum, far below any
+    resolvable penetration. Returns (t, f(t)); stops early as soon as the question is
+    answered: f(t) ≤ 0 seen near a minimum, or f(t) > 0 near a maximum (`maximum`).
+    """
+    h = b - a
+    # Hermite cubic derivative p'(x) = 3 c3 x² + 2 c2 x + c1 on x in [0, 1]
+    c1 = h * da
+    c2 = -3 * fa - 2 * h * da + 3 * fb - h * db
+    c3 = 2 * fa + h * da - 2 * fb + h * db
+    roots = np.roots([3 * c3, 2 * c2, c1]) if c3 != 0 or c2 != 0 else np.array([])
+    roots = [r.real for r in np.atleast_1d(roots) if abs(r.imag) < 1e-12 and 0 < r.real < 1]
+    t = a + h * roots[0] if roots else a - h * da / (db - da)
+    lo, hi, dlo, dhi = a, b, da, db
+    side = 0
+    for _ in range(40):
+        y = sol(t)
+        f = float(c.gap(t, y[:n]))
+        if (f > 0.0) if maximum else (f <= 0.0):
+            return t, f
+        d = c.normal_speed(t, y[:n], y[n:])
+        if (d < 0) == (dlo < 0):
+            lo, dlo = t, d
+            if side == -1:
+                dhi *= 0.5
+            side = -1
+        else:
+            hi, dhi = t, d
+            if side == 1:
+                dlo *= 0.5
+            side = 1
+        if hi - lo <= 1e-7 * h or d == 0.0:
+            return t, f
+        t = lo - dlo * (hi - lo) / (dhi - dlo)
+    return t, f
 
 
 def _gap_along(c, sol, n):
@@ -135,8 +223,92 @@ def _gap_along(c, sol, n):
     return gap
 
 
-def _speed_along(c, sol, n):
-    def speed(t):
-        y = sol(t)
-        return c.normal_speed(t, y[:n], y[n:])
-    return speed
+# ----------------------------------------------------------------------------- user events
+class Direction(enum.Enum):
+    """Which sign changes of an event function count."""
+
+    #: from < 0 to ≥ 0
+    RISING = 1
+    #: from > 0 to ≤ 0
+    FALLING = -1
+    #: both
+    EITHER = 0
+
+
+@dataclass(frozen=True)
+class Event:
+    """A hypersurface s(t, q, v) = 0 crossed by the flow, recorded and optionally terminal.
+
+    Crossings are detected on the same per-step samples as the guards and located by Brent's
+    method on the dense output. Jumps of s across an impact are not crossings (only the flow
+    crosses a section).
+
+    Parameters
+    ----------
+    function : callable ``function(t, q, v) -> float``
+    direction : Direction
+    terminal : int, optional
+        Stop the run (status EVENT) at this crossing count; None records without stopping.
+    name : str
+    """
+
+    function: Callable
+    direction: Direction = Direction.EITHER
+    terminal: int | None = None
+    name: str = ""
+
+    def __post_init__(self):
+        if not callable(self.function):
+            raise ValueError(f"`function` must be callable as function(t, q, v); "
+                             f"got {type(self.function).__name__}.")
+        if not isinstance(self.direction, Direction):
+            raise ValueError(f"`direction` must be a hybrid.Direction; got {self.direction!r}.")
+        _check_terminal(self.terminal)
+
+    def crossings(self, nodes, Y, sol, n) -> list[float]:
+        """Times of the crossings inside one flow piece sampled at `nodes`."""
+        s = np.array([float(self.function(nodes[j], Y[j, :n], Y[j, n:]))
+                      for j in range(nodes.shape[0])])
+
+        def fun(t):
+            y = sol(t)
+            return float(self.function(t, y[:n], y[n:]))
+
+        out = []
+        d = self.direction.value
+        for j in range(1, s.shape[0]):
+            if d >= 0 and s[j - 1] < 0.0 <= s[j]:
+                out.append(locate_root(lambda t: -fun(t), nodes[j - 1], nodes[j]))
+            elif d <= 0 and s[j - 1] > 0.0 >= s[j]:
+                out.append(locate_root(fun, nodes[j - 1], nodes[j]))
+        return out
+
+
+@dataclass(frozen=True)
+class ImpactEvent:
+    """The impacts on one constraint, counted (and optionally terminal after `terminal`)."""
+
+    constraint: int
+    terminal: int | None = 1
+    name: str = ""
+
+    def __post_init__(self):
+        if not (isinstance(self.constraint, (int, np.integer)) and self.constraint >= 0):
+            raise ValueError(f"`constraint` must be a non-negative int; got {self.constraint!r}.")
+        _check_terminal(self.terminal)
+
+
+def _check_terminal(terminal):
+    if terminal is not None and not (isinstance(terminal, (int, np.integer)) and terminal >= 1):
+        raise ValueError(f"`terminal` must be a positive int or None; got {terminal!r}.")
+
+
+@dataclass(frozen=True)
+class EventRecord:
+    """One recorded event: time, state (post-impact for an ImpactEvent), event index."""
+
+    t: float
+    q: np.ndarray
+    v: np.ndarray
+    event: int
+    name: str = ""

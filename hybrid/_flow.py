@@ -17,7 +17,7 @@ import numpy as np
 from scipy.integrate import OdeSolver
 from scipy.integrate._ivp.ivp import METHODS
 
-__all__ = ["Flow", "NumericFlow"]
+__all__ = ["Flow", "NumericFlow", "ParabolicFlow"]
 
 # Degree of each scipy method's dense-output polynomial (exactly representable by the
 # engine's piecewise Chebyshev storage with degree + 1 samples).
@@ -31,7 +31,8 @@ class Flow(ABC):
     #: samples per step for the guard check and dense storage (Chebyshev–Lobatto points)
     samples: int = _MIN_SAMPLES
 
-    def start(self, system, t0: float, y0: np.ndarray, t_bound: float):
+    def start(self, system, t0: float, y0: np.ndarray, t_bound: float,
+              first_step: float | None = None):
         """Start a stepper at (t0, y0) that stops at `t_bound`.
 
         Parameters
@@ -42,13 +43,21 @@ class Flow(ABC):
             State (q, v).
         t_bound : float
             Final time, > t0.
+        first_step : float, optional
+            A step-size hint (the engine passes the last step before a restart).
         """
         if not t_bound > t0:
             raise ValueError(f"`t_bound` must exceed t0={t0!r}; got {t_bound!r}.")
-        return self._start(system, float(t0), np.asarray(y0, dtype=float), float(t_bound))
+        if first_step is not None:
+            first_step = min(float(first_step), t_bound - t0)
+            if not first_step > 0:
+                first_step = None
+        return self._start(system, float(t0), np.asarray(y0, dtype=float), float(t_bound),
+                           first_step)
 
     @abstractmethod
-    def _start(self, system, t0: float, y0: np.ndarray, t_bound: float):
+    def _start(self, system, t0: float, y0: np.ndarray, t_bound: float,
+               first_step: float | None):
         """Hook: return an OdeSolver-like stepper."""
 
 
@@ -95,7 +104,69 @@ class NumericFlow(Flow):
         name = self.method if isinstance(self.method, str) else self.method.__name__
         return max(_MIN_SAMPLES, _DENSE_DEGREE.get(name, 7) + 1)
 
-    def _start(self, system, t0, y0, t_bound):
+    def _start(self, system, t0, y0, t_bound, first_step):
         solver = METHODS[self.method] if isinstance(self.method, str) else self.method
+        options = dict(self.options)
+        if first_step is not None and "first_step" not in options and solver is not METHODS["LSODA"]:
+            options["first_step"] = min(first_step, self.max_step)
         return solver(system.vector_field, t0, y0, t_bound, rtol=self.rtol, atol=self.atol,
-                      max_step=self.max_step, vectorized=False, **self.options)
+                      max_step=self.max_step, vectorized=False, **options)
+
+
+@dataclass(frozen=True)
+class ParabolicFlow(Flow):
+    """Closed-form flow for a constant acceleration (e.g. a particle under gravity).
+
+    Between impacts q(t) = q₀ + v₀ τ + a τ²/2 exactly, with a = A⁻¹F evaluated once at the start
+    of each flight; valid when A is constant and F does not depend on (t, q, v) during a flight.
+    Steps are limited by `max_step` only so that the guard samples resolve the time scale of
+    moving constraints (take max_step ≲ period/4 for a vibrating surface).
+
+    Parameters
+    ----------
+    max_step : float
+        Longest step.
+    """
+
+    max_step: float = np.inf
+
+    def __post_init__(self):
+        if not self.max_step > 0:
+            raise ValueError(f"`max_step` must be positive; got {self.max_step!r}.")
+
+    def _start(self, system, t0, y0, t_bound, first_step):
+        n = y0.shape[0] // 2
+        acc = system.acceleration(t0, y0[:n], y0[n:])
+        return _ParabolicStepper(t0, y0, acc, t_bound, self.max_step)
+
+
+class _ParabolicStepper:
+    """OdeSolver-like stepper of :class:`ParabolicFlow`."""
+
+    def __init__(self, t0, y0, acc, t_bound, max_step):
+        self.t0, self.y0, self.acc = t0, y0.copy(), acc
+        self.n = acc.shape[0]
+        self.t_old, self.t, self.y = None, t0, y0.copy()
+        self.t_bound, self.max_step = t_bound, max_step
+        self.status = "running"
+
+    def _state(self, t):
+        tau = np.asarray(t, dtype=float) - self.t0
+        q0, v0 = self.y0[: self.n], self.y0[self.n:]
+        tt = tau[..., None] if tau.ndim else tau
+        q = q0 + v0 * tt + 0.5 * self.acc * tt * tt
+        v = v0 + self.acc * tt
+        return np.concatenate((q, v), axis=-1)
+
+    def step(self):
+        self.t_old = self.t
+        self.t = min(self.t + self.max_step, self.t_bound)
+        self.y = self._state(self.t)
+        if self.t >= self.t_bound:
+            self.status = "finished"
+        return None
+
+    def dense_output(self):
+        def sol(t):
+            return self._state(t).T
+        return sol

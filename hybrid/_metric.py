@@ -88,19 +88,21 @@ class ContactFrame:
     norm2: float
 
     @classmethod
-    def from_metric(cls, A, grad_f, *, validate: bool = True) -> ContactFrame:
-        """Build the frame from A and ∇f (validating A and ∇f when `validate`)."""
-        grad = check_vector(grad_f, "grad_f") if validate else np.asarray(grad_f, dtype=float)
-        n = grad.shape[0]
-        if validate:
-            L = check_mass_matrix(A, n, name="A")
-        else:
-            L = np.linalg.cholesky(np.asarray(A, dtype=float))
-        y = np.linalg.solve(L, grad)
+    def from_metric(cls, A, grad_f) -> ContactFrame:
+        """Build the frame from A and ∇f, validating both."""
+        grad = check_vector(grad_f, "grad_f")
+        L = check_mass_matrix(A, grad.shape[0], name="A")
+        return cls.from_cholesky(A, L, grad)
+
+    @classmethod
+    def from_cholesky(cls, A, L, grad) -> ContactFrame:
+        """Build the frame from A, its (already validated) Cholesky factor L and ∇f."""
+        grad = np.asarray(grad, dtype=float)
+        y = np.linalg.solve(L, grad) if L.shape[0] > 1 else grad / L[0, 0]
         norm2 = float(y @ y)
         if not norm2 > 0.0:
             raise ValueError("`grad_f` must be nonzero at an impact; got the zero vector.")
-        N = np.linalg.solve(L.T, y)
+        N = np.linalg.solve(L.T, y) if L.shape[0] > 1 else y / L[0, 0]
         return cls(np.asarray(A, dtype=float), grad, N, norm2)
 
     @property

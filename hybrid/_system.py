@@ -7,6 +7,7 @@ f(t, q) ≥ 0 (:class:`Constraint`), each with its impact law.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 
@@ -40,6 +41,10 @@ class Constraint:
         Default: elastic Newton impact ``Newton(1.0)``.
     name : str
         Label used in the impact record and in messages.
+    vectorized : bool
+        Whether `gap`, `gradient` and `velocity` also accept arrays, t of shape (m,) and q of
+        shape (n, m), returning shapes (m,), (n, m) and (n, m) (as ``solve_ivp``'s
+        `vectorized`). The engine then samples the guard in one call per step.
     """
 
     gap: Callable
@@ -47,6 +52,7 @@ class Constraint:
     velocity: Callable | None = None
     law: ImpactLaw = field(default_factory=lambda: Newton(1.0))
     name: str = ""
+    vectorized: bool = False
 
     def __post_init__(self):
         for arg in ("gap", "gradient"):
@@ -72,6 +78,32 @@ class Constraint:
         """Relative normal velocity ḟ = ∇f·(q̇ − w) = ∂f/∂t + ∇f·q̇."""
         grad = np.asarray(self.gradient(t, q), dtype=float)
         return float(grad @ (v - self.surface_velocity(t, q)))
+
+    def sample(self, t: np.ndarray, Q: np.ndarray, V: np.ndarray | None = None):
+        """Gap (and relative normal speed when V is given) at m sample points.
+
+        Parameters
+        ----------
+        t : ndarray, shape (m,)
+        Q, V : ndarray, shape (m, n)
+
+        Returns
+        -------
+        f : ndarray, shape (m,)
+        fdot : ndarray, shape (m,), only when V is given
+        """
+        if self.vectorized:
+            f = np.asarray(self.gap(t, Q.T), dtype=float).reshape(t.shape)
+            if V is None:
+                return f
+            G = np.asarray(self.gradient(t, Q.T), dtype=float).reshape(Q.T.shape)
+            W = (0.0 if self.velocity is None
+                 else np.asarray(self.velocity(t, Q.T), dtype=float).reshape(Q.T.shape))
+            return f, np.sum(G * (V.T - W), axis=0)
+        f = np.array([float(self.gap(tj, qj)) for tj, qj in zip(t, Q)])
+        if V is None:
+            return f
+        return f, np.array([self.normal_speed(tj, qj, vj) for tj, qj, vj in zip(t, Q, V)])
 
 
 @dataclass(frozen=True)
@@ -100,10 +132,12 @@ class MechanicalSystem:
     def __post_init__(self):
         if callable(self.mass):
             object.__setattr__(self, "_L", None)
+            object.__setattr__(self, "_Ainv", None)
         else:
             L = check_mass_matrix(self.mass)
             object.__setattr__(self, "mass", np.asarray(self.mass, dtype=float))
             object.__setattr__(self, "_L", L)
+            object.__setattr__(self, "_Ainv", np.linalg.inv(self.mass))
         if not callable(self.force):
             raise ValueError("`force` must be callable as force(t, q, v); "
                              f"got {type(self.force).__name__}.")
@@ -155,17 +189,21 @@ class MechanicalSystem:
 
     def acceleration(self, t: float, q: np.ndarray, v: np.ndarray) -> np.ndarray:
         """q̈ = A(q)⁻¹ F(t, q, v), shape (n,)."""
-        F = self.generalized_force(t, q, v)
+        F = np.asarray(self.force(t, q, v), dtype=float)
+        if F.shape != q.shape or not math.isfinite(F.sum()):
+            F = self.generalized_force(t, q, v)  # raises the detailed error
+        if self._Ainv is not None:
+            return self._Ainv @ F
         L = self.cholesky(t, q)
-        if L.shape[0] == 1:
-            return F / (L[0, 0] * L[0, 0])
         return np.linalg.solve(L.T, np.linalg.solve(L, F))
 
     def vector_field(self, t: float, y: np.ndarray) -> np.ndarray:
         """First-order form ẏ = (v, A⁻¹F) for y = (q, v), shape (2n,)."""
         n = y.shape[0] // 2
-        q, v = y[:n], y[n:]
-        return np.concatenate((v, self.acceleration(t, q, v)))
+        out = np.empty_like(y)
+        out[:n] = y[n:]
+        out[n:] = self.acceleration(t, y[:n], y[n:])
+        return out
 
     def kinetic_energy(self, t: float, q, v) -> float:
         """T = ½ vᵀ A(q) v."""
@@ -179,12 +217,9 @@ class MechanicalSystem:
         -------
         q, v : ndarray, shape (n,)
         """
-        q = check_vector(q, "q0")
+        q = check_vector(q, "q0", self.dim)
         n = q.shape[0]
         v = check_vector(v, "v0", n)
-        if self._L is not None and self._L.shape[0] != n:
-            raise ValueError(f"`q0` must have shape ({self._L.shape[0]},) to match `mass`; "
-                             f"got shape {q.shape}.")
         self.cholesky(t, q)
         self.generalized_force(t, q, v)
         for i, c in enumerate(self.constraints):

@@ -18,6 +18,8 @@ class Status(enum.Enum):
 
     #: reached the end of ``t_span``
     COMPLETED = "completed"
+    #: stopped by a terminal event
+    EVENT = "event"
     #: stopped after ``max_impacts`` impacts
     MAX_IMPACTS = "max_impacts"
     #: impacts accumulate towards a finite time (chattering); see the message for the estimate
@@ -77,6 +79,8 @@ class Trajectory:
     q, v : ndarray, shape (k, n)
         Configuration and velocity at ``t``.
     impacts : list of Impact
+    events : list of EventRecord
+        Recorded crossings of the ``events`` passed to :func:`simulate`.
     status : Status
     message : str
 
@@ -86,7 +90,7 @@ class Trajectory:
     """
 
     def __init__(self, t, q, v, impacts, status: Status, message: str,
-                 dense: PiecewiseChebyshev):
+                 dense: PiecewiseChebyshev, events=()):
         self.t = np.asarray(t, dtype=float)
         self.q = np.asarray(q, dtype=float)
         self.v = np.asarray(v, dtype=float)
@@ -94,6 +98,7 @@ class Trajectory:
         self.status = Status(status)
         self.message = str(message)
         self._dense = dense
+        self.events = list(events)
 
     @property
     def dim(self) -> int:

@@ -63,13 +63,13 @@ def vibrating_table(restitution, gamma, omega=2 * np.pi, g=9.81, law=None):
     g = _check_positive(g, "g")
     a = gamma * g / omega**2
     law = Newton(r) if law is None else law
-    grad = np.array([1.0])
     table = Constraint(
         gap=lambda t, q: q[0] - a * np.sin(omega * t),
-        gradient=lambda t, q: grad,
-        velocity=lambda t, q: np.array([a * omega * np.cos(omega * t)]),
+        gradient=lambda t, q: np.ones_like(q),
+        velocity=lambda t, q: np.reshape(a * omega * np.cos(omega * t), np.shape(q)),
         law=law,
         name="table",
+        vectorized=True,
     )
     force = np.array([-g])
     return MechanicalSystem(np.eye(1), lambda t, q, v: force, [table], period=2 * np.pi / omega)
@@ -150,7 +150,9 @@ def exact_table_impacts(restitution, gamma, t0, z0, w0, count, omega=2 * np.pi, 
         root = None
         for j in range(1, grid.size):
             if vals[j] <= 0:
-                root = brentq(h, grid[j - 1], grid[j], xtol=1e-15, rtol=4 * np.finfo(float).eps)
+                a0 = grid[j - 1]
+                root = a0 if h(a0) <= 0 else brentq(h, a0, grid[j], xtol=1e-15,
+                                                     rtol=4 * np.finfo(float).eps)
                 break
             if j + 1 < grid.size and vals[j] <= vals[j - 1] and vals[j] <= vals[j + 1]:
                 def dh(tau, t=t, w=w):

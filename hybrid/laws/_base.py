@@ -47,7 +47,28 @@ class ImpactLaw(ABC):
         """
         frame = ContactFrame.from_metric(A, grad_f)
         v = check_vector(v_rel, "v_rel", frame.grad.shape[0])
-        return np.asarray(self._post_velocity(frame, v), dtype=float)
+        return self.post_velocity(frame, v)
+
+    def post_velocity(self, frame: ContactFrame, v_rel: np.ndarray) -> np.ndarray:
+        """Post-impact relative velocity for an already built (validated) contact frame.
+
+        The engine calls this with the frame it has built once per impact; user code normally
+        calls the law itself, ``law(A, grad_f, v_rel)``.
+
+        Parameters
+        ----------
+        frame : ContactFrame
+        v_rel : ndarray, shape (n,)
+
+        Returns
+        -------
+        ndarray, shape (n,)
+        """
+        out = np.asarray(self._post_velocity(frame, v_rel), dtype=float)
+        if out.shape != v_rel.shape or not np.all(np.isfinite(out)):
+            raise ValueError(f"impact law {type(self).__name__} returned an invalid velocity "
+                             f"{out!r} for v_rel={v_rel!r}.")
+        return out
 
     def jacobian(self, A, grad_f, v_rel) -> np.ndarray:
         """Derivative ∂v_rel_plus / ∂v_rel at fixed A and ∇f.

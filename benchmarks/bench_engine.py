@@ -1,0 +1,108 @@
+"""The engine against the hand-written loop a user would write, on the vibrating table.
+
+The hand-written loop is a terminal ``solve_ivp`` event on the gap with direction −1, restarted
+after each impact with Newton's reset, using the same method and tolerances. Both run in the
+same process; impacts per second and their ratio are reported. Each impact sequence is then
+checked flight by flight against the exact parabolic flight (the next impact found by root
+finding from the method's own post-impact state, :func:`exact_table_impacts`): a flight whose
+exact next impact comes earlier than the recorded one is a missed impact.
+"""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+from scipy.integrate import solve_ivp
+
+import hybrid
+from systems.bouncing_ball import exact_table_impacts, vibrating_table
+
+G, OMEGA = 9.81, 2 * np.pi
+
+
+def handwritten_loop(r, gamma, z0, w0, n_impacts, method, rtol, atol, t_max=1e4):
+    """Impact times and post-impact velocities from a restarted terminal-event loop."""
+    a = gamma * G / OMEGA**2
+
+    def rhs(t, y):
+        return [y[1], -G]
+
+    def gap(t, y):
+        return y[0] - a * np.sin(OMEGA * t)
+
+    gap.terminal = True
+    gap.direction = -1
+    t, y = 0.0, np.array([z0, w0])
+    ts, ws = [], []
+    while len(ts) < n_impacts and t < t_max:
+        sol = solve_ivp(rhs, (t, t_max), y, method=method, rtol=rtol, atol=atol, events=gap)
+        if sol.status != 1 or not sol.t_events[0].size:
+            break
+        t = float(sol.t_events[0][0])
+        z, w = sol.y_events[0][0]
+        s_dot = a * OMEGA * np.cos(OMEGA * t)
+        w_plus = s_dot - r * (w - s_dot)
+        ts.append(t)
+        ws.append(w_plus)
+        y = np.array([z, w_plus])
+    return np.array(ts), np.array(ws)
+
+
+def engine_run(r, gamma, z0, w0, n_impacts, method, rtol, atol, t_max=1e4):
+    system = vibrating_table(r, gamma, OMEGA, G)
+    traj = hybrid.simulate(system, [z0], [w0], (0.0, t_max), max_impacts=n_impacts,
+                           method=method, rtol=rtol, atol=atol)
+    ts = np.array([i.t for i in traj.impacts if i.kind is not hybrid.ImpactKind.GRAZING])
+    ws = np.array([i.v_plus[0] for i in traj.impacts if i.kind is not hybrid.ImpactKind.GRAZING])
+    return ts, ws
+
+
+def missed_impacts(r, gamma, ts, ws, tol=1e-7):
+    """Flights whose exact next impact (from the recorded post-impact state) is earlier."""
+    a = gamma * G / OMEGA**2
+    missed = 0
+    for k in range(len(ts) - 1):
+        t_exact, _, _ = exact_table_impacts(r, gamma, ts[k], a * np.sin(OMEGA * ts[k]), ws[k], 1,
+                                            OMEGA, G)
+        if t_exact.size and t_exact[0] < ts[k + 1] - tol:
+            missed += 1
+    return missed
+
+
+def _time(fun, *args, repeat=3):
+    best, out = np.inf, None
+    for _ in range(repeat):
+        t0 = time.perf_counter()
+        out = fun(*args)
+        best = min(best, time.perf_counter() - t0)
+    return best, out
+
+
+CASES = [
+    # (r, gamma, z0, w0, impacts): regimes chosen from NOTES.md
+    (0.5, 3.2, 0.0, 3.0, 2000),   # period-5 window, where hand loops are known to miss impacts
+    (0.5, 6.0, 0.0, 2.0, 300),    # strong forcing: misses in the first impacts
+    (0.8, 1.2, 0.0, 4.905, 500),  # stable period-1 orbit (tame reference)
+]
+
+
+def main() -> str:
+    rows = ["| case (r, Γ, impacts) | method | engine impacts/s | loop impacts/s | speed ratio "
+            "| engine missed | loop missed |",
+            "|---|---|---|---|---|---|---|"]
+    for r, gamma, z0, w0, n in CASES:
+        for method in ("DOP853", "RK45"):
+            args = (r, gamma, z0, w0, n, method, 1e-10, 1e-12)
+            te, (ts_e, ws_e) = _time(engine_run, *args)
+            tl, (ts_l, ws_l) = _time(handwritten_loop, *args)
+            me = missed_impacts(r, gamma, ts_e, ws_e)
+            ml = missed_impacts(r, gamma, ts_l, ws_l)
+            rows.append(f"| ({r}, {gamma}, {len(ts_e)}/{len(ts_l)}) | {method} | "
+                        f"{len(ts_e) / te:,.0f} | {len(ts_l) / tl:,.0f} | "
+                        f"{(len(ts_e) / te) / (len(ts_l) / tl):.2f} | {me} | {ml} |")
+    return "\n".join(rows)
+
+
+if __name__ == "__main__":
+    print(main())

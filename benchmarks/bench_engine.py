@@ -71,11 +71,12 @@ def missed_impacts(r, gamma, ts, ws, tol=1e-7):
 
 
 def _time(fun, *args, repeat=3):
+    """Best CPU time (process time: robust to other load on the machine) of `repeat` runs."""
     best, out = np.inf, None
     for _ in range(repeat):
-        t0 = time.perf_counter()
+        t0 = time.process_time()
         out = fun(*args)
-        best = min(best, time.perf_counter() - t0)
+        best = min(best, time.process_time() - t0)
     return best, out
 
 

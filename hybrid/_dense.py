@@ -50,23 +50,29 @@ class PiecewiseChebyshev:
         self.dim = dim
         self._a: list[float] = []
         self._b: list[float] = []
+        self._end: list[float] = []
         self._c: list[np.ndarray] = []
         self._frozen = None
 
     def __len__(self) -> int:
         return len(self._a)
 
-    def append(self, a: float, b: float, values: np.ndarray) -> None:
-        """Add a piece on [a, b] given values at ``a + (b - a) * lobatto_nodes(m)``, (m, dim)."""
+    def append(self, a: float, b: float, values: np.ndarray, end: float | None = None) -> None:
+        """Add a piece given values at ``a + (b - a) * lobatto_nodes(m)``, shape (m, dim).
+
+        The polynomial is defined on [a, b]; the piece is used on [a, end] (default b), so a
+        step cut short by an impact keeps the step's own polynomial.
+        """
         self._a.append(float(a))
         self._b.append(float(b))
+        self._end.append(float(b if end is None else end))
         self._c.append(samples_to_coefficients(np.asarray(values, dtype=float)))
         self._frozen = None
 
     @property
     def span(self) -> tuple[float, float]:
         """(start, end) of the covered interval."""
-        return (self._a[0], self._b[-1]) if self._a else (np.nan, np.nan)
+        return (self._a[0], self._end[-1]) if self._a else (np.nan, np.nan)
 
     def _arrays(self):
         if self._frozen is None:
@@ -74,16 +80,16 @@ class PiecewiseChebyshev:
             C = np.zeros((len(self._c), m, self.dim))
             for k, c in enumerate(self._c):
                 C[k, : c.shape[0]] = c
-            self._frozen = (np.asarray(self._a), np.asarray(self._b), C)
+            self._frozen = (np.asarray(self._a), np.asarray(self._b), np.asarray(self._end), C)
         return self._frozen
 
     def __call__(self, t) -> np.ndarray:
         """Values at `t` (scalar → (dim,), array of shape (k,) → (k, dim))."""
-        a, b, C = self._arrays()
+        a, b, e, C = self._arrays()
         if a.size == 0:
             raise ValueError("the trajectory holds no flow segment to evaluate.")
         tt = np.atleast_1d(np.asarray(t, dtype=float))
-        lo, hi = a[0], b[-1]
+        lo, hi = a[0], e[-1]
         if np.any((tt < lo) | (tt > hi)) or np.any(~np.isfinite(tt)):
             bad = tt[(tt < lo) | (tt > hi) | ~np.isfinite(tt)][0]
             raise ValueError(f"`t` must lie in the simulated span [{lo!r}, {hi!r}]; got {bad!r}.")
@@ -102,15 +108,16 @@ class PiecewiseChebyshev:
         return out[0] if np.ndim(t) == 0 else out
 
     def to_arrays(self) -> dict[str, np.ndarray]:
-        """Plain arrays for saving: break points and coefficients."""
-        a, b, C = self._arrays()
-        return {"dense_a": a, "dense_b": b, "dense_c": C}
+        """Plain arrays for saving: break points, validity ends and coefficients."""
+        a, b, e, C = self._arrays()
+        return {"dense_a": a, "dense_b": b, "dense_end": e, "dense_c": C}
 
     @classmethod
-    def from_arrays(cls, a, b, C) -> PiecewiseChebyshev:
+    def from_arrays(cls, a, b, end, C) -> PiecewiseChebyshev:
         """Inverse of :meth:`to_arrays`."""
         obj = cls(int(C.shape[2]))
         obj._a = [float(x) for x in a]
         obj._b = [float(x) for x in b]
+        obj._end = [float(x) for x in end]
         obj._c = [np.asarray(c) for c in C]
         return obj

@@ -259,31 +259,26 @@ class _Run:
                 t_star = min(tc for tc, _ in scan.crossings)
                 window = self.opt.simultaneity_rtol * max(1.0, abs(t_star))
                 hit = sorted(i for tc, i in scan.crossings if tc - t_star <= window)
-                if t_star > ta:
-                    nodes = ta + (t_star - ta) * lob
-                    nodes[-1] = t_star
-                    Y = np.asarray(sol(nodes)).T.copy()
             else:
                 t_star, hit = tb, []
-            t_event = self._user_events(nodes, Y, sol) if self.user_events else None
-            if t_event is not None:
-                nodes = ta + (t_event - ta) * lob
-                nodes[-1] = t_event
-                Y = np.asarray(sol(nodes)).T.copy()
-                self.dense.append(ta, t_event, Y)
-                self._record(t_event, Y[-1])
-                return self._trajectory(Status.EVENT, self.stop_message)
+            if self.user_events:
+                t_event = self._user_events(nodes, Y, sol, t_star)
+                if t_event is not None:
+                    self.dense.append(ta, tb, Y, end=t_event)
+                    self._record(t_event, np.asarray(sol(t_event)))
+                    return self._trajectory(Status.EVENT, self.stop_message)
             for i, ti in scan.armed_at.items():
                 if ti <= t_star:
                     self.armed[i] = True
             if t_star > ta:
-                self.dense.append(ta, t_star, Y)
+                self.dense.append(ta, tb, Y, end=t_star)
             if not hit:
                 self._record(tb, Y[-1])
                 if stepper.status == "finished":
                     return self._trajectory(Status.COMPLETED, "reached the end of t_span.")
                 continue
-            outcome = self._resolve(t_star, Y[-1].copy(), hit)
+            y_minus = Y[-1].copy() if t_star == tb else np.asarray(sol(t_star), dtype=float)
+            outcome = self._resolve(t_star, y_minus, hit)
             if outcome is not None:
                 return outcome
             if t_star >= t1:
@@ -292,13 +287,14 @@ class _Run:
                                       first_step=tb - ta)
 
     # ------------------------------------------------------------------ events
-    def _user_events(self, nodes, Y, sol):
-        """Record the flow events in one piece; return the stop time of a terminal one."""
+    def _user_events(self, nodes, Y, sol, t_end):
+        """Record the flow events of one step up to `t_end` (an impact cuts the step short);
+        return the stop time of a terminal one."""
         n = self.n
         found = []
         for k, ev in enumerate(self.user_events):
             if isinstance(ev, Event):
-                found.extend((t, k) for t in ev.crossings(nodes, Y, sol, n))
+                found.extend((t, k) for t in ev.crossings(nodes, Y, sol, n) if t <= t_end)
         for t, k in sorted(found):
             ev = self.user_events[k]
             y = np.asarray(sol(t))
@@ -324,10 +320,13 @@ class _Run:
         """Apply the impact laws of the constraints in `hit` at time t; record both sides."""
         n = self.n
         q, v_minus = y[:n], y[n:].copy()
-        if self.opt.project:
-            for i in hit:
-                frame = self._frame(i, t, q)
+        frames = {}
+        for i in hit:
+            frames[i] = frame = self._frame(i, t, q)
+            if self.opt.project:
                 q = q - float(self.cons[i].gap(t, q)) / frame.norm2 * frame.N
+        if self.opt.project and len(hit) > 1:
+            frames = {i: self._frame(i, t, q) for i in hit}
         v = v_minus.copy()
         kind = ImpactKind.SIMULTANEOUS if len(hit) > 1 else ImpactKind.IMPACT
         new: list[Impact] = []
@@ -335,18 +334,18 @@ class _Run:
             changed = False
             for i in hit:
                 c = self.cons[i]
-                frame = self._frame(i, t, q)
+                frame = frames[i]
                 w = c.surface_velocity(t, q)
                 v_rel = v - w
                 fdot = frame.normal_speed(v_rel)
                 threshold = self.opt.grazing_rtol * np.sqrt(frame.norm2 * frame.dot(v_rel, v_rel))
                 if fdot < -threshold:
                     v_plus = c.law.post_velocity(frame, v_rel) + w
-                    new.append(Impact(t, q.copy(), v.copy(), v_plus.copy(), i, c.name, kind))
+                    new.append(Impact(t, q, v.copy(), v_plus, i, c.name, kind))
                     v = v_plus
                     changed = True
                 elif sweep == 0:
-                    new.append(Impact(t, q.copy(), v.copy(), v.copy(), i, c.name,
+                    new.append(Impact(t, q, v.copy(), v.copy(), i, c.name,
                                       ImpactKind.GRAZING))
             if not changed:
                 break

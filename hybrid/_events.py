@@ -57,6 +57,9 @@ def locate_crossing(c, sol, n, a, b, fa, fb, da, db) -> float:
     """
     t = _hermite_root(a, b, fa, fb, da, db)
     tol = 2.0 * _EPS * max(abs(a), abs(b)) + 1e-300
+    # after a Newton step of size s the error is ~ s² |f̈ / 2ḟ| ~ s² / (b − a): accept once
+    # that is below tol (with a factor 100 of safety) without another evaluation
+    accept = 0.1 * np.sqrt(tol * (b - a))
     for _ in range(6):
         y = sol(t)
         q, v = y[:n], y[n:]
@@ -71,7 +74,7 @@ def locate_crossing(c, sol, n, a, b, fa, fb, da, db) -> float:
         if not a <= t_new <= b:
             break
         t = t_new
-        if abs(step) <= tol:
+        if abs(step) <= accept:
             return t
     return locate_root(_gap_along(c, sol, n), a, b)
 
@@ -176,16 +179,17 @@ def scan_guards(constraints, armed, nodes, Y, sol, n) -> GuardScan:
 
 
 def _extremum(c, sol, n, a, b, fa, fb, da, db, maximum=False):
-    """Locate the extremum of f in [a, b] where ḟ changes sign (da·db < 0).
+    """Decide whether f crosses 0 at its extremum in [a, b], where ḟ changes sign.
 
     Starts from the extremum of the cubic Hermite interpolant of the samples and refines by
-    the Illinois (modified regula falsi) method on the true ḟ(t) until the step is below
-    1e-7 (b − a): f there is within ~1e-14 (b − a)² |f̈| of its extremum, far below any
-    resolvable penetration. Returns (t, f(t)); stops early as soon as the question is
-    answered: f(t) ≤ 0 seen near a minimum, or f(t) > 0 near a maximum (`maximum`).
+    the Illinois (modified regula falsi) method on the true ḟ(t). It stops as soon as the
+    answer is known: f(t) ≤ 0 seen near a minimum (or f(t) > 0 near a maximum); or f(t) is
+    farther from 0 than the curvature allows the extremum to be, |f(t) − f_ext| ≤
+    k (hi − lo)² with k = |Δḟ / Δt| over the bracket (a factor 2 of safety on f̈); or the
+    bracket is below 1e-7 (b − a). Returns (t, f(t)) with f(t) ≤ 0 (min) or > 0 (max)
+    exactly when the extremum crosses 0.
     """
     h = b - a
-    # Hermite cubic derivative p'(x) = 3 c3 x² + 2 c2 x + c1 on x in [0, 1]
     c1 = h * da
     c2 = -3 * fa - 2 * h * da + 3 * fb - h * db
     c3 = 2 * fa + h * da - 2 * fb + h * db
@@ -194,12 +198,15 @@ def _extremum(c, sol, n, a, b, fa, fb, da, db, maximum=False):
     t = a + h * roots[0] if roots else a - h * da / (db - da)
     lo, hi, dlo, dhi = a, b, da, db
     side = 0
-    for _ in range(40):
+    f = fa
+    for _ in range(60):
         y = sol(t)
         f = float(c.gap(t, y[:n]))
         if (f > 0.0) if maximum else (f <= 0.0):
             return t, f
         d = c.normal_speed(t, y[:n], y[n:])
+        if d == 0.0:
+            return t, f
         if (d < 0) == (dlo < 0):
             lo, dlo = t, d
             if side == -1:
@@ -210,9 +217,14 @@ def _extremum(c, sol, n, a, b, fa, fb, da, db, maximum=False):
             if side == 1:
                 dlo *= 0.5
             side = 1
-        if hi - lo <= 1e-7 * h or d == 0.0:
+        width = hi - lo
+        margin = abs(dhi - dlo) * width  # k (hi − lo)² with k = |Δḟ|/(hi − lo)
+        if abs(f) > margin or width <= 1e-7 * h:
             return t, f
-        t = lo - dlo * (hi - lo) / (dhi - dlo)
+        t_new = lo - dlo * width / (dhi - dlo)
+        if abs(t_new - t) <= 1e-9 * h:
+            return t, f
+        t = t_new
     return t, f
 
 

@@ -154,7 +154,8 @@ class Trajectory:
                     d["impact_t"], d["impact_q"], d["impact_v_minus"], d["impact_v_plus"],
                     d["impact_constraint"], d["impact_name"], d["impact_kind"])
             ]
-            dense = PiecewiseChebyshev.from_arrays(d["dense_a"], d["dense_b"], d["dense_c"])
+            dense = PiecewiseChebyshev.from_arrays(d["dense_a"], d["dense_b"], d["dense_end"],
+                                                 d["dense_c"])
             return cls(d["t"], d["q"], d["v"], impacts, Status(str(d["status"])),
                        str(d["message"]), dense)
 

@@ -58,16 +58,20 @@ def engine_run(r, gamma, z0, w0, n_impacts, method, rtol, atol, t_max=1e4):
     return ts, ws
 
 
-def missed_impacts(r, gamma, ts, ws, tol=1e-7):
-    """Flights whose exact next impact (from the recorded post-impact state) is earlier."""
+def flight_errors(r, gamma, ts, ws, tol=1e-7):
+    """(missed, spurious): flights whose exact next impact, computed from the recorded
+    post-impact state, comes earlier than the recorded one (an impact flown through) or later
+    (an impact that did not happen, e.g. a re-fire at the restart instant)."""
     a = gamma * G / OMEGA**2
-    missed = 0
+    missed = spurious = 0
     for k in range(len(ts) - 1):
         t_exact, _, _ = exact_table_impacts(r, gamma, ts[k], a * np.sin(OMEGA * ts[k]), ws[k], 1,
                                             OMEGA, G)
-        if t_exact.size and t_exact[0] < ts[k + 1] - tol:
+        if not t_exact.size or t_exact[0] > ts[k + 1] + tol:
+            spurious += 1
+        elif t_exact[0] < ts[k + 1] - tol:
             missed += 1
-    return missed
+    return missed, spurious
 
 
 def _time(fun, *args, repeat=3):
@@ -81,27 +85,30 @@ def _time(fun, *args, repeat=3):
 
 
 CASES = [
-    # (r, gamma, z0, w0, impacts): regimes chosen from NOTES.md
-    (0.5, 3.2, 0.0, 3.0, 2000),   # period-5 window, where hand loops are known to miss impacts
-    (0.5, 6.0, 0.0, 2.0, 300),    # strong forcing: misses in the first impacts
-    (0.8, 1.2, 0.0, 4.905, 500),  # stable period-1 orbit (tame reference)
+    # (r, Γ, z0, w0, impacts): regimes chosen from NOTES.md
+    (0.5, 3.2, 0.05, 3.0, 2000),   # period-5 window, where hand loops are known to miss impacts
+    (0.5, 6.0, 0.05, 2.0, 300),    # strong forcing: chattering after a few impacts
+    (0.8, 1.2, 0.05, 4.905, 500),  # stable period-1 orbit (tame reference)
 ]
 
 
 def main() -> str:
-    rows = ["| case (r, Γ, impacts) | method | engine impacts/s | loop impacts/s | speed ratio "
-            "| engine missed | loop missed |",
-            "|---|---|---|---|---|---|---|"]
+    rows = ["| r, Γ | method | impacts (engine / loop) | engine impacts/s | loop impacts/s "
+            "| speed ratio | engine missed / spurious | loop missed / spurious |",
+            "|---|---|---|---|---|---|---|---|"]
     for r, gamma, z0, w0, n in CASES:
         for method in ("DOP853", "RK45"):
             args = (r, gamma, z0, w0, n, method, 1e-10, 1e-12)
             te, (ts_e, ws_e) = _time(engine_run, *args)
             tl, (ts_l, ws_l) = _time(handwritten_loop, *args)
-            me = missed_impacts(r, gamma, ts_e, ws_e)
-            ml = missed_impacts(r, gamma, ts_l, ws_l)
-            rows.append(f"| ({r}, {gamma}, {len(ts_e)}/{len(ts_l)}) | {method} | "
-                        f"{len(ts_e) / te:,.0f} | {len(ts_l) / tl:,.0f} | "
-                        f"{(len(ts_e) / te) / (len(ts_l) / tl):.2f} | {me} | {ml} |")
+            me, se = flight_errors(r, gamma, ts_e, ws_e)
+            ml, sl = flight_errors(r, gamma, ts_l, ws_l)
+            rate_e, rate_l = len(ts_e) / te, len(ts_l) / tl
+            rows.append(f"| {r}, {gamma} | {method} | {len(ts_e)} / {len(ts_l)} | {rate_e:,.0f} | "
+                        f"{rate_l:,.0f} | {rate_e / rate_l:.2f} | {me} / {se} | {ml} / {sl} |")
+    rows.append("")
+    rows.append("Impacts/s from CPU time, best of 3. The engine stops a chattering run with "
+                "status ZENO; the loop keeps re-firing at the restart instant (spurious).")
     return "\n".join(rows)
 
 

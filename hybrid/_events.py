@@ -126,6 +126,7 @@ def scan_guards(constraints, armed, nodes, Y, sol, n) -> GuardScan:
                 return fd[j]
         else:
             f = c.sample(nodes, Y[:, :n])
+            fd = None
             speed = {}
 
             def fdot(j, c=c, speed=speed):
@@ -133,49 +134,82 @@ def scan_guards(constraints, armed, nodes, Y, sol, n) -> GuardScan:
                     speed[j] = c.normal_speed(nodes[j], Y[j, :n], Y[j, n:])
                 return speed[j]
 
-        is_armed = bool(armed[i])
         gap = _gap_along(c, sol, n)
-        for j in range(1, m):
-            if not is_armed:
-                if f[j] > 0.0:
-                    is_armed = True
-                    out.armed_at[i] = nodes[j]
-                    continue
-                # separated and came back between two samples: f rose above 0 (ḟ > 0 → < 0)
-                if fdot(j - 1) > 0.0 > fdot(j):
-                    t_max, f_max = _extremum(c, sol, n, nodes[j - 1], nodes[j], f[j - 1], f[j],
-                                             fdot(j - 1), fdot(j), maximum=True)
-                    if f_max > 0.0:
-                        out.armed_at[i] = t_max
-                        if f[j] <= 0.0:
-                            out.crossings.append((locate_root(gap, t_max, nodes[j]), i))
-                            break
-                        is_armed = True
-                        continue
-                if f[j] < 0.0 and fdot(j) < 0.0:
-                    out.contact = i
+        start = 0
+        if not armed[i]:
+            start = _rearm(c, sol, n, nodes, f, fdot, out, i)
+            if start is None:  # crossing or contact found before re-arming
+                if out.contact is not None:
                     break
                 continue
-            if f[j] <= 0.0:
-                out.crossings.append((locate_crossing(c, sol, n, nodes[j - 1], nodes[j], f[j - 1],
-                                                      f[j], fdot(j - 1), fdot(j)), i))
-                break
-            # both samples positive: look for an excursion below 0 between them, only where
-            # the sampled f has a local minimum next to this interval
-            left_min = f[j - 1] <= f[j - 2] if j >= 2 else f[0] <= f[1]
-            right_min = j == m - 1 or f[j] <= f[j + 1]
-            if not (left_min or right_min):
-                continue
+        crossing = _armed_crossing(c, sol, n, nodes, f, fd, fdot, start, gap)
+        if crossing is not None:
+            out.crossings.append((crossing, i))
+    return out
+
+
+def _rearm(c, sol, n, nodes, f, fdot, out, i):
+    """Walk a disarmed constraint until it separates (f > 0); return that sample index.
+
+    Returns None when a crossing (a whole flight between two samples) or a persistent
+    contact (f < 0 with ḟ < 0 before separating) was recorded in `out` instead; returns the
+    number of samples m when the constraint stays disarmed through the step.
+    """
+    m = nodes.shape[0]
+    for j in range(1, m):
+        if f[j] > 0.0:
+            out.armed_at[i] = nodes[j]
+            return j
+        # separated and came back between two samples: f rose above 0 (ḟ > 0 → < 0)
+        if fdot(j - 1) > 0.0 > fdot(j):
+            t_max, f_max = _extremum(c, sol, n, nodes[j - 1], nodes[j], f[j - 1], f[j],
+                                     fdot(j - 1), fdot(j), maximum=True)
+            if f_max > 0.0:
+                out.armed_at[i] = t_max
+                out.crossings.append((locate_root(_gap_along(c, sol, n), t_max, nodes[j]), i))
+                return None
+        if f[j] < 0.0 and fdot(j) < 0.0:
+            out.contact = i
+            return None
+    return m
+
+
+def _armed_crossing(c, sol, n, nodes, f, fd, fdot, start, gap):
+    """First crossing of an armed constraint after sample `start`, or None.
+
+    A crossing is a sign change f > 0 → f ≤ 0 between two samples, or an excursion below 0
+    between two positive samples; the latter can only hide where ḟ goes from < 0 to > 0,
+    which is tested on every interval for vectorized constraints and, to save evaluations of
+    ḟ, next to each sampled local minimum of f otherwise.
+    """
+    m = nodes.shape[0]
+    if start >= m - 1:
+        return None
+    nonpos = np.flatnonzero(f[start + 1:] <= 0.0)
+    j_cross = start + 1 + int(nonpos[0]) if nonpos.size else m
+    lo = start + 1
+    if j_cross > lo:
+        if fd is not None:
+            cand = np.flatnonzero((fd[lo - 1:j_cross - 1] < 0.0) & (fd[lo:j_cross] > 0.0)) + lo
+        else:
+            left = np.empty(m - 1, dtype=bool)
+            left[0] = f[0] <= f[1]
+            left[1:] = f[1:m - 1] <= f[:m - 2]
+            right = np.ones(m - 1, dtype=bool)
+            right[:-1] = f[1:m - 1] <= f[2:m]
+            cand = np.flatnonzero((left | right)[lo - 1:j_cross - 1]) + lo
+        for j in cand:
             if not (fdot(j - 1) < 0.0 < fdot(j)):
                 continue
             t_min, f_min = _extremum(c, sol, n, nodes[j - 1], nodes[j], f[j - 1], f[j],
                                      fdot(j - 1), fdot(j))
             if f_min <= 0.0:
-                out.crossings.append((locate_root(gap, nodes[j - 1], t_min), i))
-                break
-        if out.contact is not None:
-            break
-    return out
+                return locate_root(gap, nodes[j - 1], t_min)
+    if j_cross < m:
+        j = j_cross
+        return locate_crossing(c, sol, n, nodes[j - 1], nodes[j], f[j - 1], f[j], fdot(j - 1),
+                               fdot(j))
+    return None
 
 
 def _extremum(c, sol, n, a, b, fa, fb, da, db, maximum=False):

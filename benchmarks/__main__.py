@@ -1,0 +1,40 @@
+"""Run every benchmark: ``python -m benchmarks`` (what ``make bench`` runs).
+
+Each ``benchmarks/bench_*.py`` module defines ``main() -> str`` returning a markdown table of
+ratios measured in the same run. The tables are printed and written to
+``benchmarks/results/latest.md``.
+"""
+
+from __future__ import annotations
+
+import importlib
+import pkgutil
+import platform
+import sys
+import time
+from pathlib import Path
+
+
+def main(argv: list[str]) -> int:
+    here = Path(__file__).resolve().parent
+    names = sorted(m.name for m in pkgutil.iter_modules([str(here)])
+                   if m.name.startswith("bench_"))
+    if argv:
+        names = [n for n in names if any(a in n for a in argv)]
+    out = [f"# Benchmarks ({time.strftime('%Y-%m-%d')}, Python {platform.python_version()}, "
+           f"{platform.machine()})", ""]
+    for name in names:
+        module = importlib.import_module(f"benchmarks.{name}")
+        t0 = time.perf_counter()
+        table = module.main()
+        out += [f"## {name} ({time.perf_counter() - t0:.0f} s)", "",
+                (module.__doc__ or "").strip().splitlines()[0], "", table, ""]
+        print("\n".join(out[-6:]), flush=True)
+    results = here / "results"
+    results.mkdir(exist_ok=True)
+    (results / "latest.md").write_text("\n".join(out))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main(sys.argv[1:]))

@@ -1,0 +1,105 @@
+"""Guard scanning: the half-open trigger, re-arming, and two crossings inside one step."""
+
+import numpy as np
+import pytest
+
+from hybrid import (Constraint, Direction, Event, ImpactEvent, MechanicalSystem, Status,
+                    simulate)
+from hybrid._dense import lobatto_nodes
+from hybrid._events import scan_guards
+from systems import bouncing_ball as bb
+
+G = 9.81
+
+
+def _scan(height, armed, m=8):
+    """Scan the constraint q ≥ 0 along q(t) = height(t) sampled on [0, 1]."""
+    c = Constraint(lambda t, q: q[0], lambda t, q: np.array([1.0]))
+    eps = 1e-7
+
+    def sol(t):
+        t = np.asarray(t, dtype=float)
+        return np.array([height(t), (height(t + eps) - height(t - eps)) / (2 * eps)])
+
+    nodes = lobatto_nodes(m).copy()
+    Y = sol(nodes).T
+    return scan_guards([c], [armed], nodes, Y, sol, 1)
+
+
+def test_dip_between_two_samples_is_found():
+    """q = (t − ½)² − 10⁻⁴ is positive at every sample but dips below 0 around t = ½."""
+    scan = _scan(lambda t: (t - 0.5) ** 2 - 1e-4, armed=True)
+    assert len(scan.crossings) == 1
+    assert scan.crossings[0][0] == pytest.approx(0.49, abs=1e-12)
+
+
+def test_shallow_minimum_above_zero_is_no_crossing():
+    scan = _scan(lambda t: (t - 0.5) ** 2 + 1e-6, armed=True)
+    assert scan.crossings == []
+
+
+def test_flight_between_restart_and_first_sample_is_found():
+    """Disarmed at t = 0 (just after an impact): q rises and falls back before sample 1."""
+    scan = _scan(lambda t: t * (0.03 - t), armed=False)
+    assert len(scan.crossings) == 1
+    assert scan.crossings[0][0] == pytest.approx(0.03, abs=1e-12)
+
+
+def test_round_off_below_zero_after_reset_is_not_an_impact():
+    """Disarmed at f = −1e-16 and separating: no second impact, re-armed on separation."""
+    scan = _scan(lambda t: -1e-16 + 0.5 * t, armed=False)
+    assert scan.crossings == [] and scan.contact is None
+    assert scan.armed_at[0] == pytest.approx(lobatto_nodes(8)[1])
+
+
+def test_sinking_without_separating_is_persistent_contact():
+    scan = _scan(lambda t: -1e-3 * t * t, armed=False)
+    assert scan.contact == 0
+
+
+def test_events_record_flow_crossings_not_impact_jumps():
+    """Apex events of a bouncing ball (v = 0 falling) and impact counts."""
+    r = 0.8
+    apex = Event(lambda t, q, v: v[0], Direction.FALLING, name="apex")
+    floor_hits = ImpactEvent(0, terminal=None, name="hits")
+    traj = simulate(bb.fixed_floor(r), [1.0], [0.0], (0.0, 3.0), events=[apex, floor_hits])
+    t_all = bb.floor_impact_times(1.0, r, 20)
+    t_imp = t_all[t_all < 3.0]
+    apexes = [e.t for e in traj.events if e.event == 0]
+    hits = [e.t for e in traj.events if e.event == 1]
+    np.testing.assert_allclose(hits, t_imp, rtol=1e-10)
+    # each apex lies halfway between two impacts; the velocity jump at impact is not counted
+    expected = 0.5 * (t_all[:-1] + t_all[1:])
+    expected = expected[expected < 3.0]
+    np.testing.assert_allclose(apexes, expected, rtol=1e-9)
+
+
+def test_terminal_event_stops_the_run():
+    up = Event(lambda t, q, v: q[0] - 0.5, Direction.RISING, terminal=2)
+    traj = simulate(bb.fixed_floor(1.0), [1.0], [0.0], (0.0, 10.0), events=[up])
+    assert traj.status is Status.EVENT
+    assert len(traj.events) == 2
+    assert traj.t[-1] == traj.events[-1].t
+    assert traj.q[-1, 0] == pytest.approx(0.5, abs=1e-12)
+
+
+def test_impact_event_stops_after_count():
+    traj = simulate(bb.fixed_floor(0.9), [1.0], [0.0], (0.0, 10.0), events=[ImpactEvent(0, 3)])
+    assert traj.status is Status.EVENT and len(traj.impacts) == 3
+    np.testing.assert_allclose(traj.events[-1].v, traj.impacts[-1].v_plus)
+
+
+@pytest.mark.parametrize("kwargs, match", [
+    ({"function": 3.0}, "`function` must be callable"),
+    ({"function": lambda t, q, v: 0.0, "direction": 1}, "`direction` must be a hybrid.Direction"),
+    ({"function": lambda t, q, v: 0.0, "terminal": 0}, "`terminal` must be a positive int"),
+])
+def test_bad_event_is_named(kwargs, match):
+    with pytest.raises(ValueError, match=match):
+        Event(**kwargs)
+
+
+def test_impact_event_on_missing_constraint_is_named():
+    system = MechanicalSystem(np.eye(1), lambda t, q, v: np.zeros(1), [])
+    with pytest.raises(ValueError, match=r"`events\[0\].constraint` must index one of the 0"):
+        simulate(system, [0.0], [0.0], (0.0, 1.0), events=[ImpactEvent(0)])

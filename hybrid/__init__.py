@@ -1,6 +1,7 @@
 """hybrid: mechanical systems with impacts.
 
 Systems (:class:`MechanicalSystem`, :class:`Constraint`) → the engine (:func:`simulate`) →
+trajectories (:class:`Trajectory`, :class:`Impact`) → return maps and orbits.
 Impact laws (:class:`Newton`, ...) and micro-reliefs (:mod:`hybrid.relief`) are leaves.
 """
 
@@ -9,8 +10,12 @@ from ._system import Constraint as Constraint
 from ._system import MechanicalSystem as MechanicalSystem
 
 # --- impact laws (leaves) ---
+from . import relief as relief
 from .laws import ImpactLaw as ImpactLaw
+from .laws import KelvinVoigt as KelvinVoigt
 from .laws import Newton as Newton
+from .laws import RoughImpact as RoughImpact
+from .laws import kelvin_voigt_restitution as kelvin_voigt_restitution
 
 # --- engine ---
 from ._engine import EngineOptions as EngineOptions

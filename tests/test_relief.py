@@ -1,0 +1,293 @@
+"""Reliefs: moments, hidden facets, shading, against quadrature, closed forms and Monte Carlo."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from scipy import integrate
+
+from hybrid.relief import (
+    ConstantSlope,
+    Profile,
+    Sawtooth,
+    SlopeDistribution,
+    SlopeModel,
+)
+
+# -- validation ------------------------------------------------------------------------------
+
+
+def test_bad_parameters_get_clear_errors():
+    with pytest.raises(ValueError, match=r"`slope` must be >= 0; got -1.0."):
+        Sawtooth(-1.0)
+    with pytest.raises(ValueError, match=r"`slope` must be >= 0; got -0.5."):
+        ConstantSlope(-0.5)
+    with pytest.raises(ValueError, match="`slope` must be finite; got nan."):
+        Sawtooth(float("nan"))
+    with pytest.raises(ValueError, match=r"`period` must be positive; got 0.0."):
+        Profile(np.sin, 0.0)
+    with pytest.raises(ValueError, match=r"`period` must be positive; got -2.0."):
+        Profile.sinusoid(1.0, period=-2.0)
+    with pytest.raises(ValueError, match="`height` must be callable"):
+        Profile(3.0, 1.0)
+    with pytest.raises(ValueError, match="`model` must be one of"):
+        SlopeDistribution("gauss", 0.3)
+    with pytest.raises(ValueError, match=r"`roughness` must be positive; got 0.0."):
+        SlopeDistribution.ggx(0.0)
+    with pytest.raises(ValueError, match=r"`tan_beta` must be finite and >= 0"):
+        Sawtooth(1.0).mean_jump(-1.0)
+    with pytest.raises(ValueError, match=r"`dim` must be an integer >= 2; got 1."):
+        ConstantSlope(1.0).moments(1)
+
+
+def test_model_accepts_enum_and_string():
+    assert SlopeDistribution("GGX", 0.2).model is SlopeModel.GGX
+    assert SlopeDistribution.beckmann(0.2) == SlopeDistribution(SlopeModel.BECKMANN, 0.2)
+
+
+# -- slope distributions ---------------------------------------------------------------------
+
+def base_density(model, r, d):
+    """Radial density of t = tan α per unit base area (independent form, in t)."""
+    if model == "beckmann":
+        return lambda t: t ** (d - 1) * np.exp(-(t / r) ** 2)
+    return lambda t: t ** (d - 1) * (1 + (t / r) ** 2) ** (-(d + 2) / 2)
+
+
+@pytest.mark.parametrize("model", ["beckmann", "ggx"])
+@pytest.mark.parametrize("r", [0.15, 0.7, 2.0])
+@pytest.mark.parametrize("dim", [2, 3, 4])
+def test_moments_match_adaptive_quadrature(model, r, dim):
+    rel = SlopeDistribution(model, r)
+    p = base_density(model, r, dim - 1)
+
+    def E(fn):  # true-area weights √(1 + t²)
+        num = integrate.quad(lambda t: p(t) * math.sqrt(1 + t * t) * fn(t), 0, np.inf,
+                             epsabs=0, epsrel=1e-13, limit=400)[0]
+        den = integrate.quad(lambda t: p(t) * math.sqrt(1 + t * t), 0, np.inf, epsabs=0,
+                             epsrel=1e-13, limit=400)[0]
+        return num / den
+
+    m = rel.moments(dim)
+    assert m.cos == pytest.approx(E(lambda t: (1 + t * t) ** -0.5), rel=1e-11)
+    assert m.cos3 == pytest.approx(E(lambda t: (1 + t * t) ** -1.5), rel=1e-11)
+    assert m.sin2cos == pytest.approx(E(lambda t: t * t * (1 + t * t) ** -1.5), rel=1e-10)
+    assert m.sin2cos_l == pytest.approx(m.sin2cos / (dim - 1), rel=1e-14)
+
+
+@pytest.mark.parametrize("rel", [SlopeDistribution.beckmann(0.4), SlopeDistribution.ggx(0.4),
+                                 SlopeDistribution.beckmann(1.5), SlopeDistribution.ggx(0.1)],
+                         ids=["beckmann-0.4", "ggx-0.4", "beckmann-1.5", "ggx-0.1"])
+@pytest.mark.parametrize("dim", [2, 3, 5])
+@pytest.mark.parametrize("tb", [0.05, 0.5, 2.0, 8.0, 100.0])
+def test_reached_projected_area_matches_smith_lambda(rel, dim, tb):
+    """∫_{G*} −(N, v̂) D dm = cos β (1 + Λ(β)): an exact identity of microfacet theory.
+
+    Λ is Smith's closed form; the left side is S₀ from the hidden-facet quadrature of (2.8),
+    so this checks the G* restriction independently.
+    """
+    c = 1 / math.hypot(1, tb)
+    S0 = rel._sums(c, tb * c, dim)[0]
+    per_base_area = 1.0 / rel.moments(dim).cos  # ∫ D dm = E_base[sec α] = 1 / E_true[cos α]
+    lhs = -S0 * per_base_area / c
+    assert lhs == pytest.approx(1 + float(rel.smith_lambda(tb)), rel=1e-11)
+    assert float(rel.smith_g1(tb)) == pytest.approx(1 / lhs, rel=1e-11)
+
+
+@pytest.mark.parametrize("tb", [0.0, 0.6, 2.0, 6.0])
+def test_beckmann_matches_monte_carlo_over_a_random_gaussian_profile(tb):
+    """Slopes of generated Gaussian profiles (uniform in x₁) weighted by true area."""
+    r, e = 0.5, 1.0
+    sigma = r / math.sqrt(2)
+    rng = np.random.default_rng(3)
+    L, modes, npts, reals = 1.0, 64, 512, 400
+    j = np.arange(1, modes + 1)
+    k = 2 * math.pi * j / L
+    amp = j ** -1.0
+    amp *= sigma / math.sqrt(np.sum((amp * k) ** 2))  # slope variance σ² over realizations
+    x = rng.uniform(0, L, npts)
+    v = np.array([tb, -1.0]) / math.hypot(tb, 1.0)
+    num = np.zeros((reals, 2))
+    den = np.zeros(reals)
+    for i in range(reals):
+        a = rng.standard_normal(modes) * amp
+        b = rng.standard_normal(modes) * amp
+        gp = np.cos(np.outer(x, k)) @ (b * k) - np.sin(np.outer(x, k)) @ (a * k)
+        ds = np.sqrt(1 + gp * gp)
+        N = np.stack([-gp, np.ones_like(gp)], axis=1) / ds[:, None]
+        vn = N @ v
+        w = np.where(vn < 0, ds, 0.0)
+        num[i] = (w * vn * vn) @ N / npts
+        den[i] = (w * vn).sum() / npts
+    est = -(1 + e) * num.mean(0) / den.mean()
+    # realizations are independent: delta-method standard error over realizations
+    resid = -(1 + e) * (num + (est / (1 + e))[None, :] * den[:, None]) / den.mean()
+    se = resid.std(0, ddof=1) / math.sqrt(reals)
+    jn, jl = SlopeDistribution.beckmann(r).mean_jump(tb, 2)
+    got = (1 + e) * np.array([jl, jn])
+    assert np.all(np.abs(got - est) <= 4 * se + 1e-12), (got, est, se)
+
+
+def test_mean_jump_is_vectorized():
+    rel = SlopeDistribution.ggx(0.3)
+    tb = np.array([[0.0, 0.5], [1.0, 4.0]])
+    jn, jl = rel.mean_jump(tb, 3)
+    assert jn.shape == (2, 2) and jl.shape == (2, 2)
+    assert jn[1, 0] == pytest.approx(rel.mean_jump(1.0, 3)[0], rel=1e-15)
+
+
+# -- fixed tilt ------------------------------------------------------------------------------
+
+@pytest.mark.parametrize("tb", [0.0, 0.4, 1.0, 1.7, 20.0])
+def test_constant_slope_in_2d_is_the_sawtooth(tb):
+    a = np.array(ConstantSlope(0.6).mean_jump(tb, 2))
+    b = np.array(Sawtooth(0.6).mean_jump(tb, 2))
+    np.testing.assert_allclose(a, b, rtol=1e-15, atol=1e-16)
+
+
+@pytest.mark.parametrize("dim", [3, 4, 6])
+def test_constant_slope_hidden_azimuths_against_adaptive_quadrature(dim):
+    """S₀ and S₁ of (2.8) by adaptive quadrature over φ with the density sin^{n−3} φ."""
+    ta, tb = 2.0, 1.5
+    a, b = math.atan(ta), math.atan(tb)
+    vhat = np.array([-math.cos(b), math.sin(b)])  # (n°, û)
+
+    def N(phi):
+        return np.array([math.cos(a), math.sin(a) * math.cos(phi)])
+
+    cstar = 1 / (ta * tb)
+    phistar = math.acos(cstar)
+    Z = integrate.quad(lambda p: math.sin(p) ** (dim - 3), 0, math.pi)[0]
+
+    def integral(fn):
+        return integrate.quad(lambda p: fn(p) * math.sin(p) ** (dim - 3) / Z, phistar, math.pi,
+                              epsabs=1e-15, epsrel=1e-13)[0]
+
+    S0 = integral(lambda p: N(p) @ vhat)
+    S1 = np.array([integral(lambda p, i=i: (N(p) @ vhat) ** 2 * N(p)[i]) for i in range(2)])
+    jn, jl = ConstantSlope(ta).mean_jump(tb, dim)
+    np.testing.assert_allclose([jn, jl], -S1 / S0, rtol=1e-12)
+
+
+def test_moments_of_fixed_tilt():
+    ta = 0.75
+    ca = math.cos(math.atan(ta))
+    sa = math.sin(math.atan(ta))
+    for dim in (2, 3, 5):
+        m = ConstantSlope(ta).moments(dim)
+        assert (m.cos, m.cos3, m.sin2cos) == pytest.approx((ca, ca ** 3, sa * sa * ca), rel=1e-15)
+        assert m.sin2cos_l == pytest.approx(sa * sa * ca / (dim - 1), rel=1e-15)
+        assert Sawtooth(ta).moments(dim).sin2cos_l == pytest.approx(sa * sa * ca, rel=1e-15)
+
+
+def test_tilt_expectation():
+    rel = SlopeDistribution.beckmann(0.3)
+    m = rel.moments(3)
+    assert rel.tilt_expectation(np.cos, 3) == pytest.approx(m.cos, rel=1e-14)
+    assert rel.tilt_expectation(lambda a: np.ones_like(a), 3) == pytest.approx(1.0, rel=1e-13)
+
+
+# -- explicit profiles -----------------------------------------------------------------------
+
+@pytest.mark.parametrize("ta", [0.4, 1.0, 3.0])
+@pytest.mark.parametrize("tb", [0.0, 0.3, 0.99, 1.0 / 0.4 + 0.1, 5.0, 50.0])
+def test_profile_sawtooth_ray_casting_equals_2_8(ta, tb):
+    """No facet of the sawtooth family hit is shaded in a way that changes (2.8) (NOTES.md)."""
+    a = np.array(Profile.sawtooth(ta, period=0.7).mean_jump(tb))
+    b = np.array(Sawtooth(ta).mean_jump(tb))
+    np.testing.assert_allclose(a, b, rtol=1e-12, atol=1e-13)
+
+
+def brute_force_beam(profile, tb, rays, rng, e=1.0):
+    """Monte Carlo over the beam offset with first hits found by marching (independent)."""
+    L = profile.period
+    amp = profile.amplitude
+    d = np.array([math.sin(math.atan(tb)), -math.cos(math.atan(tb))])
+    out = np.empty((rays, 2))
+    for i in range(rays):
+        mirrored = i % 2 == 1
+        x0 = rng.uniform(0, L)
+        p = np.array([x0, amp * 1.01])
+        ds = 1e-3 * L
+        s = np.arange(0, 2.05 * amp / -d[1] + 2 * ds, ds)[:, None]
+        pts = p + s * d
+        gfun = (lambda x: profile.height(-x)) if mirrored else profile.height
+        h = pts[:, 1] - gfun(pts[:, 0])
+        j = int(np.argmax(h < 0))
+        lo, hi = s[j - 1, 0], s[j, 0]
+        for _ in range(60):
+            mid = 0.5 * (lo + hi)
+            q = p + mid * d
+            if q[1] - gfun(np.array([q[0]]))[0] < 0:
+                hi = mid
+            else:
+                lo = mid
+        x = (p + hi * d)[0]
+        gp = -profile.slope(np.array([-x]))[0] if mirrored else profile.slope(np.array([x]))[0]
+        N = np.array([-gp, 1.0]) / math.hypot(1, gp)
+        out[i] = -(1 + e) * (N @ d) * N
+    return out
+
+
+@pytest.mark.parametrize("tb", [0.5, 3.0, 12.0])
+def test_sinusoid_shading_agrees_with_brute_force_ray_casting(tb):
+    prof = Profile.sinusoid(1.0)
+    rng = np.random.default_rng(5)
+    jumps = brute_force_beam(prof, tb, 1500, rng)
+    mean, se = jumps.mean(0), jumps.std(0, ddof=1) / math.sqrt(len(jumps))
+    jn, jl = prof.mean_jump(tb)
+    got = 2.0 * np.array([jl, jn])
+    assert np.all(np.abs(got - mean) <= 4 * se + 1e-12), (got, mean, se)
+
+
+def test_unshaded_profile_equals_true_area_weighted_2_8():
+    """No shading (tan β < 1/max|g′|): beam average = (2.8) with weights √(1 + g′²) dx."""
+    prof = Profile.gaussian(0.3, seed=4)
+    tb = 0.4
+    x = np.linspace(0, 1, 20000, endpoint=False)
+    gp = prof.slope(x)
+    assert np.max(np.abs(gp)) * tb < 1
+    ds = np.sqrt(1 + gp ** 2)
+    v = np.array([-1.0, tb]) / math.hypot(1, tb)
+    S0, S1 = 0.0, np.zeros(2)
+    for sign in (1, -1):  # the relief is the profile and its mirror image, ½ each
+        N = np.stack([1 / ds, -sign * gp / ds], axis=1)  # (n°, û)
+        vn = N @ v
+        S0 += 0.5 * np.mean(ds * vn)
+        S1 += 0.5 * (ds * vn * vn) @ N / x.size
+    np.testing.assert_allclose(prof.mean_jump(tb), -S1 / S0, rtol=1e-12)
+
+
+def test_visible_intervals_end_at_grazing_points_and_shadow_ends():
+    prof = Profile.sinusoid(1.5)
+    tb = 4.0
+    cot = 1 / tb
+    vis = prof.visible_intervals(tb)
+    assert len(vis) == 1
+    a, b = vis[0]
+    psi = lambda x: prof.height(np.array([x]))[0] + x * cot  # noqa: E731
+    assert prof.slope(np.array([b]))[0] == pytest.approx(-cot, abs=1e-12)
+    assert psi(a) == pytest.approx(psi(b - 1.0), abs=1e-12)  # shadow of the previous crest
+    assert b - a < 0.5  # grazing beams reach only part of the period
+
+
+def test_gaussian_profile_has_requested_rms_slope():
+    prof = Profile.gaussian(0.37, period=2.0, seed=1)
+    x = np.linspace(0, 2.0, 4096, endpoint=False)
+    assert math.sqrt(np.mean(prof.slope(x) ** 2)) == pytest.approx(0.37, rel=1e-12)
+    # default slope = numerical derivative of the height
+    p2 = Profile(prof.height, 2.0)
+    np.testing.assert_allclose(p2.slope(x), prof.slope(x), atol=1e-7)
+
+
+def test_profile_moments_against_direct_integration():
+    prof = Profile.sinusoid(1.0)
+    x = np.linspace(0, 1, 4096, endpoint=False)  # periodic trapezoid: spectral
+    gp = np.cos(2 * math.pi * x)
+    ds = np.sqrt(1 + gp * gp)
+    m = prof.moments(2)
+    assert m.cos == pytest.approx(1 / ds.mean(), rel=1e-13)
+    assert m.cos3 == pytest.approx(np.mean(ds ** -2) / ds.mean(), rel=1e-13)
+    assert m.sin2cos == pytest.approx(np.mean(gp ** 2 / ds ** 2) / ds.mean(), rel=1e-13)

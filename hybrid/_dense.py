@@ -9,20 +9,20 @@ the same samples are the per-step guard checks of the event detector.
 
 from __future__ import annotations
 
-from functools import lru_cache
+from functools import cache
 
 import numpy as np
 
 __all__ = ["PiecewiseChebyshev", "lobatto_nodes", "samples_to_coefficients"]
 
 
-@lru_cache(maxsize=None)
+@cache
 def lobatto_nodes(m: int) -> np.ndarray:
     """Chebyshev–Lobatto points on [0, 1], increasing, shape (m,): both ends included."""
     return 0.5 * (1.0 - np.cos(np.pi * np.arange(m) / (m - 1)))
 
 
-@lru_cache(maxsize=None)
+@cache
 def _fit_matrix(m: int) -> np.ndarray:
     x = 2.0 * lobatto_nodes(m) - 1.0
     V = np.polynomial.chebyshev.chebvander(x, m - 1)

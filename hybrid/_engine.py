@@ -141,7 +141,8 @@ def simulate(system, q0, v0, t_span, *, max_impacts=None, method="DOP853", rtol=
     Returns
     -------
     Trajectory
-        With ``status`` COMPLETED, EVENT (a terminal event), MAX_IMPACTS, ZENO (impacts accumulating; the message gives
+        With ``status`` COMPLETED, EVENT (a terminal event), MAX_IMPACTS, ZENO (impacts
+        accumulating; the message gives
         the accumulation time), CONTACT (persistent contact began) or FAILED (solver failure).
 
     Raises

@@ -117,7 +117,6 @@ def scan_guards(constraints, armed, nodes, Y, sol, n) -> GuardScan:
         Degrees of freedom.
     """
     out = GuardScan()
-    m = nodes.shape[0]
     for i, c in enumerate(constraints):
         if c.vectorized:
             f, fd = c.sample(nodes, Y[:, :n], Y[:, n:])

@@ -107,7 +107,8 @@ class NumericFlow(Flow):
     def _start(self, system, t0, y0, t_bound, first_step):
         solver = METHODS[self.method] if isinstance(self.method, str) else self.method
         options = dict(self.options)
-        if first_step is not None and "first_step" not in options and solver is not METHODS["LSODA"]:
+        lsoda = solver is METHODS["LSODA"]
+        if first_step is not None and "first_step" not in options and not lsoda:
             options["first_step"] = min(first_step, self.max_step)
         return solver(system.vector_field, t0, y0, t_bound, rtol=self.rtol, atol=self.atol,
                       max_step=self.max_step, vectorized=False, **options)

@@ -134,7 +134,8 @@ def exact_table_impacts(restitution, gamma, t0, z0, w0, count, omega=2 * np.pi, 
         def h(tau, t=t, z=z, w=w):
             return z + w * tau - 0.5 * g * tau**2 - a * np.sin(omega * (t + tau))
         rel = w - a * omega * np.cos(omega * t)
-        lo = 2 * max(rel, 0.0) / (g + a * omega**2) * (1 - 1e-9) if z - a * np.sin(omega * t) <= 1e-15 else 0.0
+        on_table = z - a * np.sin(omega * t) <= 1e-15
+        lo = 2 * max(rel, 0.0) / (g + a * omega**2) * (1 - 1e-9) if on_table else 0.0
         # a surely-negative time: the parabola below the table's lowest point
         hi = (w + np.sqrt(w * w + 2 * g * (z + a))) / g + T
         if hi - lo < 1e-12:
@@ -227,7 +228,8 @@ def period_m_orbit(restitution, gamma, m=1, omega=2 * np.pi, g=9.81) -> Periodic
     gm, gpd = period_m_stability_interval(r, m)
     c = gm / gamma if gamma > 0 else np.inf
     if not c < 1:
-        raise ValueError(f"`gamma` must exceed Γ_m = {gm:.6g} for a period-{m} orbit; got {gamma!r}.")
+        raise ValueError(f"`gamma` must exceed Γ_m = {gm:.6g} for a period-{m} orbit; "
+                         f"got {gamma!r}.")
     phase = float(np.arccos(c))  # in (0, π/2]: sin φ* > 0
     a = gamma * g / omega**2
     u = np.pi * m * g / omega

@@ -2,7 +2,7 @@
 
 import numpy as np
 import pytest
-from scipy.integrate import RK45, DOP853
+from scipy.integrate import DOP853, RK45
 
 from hybrid._dense import PiecewiseChebyshev, lobatto_nodes
 

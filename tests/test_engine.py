@@ -4,8 +4,18 @@ import numpy as np
 import pytest
 
 import hybrid
-from hybrid import (Constraint, EngineOptions, ImpactKind, MechanicalSystem, Newton,
-                    NumericFlow, ParabolicFlow, SimulationError, Status, simulate)
+from hybrid import (
+    Constraint,
+    EngineOptions,
+    ImpactKind,
+    MechanicalSystem,
+    Newton,
+    NumericFlow,
+    ParabolicFlow,
+    SimulationError,
+    Status,
+    simulate,
+)
 from systems import bouncing_ball as bb
 from systems import pendulum
 

@@ -3,8 +3,7 @@
 import numpy as np
 import pytest
 
-from hybrid import (Constraint, Direction, Event, ImpactEvent, MechanicalSystem, Status,
-                    simulate)
+from hybrid import Constraint, Direction, Event, ImpactEvent, MechanicalSystem, Status, simulate
 from hybrid._dense import lobatto_nodes
 from hybrid._events import scan_guards
 from systems import bouncing_ball as bb

@@ -94,7 +94,7 @@ CASES = [
 
 def main() -> str:
     rows = ["| r, Γ | method | impacts (engine / loop) | engine impacts/s | loop impacts/s "
-            "| speed ratio | engine missed / spurious | loop missed / spurious |",
+            "| speed ratio | missed / spurious / zero-length flights: engine | ... loop |",
             "|---|---|---|---|---|---|---|---|"]
     for r, gamma, z0, w0, n in CASES:
         for method in ("DOP853", "RK45"):
@@ -103,12 +103,15 @@ def main() -> str:
             tl, (ts_l, ws_l) = _time(handwritten_loop, *args)
             me, se = flight_errors(r, gamma, ts_e, ws_e)
             ml, sl = flight_errors(r, gamma, ts_l, ws_l)
+            ze, zl = (int(np.sum(np.diff(ts) < 1e-12)) for ts in (ts_e, ts_l))
             rate_e, rate_l = len(ts_e) / te, len(ts_l) / tl
+            ratio = f"{rate_e / rate_l:.2f}" if ze == zl == 0 else "n/a (chattering)"
             rows.append(f"| {r}, {gamma} | {method} | {len(ts_e)} / {len(ts_l)} | {rate_e:,.0f} | "
-                        f"{rate_l:,.0f} | {rate_e / rate_l:.2f} | {me} / {se} | {ml} / {sl} |")
+                        f"{rate_l:,.0f} | {ratio} | {me} / {se} / {ze} | {ml} / {sl} / {zl} |")
     rows.append("")
-    rows.append("Impacts/s from CPU time, best of 3. The engine stops a chattering run with "
-                "status ZENO; the loop keeps re-firing at the restart instant (spurious).")
+    rows.append("Impacts/s from CPU time, best of 3. On the chattering case the engine stops "
+                "with status ZENO (and the accumulation time); the loop keeps re-firing at the "
+                "restart instant (zero-length flights), so its rate means nothing there.")
     return "\n".join(rows)
 
 

@@ -24,9 +24,18 @@ def lobatto_nodes(m: int) -> np.ndarray:
 
 @cache
 def _fit_matrix(m: int) -> np.ndarray:
-    x = 2.0 * lobatto_nodes(m) - 1.0
-    V = np.polynomial.chebyshev.chebvander(x, m - 1)
-    return np.linalg.inv(V)
+    """Samples at the Lobatto points → Chebyshev coefficients: the type-I DCT, in closed form.
+
+    With x_j = −cos(π j / (m−1)) (increasing), c_k = (2 / (m−1)) Σ″_j f_j T_k(x_j), where Σ″
+    halves the first and last terms, and c_0, c_{m−1} are halved as well.
+    """
+    N = m - 1
+    j = np.arange(m)
+    # T_k(x_j) = cos(k arccos(−cos(π j/N))) = cos(k π (N − j)/N)
+    W = 2.0 / N * np.cos(np.pi * np.outer(j, N - j) / N)
+    W[:, [0, N]] *= 0.5
+    W[[0, N], :] *= 0.5
+    return W
 
 
 def samples_to_coefficients(values: np.ndarray) -> np.ndarray:
@@ -57,16 +66,20 @@ class PiecewiseChebyshev:
     def __len__(self) -> int:
         return len(self._a)
 
-    def append(self, a: float, b: float, values: np.ndarray, end: float | None = None) -> None:
+    def append(self, a: float, b: float, values: np.ndarray, end: float | None = None,
+               keep: int | None = None) -> None:
         """Add a piece given values at ``a + (b - a) * lobatto_nodes(m)``, shape (m, dim).
 
         The polynomial is defined on [a, b]; the piece is used on [a, end] (default b), so a
-        step cut short by an impact keeps the step's own polynomial.
+        step cut short by an impact keeps the step's own polynomial. `keep` stores only the
+        first `keep` Chebyshev coefficients: exact when the sampled function is a polynomial
+        of degree < keep (a solver's dense output sampled more densely than its degree).
         """
+        c = samples_to_coefficients(np.asarray(values, dtype=float))
         self._a.append(float(a))
         self._b.append(float(b))
         self._end.append(float(b if end is None else end))
-        self._c.append(samples_to_coefficients(np.asarray(values, dtype=float)))
+        self._c.append(c if keep is None or keep >= c.shape[0] else c[:keep].copy())
         self._frozen = None
 
     @property

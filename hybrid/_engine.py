@@ -243,7 +243,7 @@ class _Run:
                 return self._trajectory(Status.FAILED, msg)
             ta, tb = stepper.t_old, stepper.t
             sol = stepper.dense_output()
-            m = m0 if spacing is None else max(m0, int(np.ceil((tb - ta) / spacing)) + 1)
+            m = m0 if spacing is None else max(m0, 8 * int(np.ceil((tb - ta) / (8 * spacing))) + 1)
             lob = lobatto_nodes(m)
             nodes = ta + (tb - ta) * lob
             nodes[-1] = tb
@@ -265,14 +265,14 @@ class _Run:
             if self.user_events:
                 t_event = self._user_events(nodes, Y, sol, t_star)
                 if t_event is not None:
-                    self.dense.append(ta, tb, Y, end=t_event)
+                    self.dense.append(ta, tb, Y, end=t_event, keep=m0)
                     self._record(t_event, np.asarray(sol(t_event)))
                     return self._trajectory(Status.EVENT, self.stop_message)
             for i, ti in scan.armed_at.items():
                 if ti <= t_star:
                     self.armed[i] = True
             if t_star > ta:
-                self.dense.append(ta, tb, Y, end=t_star)
+                self.dense.append(ta, tb, Y, end=t_star, keep=m0)
             if not hit:
                 self._record(tb, Y[-1])
                 if stepper.status == "finished":
@@ -284,6 +284,8 @@ class _Run:
                 return outcome
             if t_star >= t1:
                 return self._trajectory(Status.COMPLETED, "reached the end of t_span.")
+            # restart with the step size the solver had reached (a flight after an impact is
+            # as smooth as the one before); the guard samples keep their spacing regardless
             stepper = self.flow.start(self.system, t_star, self.rec_y[-1], t1,
                                       first_step=tb - ta)
 

@@ -347,7 +347,7 @@ class _Run:
                     new.append(Impact(t, q, v.copy(), v_plus, i, c.name, kind))
                     v = v_plus
                     changed = True
-                elif sweep == 0:
+                elif sweep == 0 and fdot <= threshold:
                     new.append(Impact(t, q, v.copy(), v.copy(), i, c.name,
                                       ImpactKind.GRAZING))
             if not changed:

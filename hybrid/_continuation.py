@@ -1,0 +1,587 @@
+"""Following a periodic orbit in one parameter: :func:`continue_orbit`.
+
+Pseudo-arclength continuation of the fixed points of ``make_map(p)`` in Z = (z, p), z the
+reduced coordinates of the starting orbit's chart. Each step predicts along the unit tangent
+τ (the null vector of [J − I, ∂G/∂p], ∂G/∂p by central differences in p) and corrects with
+Newton's method on {G(z, p) = 0, τ·W(Z − Z_pred) = 0} (W: the per-coordinate scaling, so the
+phase, heights, velocities and p are comparable). The step grows after easy corrections and is
+halved after failures.
+
+Test functions on the branch, with μ the multipliers:
+
+* fold (a multiplier through +1): ψ = det(J − I);
+* period doubling (through −1): ψ = det(J + I);
+* Neimark–Sacker (a complex pair through |μ| = 1): ψ = Πᵢ<ⱼ (μᵢμⱼ − 1) (bialternate
+  product), accepted only if a complex pair sits on the unit circle at the zero (otherwise it is
+  a neutral saddle, not reported);
+* grazing: ψ = the smallest interior local minimum of any constraint gap along the orbit's flight
+  segments (a flight touching a constraint with zero normal velocity), and a change in the number
+  of impacts per period (grazing at an impact with vanishing normal velocity).
+
+A sign change between two branch points is located by the secant (Illinois) method on the
+arclength along the chord, each trial corrected back onto the branch, to |Δp| ≤ `locate_tol`.
+At a period doubling, :func:`switch_period_doubling` starts the doubled branch (``iterates`` × 2)
+from the bifurcation point plus ε times the eigenvector of −1.
+"""
+
+from __future__ import annotations
+
+import enum
+from dataclasses import dataclass, field
+
+import numpy as np
+from scipy.optimize import minimize_scalar
+
+from ._orbits import PeriodicOrbit, orbit_from_linearization
+from ._poincare import NoReturnError, PoincareMap
+from ._sections import SectionChart
+from ._trajectory import ImpactKind
+
+__all__ = ["Bifurcation", "BifurcationKind", "Branch", "ContinuationError", "continue_orbit",
+           "switch_period_doubling"]
+
+
+#: a located grazing must bring the relative flight gap below this
+_GRAZE_TOL = 1e-6
+
+
+class BifurcationKind(enum.Enum):
+    """What happens at a special point of a branch."""
+
+    #: a multiplier crosses +1 (saddle-node of the map)
+    FOLD = "fold"
+    #: a multiplier crosses −1
+    PERIOD_DOUBLING = "period_doubling"
+    #: a complex pair crosses the unit circle
+    NEIMARK_SACKER = "neimark_sacker"
+    #: the orbit touches a constraint with zero normal velocity
+    GRAZING = "grazing"
+
+
+class ContinuationError(RuntimeError):
+    """The continuation could not take a single step."""
+
+
+@dataclass(frozen=True)
+class Bifurcation:
+    """A located special point of a branch.
+
+    Attributes
+    ----------
+    kind : BifurcationKind
+    parameter : float
+    orbit : PeriodicOrbit
+        The orbit at the located point (its multipliers, eigenvectors, trajectory).
+    test_value : float
+        The test function there (≈ 0).
+    index : int
+        Position in the branch: between points ``index`` and ``index + 1``.
+    """
+
+    kind: BifurcationKind
+    parameter: float
+    orbit: PeriodicOrbit
+    test_value: float
+    index: int
+
+    def __repr__(self) -> str:
+        return (f"Bifurcation({self.kind.name}, parameter={self.parameter:.12g}, "
+                f"multipliers={np.round(self.orbit.multipliers, 8)})")
+
+
+@dataclass
+class Branch:
+    """A continued branch of periodic orbits.
+
+    Attributes
+    ----------
+    parameters : ndarray, shape (k,)
+    points : ndarray, shape (k, d)
+        Reduced coordinates (``chart.labels``) of each orbit's section point.
+    multipliers : ndarray, shape (k, d), complex
+    stable : ndarray, shape (k,), bool
+    orbits : list of PeriodicOrbit
+    bifurcations : list of Bifurcation
+        In the order met along the branch.
+    chart : SectionChart
+    iterates : int
+        Returns per period of the orbits.
+    message : str
+        Why the continuation stopped.
+    children : list of Branch
+        Branches started by branch switching (period-doubled orbits).
+    """
+
+    parameters: np.ndarray
+    points: np.ndarray
+    multipliers: np.ndarray
+    stable: np.ndarray
+    orbits: list
+    bifurcations: list
+    chart: SectionChart
+    iterates: int
+    message: str
+    children: list = field(default_factory=list)
+
+    def __len__(self) -> int:
+        return self.parameters.shape[0]
+
+    def __repr__(self) -> str:
+        kinds = ", ".join(f"{b.kind.name}@{b.parameter:.8g}" for b in self.bifurcations)
+        return (f"Branch({len(self)} points, p in [{self.parameters.min():.6g}, "
+                f"{self.parameters.max():.6g}], iterates={self.iterates}, "
+                f"bifurcations=[{kinds}])")
+
+
+# --------------------------------------------------------------------------- test functions
+def _psi_fold(mu):
+    return float(np.real(np.prod(mu - 1.0)))
+
+
+def _psi_pd(mu):
+    return float(np.real(np.prod(mu + 1.0)))
+
+
+def _psi_ns(mu):
+    d = mu.shape[0]
+    if d < 2:
+        return 1.0
+    val = 1.0 + 0j
+    for i in range(d):
+        for j in range(i + 1, d):
+            val *= mu[i] * mu[j] - 1.0
+    return float(np.real(val))
+
+
+def _flight_min_gap(orbit: PeriodicOrbit) -> float:
+    """Smallest interior local minimum of every constraint gap over the flights (inf if none),
+    normalized by the largest gap over the flights."""
+    traj = orbit.trajectory
+    sysm = orbit.map.system
+    times = [traj.t[0]] + [i.t for i in traj.impacts] + [traj.t[-1]]
+    best, top = np.inf, 0.0
+    for a, b in zip(times[:-1], times[1:]):
+        if b - a <= 1e-12 * max(1.0, abs(b)):
+            continue
+        ts = np.linspace(a, b, 257)[1:-1]
+        Q, _ = traj(ts)
+        for c in sysm.constraints:
+            f = np.array([float(c.gap(tt, qq)) for tt, qq in zip(ts, Q)])
+            top = max(top, float(np.max(f)))
+            for j in range(1, f.shape[0] - 1):
+                if f[j] <= f[j - 1] and f[j] <= f[j + 1]:
+                    def gap(tt, c=c):
+                        qq, _ = traj(tt)
+                        return float(c.gap(tt, qq))
+                    res = minimize_scalar(gap, bounds=(ts[j - 1], ts[j + 1]), method="bounded",
+                                          options={"xatol": 1e-13 * max(1.0, abs(b))})
+                    best = min(best, float(res.fun))
+    if not np.isfinite(best):
+        return np.inf
+    return best / max(top, np.finfo(float).tiny)
+
+
+def _n_impacts(orbit: PeriodicOrbit) -> int:
+    return sum(1 for i in orbit.impacts if i.kind is not ImpactKind.GRAZING)
+
+
+# --------------------------------------------------------------------------- the continuer
+class _Continuer:
+    def __init__(self, make_map, chart, iterates, tol, method, fd_parameter_step):
+        self.make_map = make_map
+        self.chart0 = chart
+        self.iterates = iterates
+        self.tol = tol
+        self.method = method
+        self.hp = fd_parameter_step
+        self.cache = {}
+
+    def map_at(self, p) -> PoincareMap:
+        pm = self.make_map(float(p))
+        if not isinstance(pm, PoincareMap):
+            raise ValueError(f"`make_map` must return a hybrid.PoincareMap; got "
+                             f"{type(pm).__name__}.")
+        if pm.iterates != self.iterates:
+            pm = pm.with_iterates(self.iterates)
+        return pm
+
+    def chart_at(self, pm, z):
+        t, q, v = self.chart0.lift(z)
+        return pm.chart_like(self.chart0, t, q, v)
+
+    def residual(self, z, p):
+        """G(z, p), the Jacobian J − I and the linearization, at (z, p)."""
+        pm = self.map_at(p)
+        chart = self.chart_at(pm, z)
+        pt = chart.lift(z)
+        lin = pm.linearize(*pt, self.method, chart=chart)
+        g = chart.difference(chart.reduce(*lin.point), z)
+        return g, lin, pm, chart
+
+    def dg_dp(self, z, p):
+        h = self.hp * max(1.0, abs(p))
+        out = []
+        for s in (1.0, -1.0):
+            pm = self.map_at(p + s * h)
+            chart = self.chart_at(pm, z)
+            img = chart.reduce(*pm(*chart.lift(z)))
+            out.append(chart.difference(img, z))
+        return (out[0] - out[1]) / (2 * h)
+
+    def tangent(self, z, p, J, prev=None, w=None):
+        d = z.shape[0]
+        A = np.hstack((J - np.eye(d), self.dg_dp(z, p)[:, None]))
+        # null vector in scaled coordinates Y = Z / w
+        _, _, Vt = np.linalg.svd(A * w[None, :])
+        tau = Vt[-1] * w
+        tau /= np.linalg.norm(tau / w)
+        if prev is not None and np.dot(tau / w, prev / w) < 0:
+            tau = -tau
+        return tau
+
+    def correct(self, Zp, tau, w, maxiter=10):
+        """Newton on {G = 0, τ·W⁻²(Z − Zp) = 0}; returns (Z, lin, pm, chart, iterations)."""
+        Z = Zp.copy()
+        d = Z.shape[0] - 1
+        scale = w[:d]
+        last = np.inf
+        for it in range(maxiter):
+            g, lin, pm, chart = self.residual(Z[:d], Z[d])
+            c = float(np.dot(tau / w, (Z - Zp) / w))
+            res = max(float(np.max(np.abs(g) / scale)), abs(c))
+            if it >= 3 and res > last:
+                raise RuntimeError("corrector diverging")
+            last = res
+            if res <= self.tol and it > 0:
+                return Z, lin, pm, chart, it
+            Gp = self.dg_dp(Z[:d], Z[d])
+            A = np.zeros((d + 1, d + 1))
+            A[:d, :d] = lin.jacobian - np.eye(d)
+            A[:d, d] = Gp
+            A[d] = tau / w**2
+            dZ = np.linalg.solve(A, -np.concatenate((g, [c])))
+            Z = Z + dZ
+            if np.max(np.abs(dZ) / w) <= self.tol:
+                g, lin, pm, chart = self.residual(Z[:d], Z[d])
+                return Z, lin, pm, chart, it + 1
+        raise RuntimeError("corrector did not converge")
+
+    def orbit(self, Z, lin, pm, chart):
+        d = Z.shape[0] - 1
+        return orbit_from_linearization(pm, chart.lift(Z[:d]), lin, chart)
+
+
+def _tests(orbit, kinds):
+    mu = orbit.multipliers
+    out = {}
+    if BifurcationKind.FOLD in kinds:
+        out[BifurcationKind.FOLD] = _psi_fold(mu)
+    if BifurcationKind.PERIOD_DOUBLING in kinds:
+        out[BifurcationKind.PERIOD_DOUBLING] = _psi_pd(mu)
+    if BifurcationKind.NEIMARK_SACKER in kinds:
+        out[BifurcationKind.NEIMARK_SACKER] = _psi_ns(mu)
+    if BifurcationKind.GRAZING in kinds:
+        out[BifurcationKind.GRAZING] = _flight_min_gap(orbit)
+    return out
+
+
+def _check_range(parameter_range):
+    try:
+        p0, p1 = (float(x) for x in parameter_range)
+    except (TypeError, ValueError):
+        raise ValueError("`parameter_range` must be a pair (p_start, p_end); "
+                         f"got {parameter_range!r}.") from None
+    if not (np.isfinite(p0) and np.isfinite(p1) and p0 != p1):
+        raise ValueError(f"`parameter_range` must be two distinct finite numbers; "
+                         f"got {parameter_range!r}.")
+    return p0, p1
+
+
+def continue_orbit(make_map, parameter_range, orbit: PeriodicOrbit, *, step=None,
+                   max_step=None, min_step=None, max_points=200, tol=1e-10, locate_tol=1e-8,
+                   detect=tuple(BifurcationKind), switch_branches=False, method="variational",
+                   fd_parameter_step=1e-6, direction=None, parameter=None,
+                   _tangent=None) -> Branch:
+    """Continue a periodic orbit in one parameter by pseudo-arclength continuation.
+
+    Parameters
+    ----------
+    make_map : callable ``make_map(p) -> PoincareMap``
+        The return map at parameter p (same section type and dimension for every p).
+    parameter_range : (float, float)
+        (p_start, p_end): the branch is followed from `orbit` towards p_end until p leaves the
+        closed interval between them (folds may turn it back).
+    orbit : PeriodicOrbit
+        The starting orbit (e.g. from :func:`find_periodic_orbit`); its chart fixes the
+        reduced coordinates of the whole branch.
+    step : float, optional
+        First arclength step in scaled units (default 1 % of |p_end − p_start| / scale_p).
+    max_step, min_step : float, optional
+        Step bounds (defaults: 10 × and 1e-4 × the first step).
+    max_points : int
+        Most branch points.
+    tol : float
+        Corrector tolerance (scaled residual).
+    locate_tol : float
+        Bifurcations are located to |Δp| ≤ locate_tol.
+    detect : iterable of BifurcationKind
+        Which special points to detect.
+    switch_branches : bool
+        At each period doubling, continue the doubled branch (:func:`switch_period_doubling`)
+        to the end of the range; the results go to ``branch.children``.
+    method : {"variational", "fd"}
+        Jacobian method.
+    fd_parameter_step : float
+        Relative step of the central differences in p.
+    direction : float, optional
+        Initial sign of dp (default: towards p_end).
+    parameter : float, optional
+        The parameter of `orbit` (default p_start).
+
+    Returns
+    -------
+    Branch
+
+    Raises
+    ------
+    ContinuationError
+        When not even one step can be taken.
+    """
+    p0, p1 = _check_range(parameter_range)
+    if not isinstance(orbit, PeriodicOrbit):
+        raise ValueError(f"`orbit` must be a hybrid.PeriodicOrbit; got {type(orbit).__name__}.")
+    if not (np.isfinite(tol) and tol > 0):
+        raise ValueError(f"`tol` must be positive; got {tol!r}.")
+    if not (np.isfinite(locate_tol) and locate_tol > 0):
+        raise ValueError(f"`locate_tol` must be positive; got {locate_tol!r}.")
+    if not (isinstance(max_points, (int, np.integer)) and max_points >= 2):
+        raise ValueError(f"`max_points` must be an int >= 2; got {max_points!r}.")
+    kinds = set()
+    for k in detect:
+        if not isinstance(k, BifurcationKind):
+            raise ValueError(f"`detect` must hold BifurcationKind members; got {k!r}.")
+        kinds.add(k)
+    chart = orbit.chart
+    cont = _Continuer(make_map, chart, orbit.map.iterates, tol, method, fd_parameter_step)
+    d = chart.dim
+    w = np.concatenate((chart.scales(), [max(abs(p0), abs(p1), abs(p1 - p0))]))
+    lo, hi = min(p0, p1), max(p0, p1)
+    if direction is not None and direction == 0:
+        raise ValueError(f"`direction` must be nonzero; got {direction!r}.")
+    span = abs(p1 - p0) / w[d]
+    step = 0.01 * span if step is None else float(step)
+    max_step = 10 * step if max_step is None else float(max_step)
+    min_step = 1e-4 * step if min_step is None else float(min_step)
+    if not (step > 0 and max_step >= step >= min_step > 0):
+        raise ValueError(f"steps must satisfy max_step >= step >= min_step > 0; got "
+                         f"{max_step!r}, {step!r}, {min_step!r}.")
+
+    pstart = p0 if parameter is None else float(parameter)
+    if not lo <= pstart <= hi:
+        raise ValueError(f"`parameter` must lie in `parameter_range`; got {parameter!r}.")
+    Z = np.concatenate((orbit.z, [pstart]))
+    sgn = np.sign(p1 - pstart) if direction is None else np.sign(direction)
+    tau = cont.tangent(Z[:d], pstart, orbit.jacobian, w=w) if _tangent is None else _tangent
+    if _tangent is None and tau[d] * sgn < 0:
+        tau = -tau
+    orbits = [orbit]
+    Zs = [Z]
+    tests = [_tests(orbit, kinds)]
+    counts = [_n_impacts(orbit)]
+    bifs: list[Bifurcation] = []
+    message = "reached max_points."
+    ds = step
+    tried_graze = False
+    while len(orbits) < max_points:
+        try:
+            Zn, lin, pm, ch, its = cont.correct(Z + ds * tau, tau, w)
+        except (RuntimeError, NoReturnError, ValueError, np.linalg.LinAlgError):
+            gz = tests[-1].get(BifurcationKind.GRAZING, np.inf)
+            if not tried_graze and np.isfinite(gz) and gz > 0:
+                # past a grazing the map is another (nonsmooth) one and the corrector fails:
+                # bisect between the last point and the failed prediction
+                tried_graze = True
+                b = _locate(cont, BifurcationKind.GRAZING, Z, Z + ds * tau, gz, -1.0, w,
+                            locate_tol, len(orbits) - 1, counts[-1])
+                if b is not None and b.test_value < _GRAZE_TOL:
+                    bifs.append(b)
+                    message = "stopped at a grazing: beyond it the orbit has other impacts."
+                    break
+            ds *= 0.5
+            if ds < min_step:
+                message = f"the step fell below min_step={min_step:.3g} at p={Z[d]:.12g}."
+                break
+            continue
+        tried_graze = False
+        new = cont.orbit(Zn, lin, pm, ch)
+        tau_n = cont.tangent(Zn[:d], Zn[d], lin.jacobian, prev=tau, w=w)
+        k = len(orbits) - 1
+        tn = _tests(new, kinds)
+        grazed = False
+        for kind, val in tn.items():
+            old = tests[-1][kind]
+            if kind is BifurcationKind.GRAZING:
+                grazed = _n_impacts(new) != counts[-1] or (
+                    np.isfinite(old) and np.isfinite(val) and old * val < 0)
+                crossed = grazed
+            else:
+                crossed = old * val < 0
+            if crossed:
+                b = _locate(cont, kind, Z, Zn, old, val, w, locate_tol, k, counts[-1])
+                if b is not None:
+                    bifs.append(b)
+        if grazed:
+            message = "stopped at a grazing: beyond it the orbit has other impacts."
+            break
+        orbits.append(new)
+        Zs.append(Zn)
+        tests.append(tn)
+        counts.append(_n_impacts(new))
+        Z, tau = Zn, tau_n
+        ds = min(max_step, ds * 1.5) if its <= 3 else ds
+        if not lo <= Z[d] <= hi:
+            message = "left the parameter range."
+            break
+    if len(orbits) < 2:
+        raise ContinuationError(f"no continuation step succeeded from p={p0!r}: {message}")
+    P = np.array([z[d] for z in Zs])
+    branch = Branch(P, np.array([z[:d] for z in Zs]),
+                    np.array([o.multipliers for o in orbits]),
+                    np.array([o.stable for o in orbits]), orbits, bifs, chart,
+                    cont.iterates, message)
+    if switch_branches:
+        for b in bifs:
+            if b.kind is BifurcationKind.PERIOD_DOUBLING:
+                try:
+                    branch.children.append(switch_period_doubling(
+                        make_map, b, (p0, p1), step=step, max_step=max_step,
+                        min_step=min_step, max_points=max_points, tol=tol,
+                        locate_tol=locate_tol, detect=detect, method=method,
+                        fd_parameter_step=fd_parameter_step))
+                except (ContinuationError, RuntimeError):
+                    pass
+    return branch
+
+
+def _locate(cont, kind, Za, Zb, fa, fb, w, locate_tol, index, count_a):
+    """Zero of the test function between branch points Za and Zb.
+
+    Trial points lie on hyperplanes perpendicular to the chord at arclength s, each corrected
+    onto the branch. Fold, period doubling and Neimark–Sacker: Illinois (secant with a bracket)
+    on the smooth test function. Grazing: bisection on "the orbit still clears the constraint
+    with the same impacts" (past the grazing the map is a different one).
+    """
+    d = Za.shape[0] - 1
+    chord = Zb - Za
+    L = np.linalg.norm(chord / w)
+    u = chord / L
+    grazing = kind is BifurcationKind.GRAZING
+
+    def at(s):
+        try:
+            Z, lin, pm, ch, _ = cont.correct(Za + s * u, u, w)
+        except (RuntimeError, NoReturnError, ValueError, np.linalg.LinAlgError):
+            return None, None, None
+        orb = cont.orbit(Z, lin, pm, ch)
+        if grazing:
+            val = _flight_min_gap(orb)
+            if _n_impacts(orb) != count_a or not np.isfinite(val) or val <= 0:
+                return Z, orb, -1.0
+            return Z, orb, val
+        return Z, orb, _tests(orb, {kind})[kind]
+
+    sa, sb = 0.0, L
+    side = 0
+    best = None
+    for _ in range(100):
+        if grazing:
+            s = 0.5 * (sa + sb)
+        else:
+            s = sb - fb * (sb - sa) / (fb - fa) if fb != fa else 0.5 * (sa + sb)
+            if not sa < s < sb:
+                s = 0.5 * (sa + sb)
+        Z, orb, val = at(s)
+        if Z is None:
+            if grazing:
+                sb = s
+                continue
+            s = 0.5 * (sa + sb)
+            Z, orb, val = at(s)
+            if Z is None:
+                return None
+        if val * fa > 0:
+            sa, fa = s, val
+            if grazing:
+                best = (Z, orb, val)
+            elif side == -1:
+                fb *= 0.5
+            side = -1
+        else:
+            sb, fb = s, val
+            if not grazing and side == 1:
+                fa *= 0.5
+            side = 1
+        if not grazing:
+            best = (Z, orb, val)
+        if abs(sb - sa) * abs(u[d]) * w[d] <= locate_tol or val == 0.0:
+            break
+    if best is None:
+        return None
+    Z, orb, val = best
+    if kind is BifurcationKind.NEIMARK_SACKER:
+        mu = orb.multipliers
+        if not np.any((np.abs(mu.imag) > 1e-8) & (np.abs(np.abs(mu) - 1) < 1e-4)):
+            return None  # a neutral saddle (two real μ with μᵢμⱼ = 1)
+    return Bifurcation(kind, float(Z[d]), orb, float(val), index)
+
+
+def switch_period_doubling(make_map, bifurcation: Bifurcation, parameter_range, *,
+                           amplitude=1e-3, **kwargs) -> Branch:
+    """Continue the period-doubled branch born at a period doubling.
+
+    The doubled map (``iterates`` × 2) has a pitchfork at the bifurcation: the new branch leaves
+    perpendicular to p along the eigenvector e of the multiplier −1. Its first point solves
+    P²(z, p) = z with e·W⁻²(z − z*) = ε (p free), ε = `amplitude` in scaled units; it is then
+    continued by :func:`continue_orbit` with `kwargs`.
+
+    Parameters
+    ----------
+    make_map : callable ``make_map(p) -> PoincareMap``
+    bifurcation : Bifurcation
+        Of kind PERIOD_DOUBLING.
+    parameter_range : (float, float)
+        The range of the doubled branch (it starts inside, next to the bifurcation, and
+        leaves along increasing amplitude of the doubling).
+    amplitude : float
+        ε, the offset along e in scaled units.
+
+    Returns
+    -------
+    Branch
+        With ``iterates`` twice the parent's.
+    """
+    if bifurcation.kind is not BifurcationKind.PERIOD_DOUBLING:
+        raise ValueError(f"`bifurcation` must be a period doubling; got {bifurcation.kind}.")
+    orb = bifurcation.orbit
+    k = int(np.argmin(np.abs(orb.multipliers + 1.0)))
+    e = np.real(orb.eigenvectors[:, k])
+    chart = orb.chart
+    d = chart.dim
+    p_star = bifurcation.parameter
+    p0, p1 = _check_range(parameter_range)
+    w = np.concatenate((chart.scales(), [max(abs(p0), abs(p1), abs(p1 - p0))]))
+    tol = kwargs.get("tol", 1e-10)
+    cont = _Continuer(make_map, chart, 2 * orb.map.iterates, tol,
+                      kwargs.get("method", "variational"), kwargs.get("fd_parameter_step", 1e-6))
+    u = np.concatenate((e, [0.0]))
+    u /= np.linalg.norm(u / w)
+    Z0 = np.concatenate((orb.z, [p_star]))
+    Z, lin, pm, ch, _ = cont.correct(Z0 + amplitude * u, u, w)
+    start = cont.orbit(Z, lin, pm, ch)
+    # orient the new branch's tangent along increasing amplitude (the secant from the
+    # bifurcation point), whichever side of p* the doubled orbits lie
+    tau = Z - Z0
+    tau /= np.linalg.norm(tau / w)
+    tau_p = cont.tangent(Z[:d], Z[d], lin.jacobian, prev=tau, w=w)
+    return continue_orbit(make_map, (p0, p1), start, parameter=Z[d], _tangent=tau_p,
+                          **{k_: v for k_, v in kwargs.items() if k_ != "switch_branches"})

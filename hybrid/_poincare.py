@@ -1,0 +1,277 @@
+"""Return maps: :class:`PoincareMap` and its Jacobian.
+
+``pm(t, q, v)`` runs :func:`~hybrid.simulate` from a section point until the `iterates`-th return
+and gives the section point reached. ``pm.jacobian(t, q, v)`` is the derivative of that map in
+the reduced coordinates of the section (:class:`~hybrid._sections.SectionChart`):
+
+* ``method="variational"``: along each flow segment of the recorded run (from the post-impact
+  state to the next impact time) the variational equation of the extended state
+  x = (t, q, v) is integrated; at each impact the saltation matrix is applied
+  (:mod:`hybrid._saltation`). Variations of the extended state are taken at the nominal
+  times, so at the end the projection P = I − ẋ∇sᵀ/(∇s·ẋ) slides δx along the flow onto the
+  section s = 0 (for an impact section with ẋ = ẋ⁺ just after the last impact; for a
+  stroboscopic section it only removes the δt column, which is zero there). The full
+  (2n+1)×(2n+1) matrix M is then reduced: J = Sel · M · Dlift.
+* ``method="fd"``: central differences of z ↦ reduce(pm(lift(z))), steps
+  ``fd_step · scale`` per coordinate; error ~ fd_step² + rtol / fd_step (~1e-7 by default).
+"""
+
+from __future__ import annotations
+
+import enum
+import warnings
+from dataclasses import dataclass
+
+import numpy as np
+
+from ._engine import simulate
+from ._saltation import extended_field, flow_jacobian, saltation_matrix, section_projection
+from ._sections import PoincareSection, SectionChart, SectionPoint
+from ._trajectory import ImpactKind, Trajectory
+
+__all__ = ["JacobianMethod", "Linearization", "NoReturnError", "PoincareMap", "Return"]
+
+
+class JacobianMethod(enum.Enum):
+    """How :meth:`PoincareMap.jacobian` differentiates the map."""
+
+    #: variational equations along the flow, saltation matrices at impacts
+    VARIATIONAL = "variational"
+    #: central finite differences of the whole map in reduced coordinates
+    FD = "fd"
+
+
+def _method(method) -> JacobianMethod:
+    if isinstance(method, JacobianMethod):
+        return method
+    try:
+        return JacobianMethod(method)
+    except ValueError:
+        raise ValueError(f"`method` must be 'variational' or 'fd'; got {method!r}.") from None
+
+
+class NoReturnError(RuntimeError):
+    """The run did not reach the section (Zeno, persistent contact, solver failure, timeout).
+
+    Attributes
+    ----------
+    trajectory : Trajectory
+        The run up to where it stopped.
+    """
+
+    def __init__(self, message: str, trajectory: Trajectory):
+        super().__init__(message)
+        self.trajectory = trajectory
+
+
+@dataclass(frozen=True)
+class Return:
+    """One evaluation of a return map.
+
+    Attributes
+    ----------
+    point : SectionPoint
+        The section point reached (time modulo the period when there is one).
+    t_end : float
+        Unwrapped time of the last return.
+    trajectory : Trajectory
+        The run from the start point to the last return.
+    """
+
+    point: SectionPoint
+    t_end: float
+    trajectory: Trajectory
+
+
+@dataclass(frozen=True)
+class Linearization:
+    """A return map and its derivative at one point.
+
+    Attributes
+    ----------
+    point : SectionPoint
+        Image of the start point.
+    jacobian : ndarray, shape (d, d)
+        Derivative in the reduced coordinates of `chart`.
+    full : ndarray, shape (2n+1, 2n+1) or None
+        Derivative in x = (t, q, v) (variational method only).
+    chart : SectionChart
+    trajectory : Trajectory
+    """
+
+    point: SectionPoint
+    jacobian: np.ndarray
+    full: np.ndarray | None
+    chart: SectionChart
+    trajectory: Trajectory
+
+
+class PoincareMap:
+    """The return map of `system` to `section`, composed `iterates` times.
+
+    Parameters
+    ----------
+    system : MechanicalSystem
+    section : PoincareSection
+        :class:`ImpactSection`, :class:`StroboscopicSection` or :class:`Section`.
+    iterates : int
+        Number of returns per map evaluation.
+    max_time : float, optional
+        Longest run of one evaluation (default: exactly `iterates` periods for a stroboscopic
+        section, else 100·iterates periods, or 1000 time units for an autonomous system).
+    fd_step : float
+        Relative step of ``method="fd"``.
+    **simulate_options
+        Passed to :func:`simulate` (``method``, ``rtol``, ``atol``, ``flow``, ``options``,
+        ``max_impacts``); ``rtol`` and ``atol`` also set the variational integration.
+    """
+
+    def __init__(self, system, section, *, iterates=1, max_time=None, fd_step=1e-5,
+                 **simulate_options):
+        if not isinstance(section, PoincareSection):
+            raise ValueError("`section` must be a hybrid section (ImpactSection, "
+                             f"StroboscopicSection, Section); got {type(section).__name__}.")
+        if not (isinstance(iterates, (int, np.integer)) and iterates >= 1):
+            raise ValueError(f"`iterates` must be a positive int; got {iterates!r}.")
+        if max_time is not None and not (np.isfinite(max_time) and max_time > 0):
+            raise ValueError(f"`max_time` must be positive and finite; got {max_time!r}.")
+        if not (np.isfinite(fd_step) and 0 < fd_step < 1):
+            raise ValueError(f"`fd_step` must lie in (0, 1); got {fd_step!r}.")
+        if "events" in simulate_options:
+            raise ValueError("`events` cannot be passed to a PoincareMap: the section sets them.")
+        if "t_span" in simulate_options:
+            raise ValueError("`t_span` cannot be passed to a PoincareMap: use `max_time`.")
+        self.system = system
+        self.section = section
+        self.iterates = int(iterates)
+        if max_time is None and system.period is None and not hasattr(section, "period"):
+            max_time = 1000.0
+        self.max_time = max_time
+        self.fd_step = float(fd_step)
+        self.simulate_options = dict(simulate_options)
+        self.rtol = float(simulate_options.get("rtol", 1e-10))
+        self.atol = float(simulate_options.get("atol", 1e-12))
+
+    def __repr__(self) -> str:
+        return (f"PoincareMap({type(self.section).__name__}, iterates={self.iterates}, "
+                f"n_constraints={len(self.system.constraints)})")
+
+    def with_iterates(self, iterates: int) -> PoincareMap:
+        """The same map composed `iterates` times (e.g. 2·k after a period doubling)."""
+        mt = self.max_time
+        if mt is not None:
+            mt = mt * iterates / self.iterates
+        return PoincareMap(self.system, self.section, iterates=iterates, max_time=mt,
+                           fd_step=self.fd_step, **self.simulate_options)
+
+    # ------------------------------------------------------------------ evaluation
+    def run(self, t, q, v) -> Return:
+        """Evaluate the map from (t, q, v), keeping the trajectory.
+
+        Raises
+        ------
+        NoReturnError
+            When the run ends before the `iterates`-th return (Zeno, contact, failure,
+            `max_time`).
+        """
+        t = float(t)
+        sec = self.section
+        t1 = sec.span(self.system, t, self.iterates, self.max_time)
+        q, v = sec.prepare(self.system, t, q, v)
+        traj = simulate(self.system, q, v, (t, t1), events=sec.events(t, self.iterates),
+                        **self.simulate_options)
+        end = sec.endpoint(self.system, traj, self.iterates)
+        if end is None:
+            raise NoReturnError(f"no {self.iterates}-th return to the section from t={t:.17g}: "
+                                f"the run ended with status {traj.status.name} "
+                                f"({traj.message})", traj)
+        point = SectionPoint(sec.wrap(self.system, end.t), end.q, end.v)
+        return Return(point, end.t, traj)
+
+    def __call__(self, t, q, v) -> SectionPoint:
+        """The section point after `iterates` returns from (t, q, v): (t, q, v), shapes
+        (), (n,), (n,); t modulo the period when there is one."""
+        return self.run(t, q, v).point
+
+    def chart(self, t, q, v) -> SectionChart:
+        """Reduced coordinates around the section point (t, q, v)."""
+        return self.section.chart(self.system, t, np.asarray(q, float), np.asarray(v, float))
+
+    def chart_like(self, chart: SectionChart, t, q, v) -> SectionChart:
+        """`chart`'s coordinate choice around (t, q, v) on this map's section."""
+        fresh = self.chart(t, q, v)
+        return chart.with_reference(fresh.value, fresh.gradient, t, q, v)
+
+    def reduced(self, z, chart: SectionChart) -> np.ndarray:
+        """The map in reduced coordinates: z ↦ reduce(pm(lift(z))), shape (d,)."""
+        p = self(*chart.lift(z))
+        return chart.reduce(*p)
+
+    # -------------------------------------------------------------------- jacobian
+    def jacobian(self, t, q, v, method="variational", *, chart: SectionChart | None = None):
+        """Derivative of the map in reduced coordinates, shape (d, d).
+
+        Parameters
+        ----------
+        t : float
+        q, v : array_like, shape (n,)
+            A point on the section.
+        method : {"variational", "fd"} or JacobianMethod
+        chart : SectionChart, optional
+            Reduced coordinates (default: ``self.chart(t, q, v)``).
+        """
+        return self.linearize(t, q, v, method, chart=chart).jacobian
+
+    def linearize(self, t, q, v, method="variational", *,
+                  chart: SectionChart | None = None) -> Linearization:
+        """The image point and the Jacobian together (one run for the variational method)."""
+        m = _method(method)
+        q, v = np.asarray(q, float), np.asarray(v, float)
+        chart = self.chart(t, q, v) if chart is None else chart
+        if m is JacobianMethod.FD:
+            return self._fd(t, q, v, chart)
+        ret = self.run(t, q, v)
+        M = self._variational(float(t), q, v, ret)
+        n = q.shape[0]
+        D = chart.tangent(t, q, v)
+        J = chart.selection(n) @ M @ D
+        return Linearization(ret.point, J, M, chart, ret.trajectory)
+
+    def _variational(self, t0, q0, v0, ret: Return) -> np.ndarray:
+        sysm = self.system
+        n = q0.shape[0]
+        M = np.eye(2 * n + 1)
+        t, q, v = t0, q0, v0
+        for imp in ret.trajectory.impacts:
+            if imp.kind is ImpactKind.GRAZING:
+                warnings.warn(f"grazing contact at t={imp.t:.12g} on the orbit: the return map "
+                              "is not differentiable there; the Jacobian ignores it.",
+                              RuntimeWarning, stacklevel=3)
+                continue
+            Phi, _ = flow_jacobian(sysm, t, q, v, imp.t, rtol=self.rtol, atol=self.atol)
+            S = saltation_matrix(sysm, imp.constraint, imp.t, imp.q, imp.v_minus, imp.v_plus)
+            M = S @ Phi @ M
+            t, q, v = imp.t, imp.q, imp.v_plus
+        if ret.t_end > t:
+            Phi, _ = flow_jacobian(sysm, t, q, v, ret.t_end, rtol=self.rtol, atol=self.atol)
+            M = Phi @ M
+        # δx is the variation at the nominal final time; slide it along the flow onto s = 0
+        qe, ve = ret.point.q, ret.point.v
+        xdot = extended_field(sysm, ret.t_end, qe, ve)
+        gs = self.section.gradient(sysm, ret.t_end, qe, ve)
+        M = section_projection(xdot, gs) @ M
+        return M
+
+    def _fd(self, t, q, v, chart: SectionChart) -> Linearization:
+        z0 = chart.reduce(t, q, v)
+        h = self.fd_step * chart.scales()
+        d = chart.dim
+        J = np.empty((d, d))
+        for j in range(d):
+            e = np.zeros(d)
+            e[j] = h[j]
+            zp = self.reduced(z0 + e, chart)
+            zm = self.reduced(z0 - e, chart)
+            J[:, j] = chart.difference(zp, zm) / (2 * h[j])
+        ret = self.run(t, q, v)
+        return Linearization(ret.point, J, None, chart, ret.trajectory)

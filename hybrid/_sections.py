@@ -1,0 +1,487 @@
+"""Where a return map samples the motion: Poincaré sections and their coordinates.
+
+A section point is a triple (t, q, v). The extended state is x = (t, q, v) ∈ R^{2n+1}; a section
+is a hypersurface s(x) = 0 in it. Multipliers are computed in *reduced coordinates* z on the
+section, described by a :class:`SectionChart`:
+
+* :class:`ImpactSection` — the state just after each impact on one constraint f(t, q) = 0.
+  For a periodically forced system (``system.period`` set) z has 2n entries: the phase
+  t mod T, the n − 1 configuration coordinates left after solving f(t, q) = 0 for the one
+  with the largest |∂f/∂qᵢ| (for the vibrating table: the height), and the n post-impact
+  velocities. For the table z = (t mod T, v₊). For an autonomous system time is dropped:
+  2n − 1 entries.
+* :class:`StroboscopicSection` — t = phase (mod period): z = (q, v), 2n entries.
+* :class:`Section` — a general crossing s(t, q, v) = 0 in a given direction. The coordinate of
+  x with the largest |∂s/∂xᵢ| is solved for (time only competes when the system is periodic);
+  the phase t mod T is kept for a periodic system and dropped otherwise: 2n or 2n − 1 entries.
+
+Pluggable parts: subclass :class:`PoincareSection` and implement the hooks ``_value``,
+``_events``, ``_endpoint`` (and optionally ``_gradient``, ``_candidates``).
+"""
+
+from __future__ import annotations
+
+from abc import ABC, abstractmethod
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from typing import NamedTuple
+
+import numpy as np
+
+from ._events import Direction, Event, ImpactEvent
+from ._trajectory import Status
+
+__all__ = ["ImpactSection", "PoincareSection", "Section", "SectionChart", "SectionPoint",
+           "StroboscopicSection"]
+
+_H = np.finfo(float).eps ** (1 / 3)
+
+
+class SectionPoint(NamedTuple):
+    """A point on a section: time (phase modulo the period for a periodic system), q, v."""
+
+    t: float
+    q: np.ndarray
+    v: np.ndarray
+
+
+def _split(x: np.ndarray) -> tuple[float, np.ndarray, np.ndarray]:
+    n = (x.shape[0] - 1) // 2
+    return float(x[0]), x[1:n + 1].copy(), x[n + 1:].copy()
+
+
+def _join(t, q, v) -> np.ndarray:
+    return np.concatenate(([float(t)], np.asarray(q, dtype=float), np.asarray(v, dtype=float)))
+
+
+def _labels(n: int) -> list[str]:
+    return ["t"] + [f"q[{i}]" for i in range(n)] + [f"v[{i}]" for i in range(n)]
+
+
+@dataclass(frozen=True)
+class SectionChart:
+    """Reduced coordinates z on a section near a reference point.
+
+    Attributes
+    ----------
+    kept : tuple of int
+        Indices into x = (t, q, v) that form z (in this order), shape (d,).
+    eliminated : int or None
+        Index of x solved from s(x) = 0 in :meth:`lift` (None: nothing to solve).
+    period : float or None
+        When index 0 (time) is kept, it counts modulo `period`; :meth:`reduce` unwraps it to
+        lie within half a period of the reference time, so z is continuous near the reference.
+    reference : ndarray, shape (2n+1,)
+        The reference point x; coordinates neither kept nor eliminated are copied from it.
+    labels : tuple of str
+        Names of the reduced coordinates, e.g. ``("t mod T", "v[0]")``.
+    """
+
+    kept: tuple
+    eliminated: int | None
+    period: float | None
+    reference: np.ndarray
+    labels: tuple
+    value: Callable = field(repr=False)
+    gradient: Callable = field(repr=False)
+
+    @property
+    def dim(self) -> int:
+        """Number d of reduced coordinates."""
+        return len(self.kept)
+
+    @property
+    def time_kept(self) -> bool:
+        return 0 in self.kept
+
+    def reduce(self, t, q, v) -> np.ndarray:
+        """Reduced coordinates of a section point, shape (d,)."""
+        x = _join(t, q, v)
+        if self.time_kept and self.period is not None:
+            T, t_ref = self.period, self.reference[0]
+            x[0] = t_ref + (x[0] - t_ref + 0.5 * T) % T - 0.5 * T
+        return x[list(self.kept)]
+
+    def lift(self, z) -> SectionPoint:
+        """The section point with reduced coordinates `z` (shape (d,)).
+
+        The eliminated coordinate is found by Newton's method on s(x) = 0 from its reference
+        value (exact in one step when s is linear in it, as for f = q − s(t)).
+        """
+        z = np.asarray(z, dtype=float)
+        if z.shape != (self.dim,):
+            raise ValueError(f"`z` must have shape ({self.dim},); got shape {z.shape}.")
+        x = self.reference.copy()
+        x[list(self.kept)] = z
+        k = self.eliminated
+        if k is not None:
+            scale = max(1.0, abs(x[k]))
+            for _ in range(50):
+                s = self.value(x)
+                ds = self.gradient(x)[k]
+                if ds == 0.0:
+                    raise ValueError("the section is tangent to the eliminated coordinate "
+                                     f"{_labels((x.shape[0] - 1) // 2)[k]}; cannot lift `z`.")
+                step = s / ds
+                x[k] -= step
+                if abs(step) <= 4 * np.finfo(float).eps * scale:
+                    break
+            else:
+                raise ValueError("lifting `z` onto the section did not converge.")
+        return SectionPoint(*_split(x))
+
+    def tangent(self, t, q, v) -> np.ndarray:
+        """Derivative of :meth:`lift` at a section point: the map δz ↦ δx, shape (2n+1, d)."""
+        x = _join(t, q, v)
+        D = np.zeros((x.shape[0], self.dim))
+        for j, i in enumerate(self.kept):
+            D[i, j] = 1.0
+        k = self.eliminated
+        if k is not None:
+            g = self.gradient(x)
+            D[k, :] = -g[list(self.kept)] / g[k]
+        return D
+
+    def selection(self, n: int) -> np.ndarray:
+        """The projection δx ↦ δz onto the kept coordinates, shape (d, 2n+1)."""
+        P = np.zeros((self.dim, 2 * n + 1))
+        P[np.arange(self.dim), list(self.kept)] = 1.0
+        return P
+
+    def difference(self, z1, z0) -> np.ndarray:
+        """z1 − z0 with the phase difference wrapped to [−T/2, T/2), shape (d,)."""
+        d = np.asarray(z1, dtype=float) - np.asarray(z0, dtype=float)
+        if self.time_kept and self.period is not None:
+            j = self.kept.index(0)
+            T = self.period
+            d[j] = (d[j] + 0.5 * T) % T - 0.5 * T
+        return d
+
+    def scales(self) -> np.ndarray:
+        """A size for each reduced coordinate (finite-difference steps, tolerances), shape (d,).
+
+        The period for the phase; for q and v entries the largest |entry| of that block at the
+        reference (at least 1e-3 of the other block's, and never 0).
+        """
+        n = (self.reference.shape[0] - 1) // 2
+        q, v = self.reference[1:n + 1], self.reference[n + 1:]
+        sq = max(np.max(np.abs(q), initial=0.0), 1e-12)
+        sv = max(np.max(np.abs(v), initial=0.0), 1e-12)
+        sq, sv = max(sq, 1e-3 * sv), max(sv, 1e-3 * sq)
+        out = []
+        for i in self.kept:
+            if i == 0:
+                out.append(self.period if self.period is not None else 1.0)
+            else:
+                out.append(sq if i <= n else sv)
+        return np.array(out)
+
+    def with_reference(self, value, gradient, t, q, v) -> SectionChart:
+        """The same coordinate choice around a new reference (e.g. after a parameter change)."""
+        return SectionChart(self.kept, self.eliminated, self.period, _join(t, q, v),
+                            self.labels, value, gradient)
+
+
+class PoincareSection(ABC):
+    """Base class of sections (template methods :meth:`value`, :meth:`gradient`,
+    :meth:`chart`, :meth:`events`, :meth:`endpoint`; hooks ``_value``, ``_events``,
+    ``_endpoint``, optional ``_gradient`` and ``_candidates``)."""
+
+    # ------------------------------------------------------------ template methods
+    def value(self, system, t, q, v) -> float:
+        """s(t, q, v): the section is s = 0.
+
+        Parameters
+        ----------
+        system : MechanicalSystem
+        t : float
+        q, v : ndarray, shape (n,)
+        """
+        return float(self._value(system, float(t), np.asarray(q, float), np.asarray(v, float)))
+
+    def gradient(self, system, t, q, v) -> np.ndarray:
+        """∇s in x = (t, q, v), shape (2n+1,)."""
+        g = self._gradient(system, float(t), np.asarray(q, float), np.asarray(v, float))
+        return np.asarray(g, dtype=float)
+
+    def chart(self, system, t, q, v) -> SectionChart:
+        """Reduced coordinates around the section point (t, q, v) (see the module docstring)."""
+        q = np.asarray(q, dtype=float)
+        n = q.shape[0]
+        x = _join(t, q, v)
+        g = self.gradient(system, t, q, v)
+        cand = list(self._candidates(system, n))
+        k = cand[int(np.argmax(np.abs(g[cand])))] if cand else None
+        if k is not None and g[k] == 0.0:
+            raise ValueError(f"the section has zero gradient at t={t!r}: cannot build "
+                             "reduced coordinates there.")
+        periodic = system.period is not None
+        kept = tuple(i for i in range(2 * n + 1)
+                     if i != k and (i != 0 or (periodic and self._keeps_time())))
+        names = _labels(n)
+        labels = tuple("t mod T" if i == 0 else names[i] for i in kept)
+
+        def value(xx):
+            return self.value(system, *_split(xx))
+
+        def gradient(xx):
+            return self.gradient(system, *_split(xx))
+
+        return SectionChart(kept, k, system.period if periodic else None, x, labels,
+                            value, gradient)
+
+    def events(self, t0: float, iterates: int) -> tuple:
+        """Engine events that stop a run started at `t0` after `iterates` returns."""
+        return tuple(self._events(float(t0), iterates))
+
+    def endpoint(self, system, traj, iterates: int) -> SectionPoint | None:
+        """The final section point of a run (time not wrapped), or None if not reached."""
+        return self._endpoint(system, traj, iterates)
+
+    def prepare(self, system, t, q, v) -> tuple[np.ndarray, np.ndarray]:
+        """A start state the engine accepts: (q, v) with round-off violations removed."""
+        return self._prepare(system, float(t), np.array(q, dtype=float), np.array(v, dtype=float))
+
+    def span(self, system, t0: float, iterates: int, max_time: float | None) -> float:
+        """End of the time span to simulate from t0."""
+        if max_time is not None:
+            return t0 + max_time
+        return t0 + self._default_span(system, iterates)
+
+    def wrap(self, system, t: float) -> float:
+        """The reported time of a section point: modulo the period when there is one."""
+        T = self._wrap_period(system)
+        return float(t % T) if T is not None else float(t)
+
+    # ------------------------------------------------------------------- hooks
+    @abstractmethod
+    def _value(self, system, t, q, v) -> float:
+        """Hook: s(t, q, v)."""
+
+    def _gradient(self, system, t, q, v) -> np.ndarray:
+        """Hook: ∇s; default central differences with steps ε^(1/3)·max(1, |xᵢ|) (~1e-10)."""
+        x = _join(t, q, v)
+        g = np.empty_like(x)
+        for i in range(x.shape[0]):
+            h = _H * max(1.0, abs(x[i]))
+            xp, xm = x.copy(), x.copy()
+            xp[i] += h
+            xm[i] -= h
+            g[i] = (self._value(system, *_split(xp)) - self._value(system, *_split(xm))) / (2 * h)
+        return g
+
+    def _candidates(self, system, n: int):
+        """Hook: indices of x that may be solved for in the chart (default: all but time,
+        plus time for a periodic system)."""
+        start = 0 if system.period is not None else 1
+        return range(start, 2 * n + 1)
+
+    def _keeps_time(self) -> bool:
+        """Hook: whether the phase is a reduced coordinate of a periodic system."""
+        return True
+
+    def _wrap_period(self, system):
+        return system.period
+
+    def _prepare(self, system, t, q, v):
+        """Hook: adjust a start state (default: unchanged)."""
+        return q, v
+
+    def _default_span(self, system, iterates: int) -> float:
+        T = system.period if system.period is not None else 10.0
+        return 100.0 * iterates * T
+
+    @abstractmethod
+    def _events(self, t0: float, iterates: int):
+        """Hook: the engine events of a run."""
+
+    @abstractmethod
+    def _endpoint(self, system, traj, iterates: int):
+        """Hook: the final section point of a finished run."""
+
+
+@dataclass(frozen=True)
+class ImpactSection(PoincareSection):
+    """The state just after each impact on one constraint.
+
+    Parameters
+    ----------
+    constraint : int
+        Index of the constraint in ``system.constraints``.
+
+    Notes
+    -----
+    s(x) = f(t, q) with exact gradient (∂f/∂t, ∇f, 0), ∂f/∂t = −∇f·w. Reduced coordinates
+    (2n for a periodic system, 2n − 1 otherwise): the phase, the q's except the one with the
+    largest |∂f/∂qᵢ| (solved from f = 0), and the post-impact velocity v₊.
+    """
+
+    constraint: int = 0
+
+    def __post_init__(self):
+        if not (isinstance(self.constraint, (int, np.integer)) and self.constraint >= 0):
+            raise ValueError(f"`constraint` must be a non-negative int; got {self.constraint!r}.")
+
+    def _con(self, system):
+        if self.constraint >= len(system.constraints):
+            raise ValueError(f"`constraint` must index one of the {len(system.constraints)} "
+                             f"constraints of the system; got {self.constraint}.")
+        return system.constraints[self.constraint]
+
+    def _value(self, system, t, q, v):
+        return float(self._con(system).gap(t, q))
+
+    def _gradient(self, system, t, q, v):
+        c = self._con(system)
+        grad = np.asarray(c.gradient(t, q), dtype=float)
+        dfdt = -float(grad @ c.surface_velocity(t, q))
+        return np.concatenate(([dfdt], grad, np.zeros_like(q)))
+
+    def _candidates(self, system, n):
+        return range(1, n + 1)
+
+    def _prepare(self, system, t, q, v):
+        """A section point may sit at f = −1e-17 (round-off of the engine's projection or of
+        :meth:`SectionChart.lift`); move it along N = A⁻¹∇f onto f ≥ 0 (by a few ulps)."""
+        c = self._con(system)
+        f = float(c.gap(t, q))
+        if f >= 0.0:
+            return q, v
+        grad = np.asarray(c.gradient(t, q), dtype=float)
+        N = np.linalg.solve(system.mass_matrix(t, q), grad)
+        n2 = float(grad @ N)
+        scale = max(1.0, float(np.max(np.abs(q))))
+        if -f > 1e-9 * scale * np.sqrt(n2):
+            return q, v  # a genuine violation: let the engine report it
+        q = q - f / n2 * N
+        h = 4 * np.finfo(float).eps * scale / np.sqrt(n2)
+        for _ in range(60):
+            if float(c.gap(t, q)) >= 0.0:
+                break
+            q = q + h * N
+            h *= 2
+        return q, v
+
+    def _events(self, t0, iterates):
+        return [ImpactEvent(self.constraint, terminal=iterates, name="impact section")]
+
+    def _endpoint(self, system, traj, iterates):
+        if traj.status is not Status.EVENT or not traj.events:
+            return None
+        rec = traj.events[-1]
+        return SectionPoint(float(rec.t), np.array(rec.q), np.array(rec.v))
+
+
+@dataclass(frozen=True)
+class StroboscopicSection(PoincareSection):
+    """The state at t = phase (mod `period`): the map runs exactly ``iterates`` periods.
+
+    Parameters
+    ----------
+    period : float
+        Sampling period (usually ``system.period``).
+    phase : float
+        Sampling time modulo `period`.
+
+    Notes
+    -----
+    Reduced coordinates: z = (q, v), 2n entries (time is fixed on the section).
+    """
+
+    period: float = 1.0
+    phase: float = 0.0
+
+    def __post_init__(self):
+        p = float(self.period)
+        if not (np.isfinite(p) and p > 0):
+            raise ValueError(f"`period` must be positive and finite; got {self.period!r}.")
+        if not np.isfinite(float(self.phase)):
+            raise ValueError(f"`phase` must be finite; got {self.phase!r}.")
+        object.__setattr__(self, "period", p)
+        object.__setattr__(self, "phase", float(self.phase))
+
+    def _value(self, system, t, q, v):
+        return float(np.sin(np.pi * (t - self.phase) / self.period))
+
+    def _gradient(self, system, t, q, v):
+        g = np.zeros(2 * q.shape[0] + 1)
+        g[0] = np.pi / self.period * np.cos(np.pi * (t - self.phase) / self.period)
+        return g
+
+    def _candidates(self, system, n):
+        return (0,)
+
+    def _keeps_time(self):
+        return False
+
+    def _wrap_period(self, system):
+        return self.period
+
+    def _default_span(self, system, iterates):
+        return iterates * self.period
+
+    def span(self, system, t0, iterates, max_time):
+        return t0 + iterates * self.period
+
+    def _events(self, t0, iterates):
+        return []
+
+    def _endpoint(self, system, traj, iterates):
+        if traj.status is not Status.COMPLETED:
+            return None
+        return SectionPoint(float(traj.t[-1]), traj.q[-1].copy(), traj.v[-1].copy())
+
+
+@dataclass(frozen=True)
+class Section(PoincareSection):
+    """A general hypersurface s(t, q, v) = 0 crossed by the flow in `direction`.
+
+    Parameters
+    ----------
+    function : callable ``function(t, q, v) -> float``
+        s; for a periodic system it should be periodic in t.
+    direction : Direction
+        RISING (s from < 0 to ≥ 0), FALLING, or EITHER.
+
+    Notes
+    -----
+    A start point on the section (s = 0, or s of round-off size on the far side) is not a
+    return: the map's run treats the start as not yet crossed. ∇s is by central differences
+    (steps ε^(1/3)·max(1, |xᵢ|), error ~1e-10 relative) unless a subclass overrides
+    ``_gradient``. Jumps of s at impacts are not crossings.
+    """
+
+    function: Callable = None
+    direction: Direction = Direction.EITHER
+
+    def __post_init__(self):
+        if not callable(self.function):
+            raise ValueError("`function` must be callable as function(t, q, v); "
+                             f"got {type(self.function).__name__}.")
+        if not isinstance(self.direction, Direction):
+            raise ValueError(f"`direction` must be a hybrid.Direction; got {self.direction!r}.")
+
+    def _value(self, system, t, q, v):
+        return float(self.function(t, q, v))
+
+    def _events(self, t0, iterates):
+        """The crossing event for a run starting at t0 (the start itself never counts)."""
+        f, d = self.function, self.direction
+
+        def s(t, q, v):
+            val = float(f(t, q, v))
+            if t == t0:  # the start is not a crossing, whatever its round-off sign
+                if d is Direction.RISING:
+                    return max(val, 0.0)
+                if d is Direction.FALLING:
+                    return min(val, 0.0)
+                return 0.0
+            return val
+
+        return (Event(s, d, terminal=iterates, name="section"),)
+
+    def _endpoint(self, system, traj, iterates):
+        if traj.status is not Status.EVENT or not traj.events:
+            return None
+        rec = traj.events[-1]
+        return SectionPoint(float(rec.t), np.array(rec.q), np.array(rec.v))

@@ -1,0 +1,121 @@
+"""Continuation of the vibrating table's period-1 orbit and a grazing oscillator.
+
+References: Γ_pd = √(Γ_m² + (2(1 + r²)/(1 + r)²)²) and the fold Γ_m = π(1 − r)/(1 + r), both
+from the hand-derived trace 1 + r² − (1 + r)² Γ sin φ (multiplier −1: trace = −(1 + r²);
+multiplier +1: sin φ = 0); grazing of a forced linear oscillator at F = d |k − ω² + icω|.
+"""
+
+import numpy as np
+import pytest
+
+from hybrid import (
+    BifurcationKind,
+    Constraint,
+    ImpactSection,
+    MechanicalSystem,
+    Newton,
+    PoincareMap,
+    StroboscopicSection,
+    continue_orbit,
+    find_periodic_orbit,
+)
+from systems.bouncing_ball import vibrating_table
+
+G, OMEGA = 9.81, 2 * np.pi
+
+
+def table_orbit(r, gamma):
+    phi = np.arccos(np.pi * (1 - r) / ((1 + r) * gamma))
+    a = gamma * G / OMEGA**2
+    pm = PoincareMap(vibrating_table(r, gamma), ImpactSection(0))
+    return find_periodic_orbit(pm, phi / OMEGA, [a * np.sin(phi)], [np.pi * G / OMEGA])
+
+
+@pytest.fixture(scope="module")
+def pd_branch():
+    r = 0.5
+    orb = table_orbit(r, 1.3)
+    branch = continue_orbit(lambda g: PoincareMap(vibrating_table(r, g), ImpactSection(0)),
+                            (1.3, 1.7), orb, switch_branches=True)
+    return r, branch
+
+
+def test_period_doubling_threshold_matches_closed_form(pd_branch):
+    r, branch = pd_branch
+    gm = np.pi * (1 - r) / (1 + r)
+    gpd = np.hypot(gm, 2 * (1 + r * r) / (1 + r) ** 2)
+    pds = [b for b in branch.bifurcations if b.kind is BifurcationKind.PERIOD_DOUBLING]
+    assert len(pds) == 1
+    assert pds[0].parameter == pytest.approx(gpd, abs=1e-6)
+    assert np.min(np.abs(pds[0].orbit.multipliers + 1)) < 1e-6
+    # stability flips there: stable before, unstable after
+    P = branch.parameters
+    assert np.all(branch.stable[P < gpd - 1e-6]) and not np.any(branch.stable[P > gpd + 1e-6])
+    # along the branch the phase follows cos φ = Γ_m / Γ
+    np.testing.assert_allclose(OMEGA * branch.points[:, 0], np.arccos(gm / P), atol=1e-8)
+
+
+def test_branch_switching_gives_the_doubled_orbit(pd_branch):
+    r, branch = pd_branch
+    gpd = branch.bifurcations[0].parameter
+    assert len(branch.children) == 1
+    child = branch.children[0]
+    assert child.iterates == 2
+    # supercritical: the doubled orbits exist beyond Γ_pd, with two distinct impact phases
+    assert np.all(child.parameters > gpd - 1e-9)
+    far = child.orbits[-1]
+    pm1 = PoincareMap(vibrating_table(r, child.parameters[-1]), ImpactSection(0))
+    first = pm1(far.t, far.q, far.v)
+    assert abs(first.t - far.t) > 1e-3  # not a period-1 orbit
+    second = pm1(*first)
+    assert second.t == pytest.approx(far.t, abs=1e-9)
+    # near the bifurcation P² has multipliers (−1)² = 1 and r⁴ / 1
+    mu0 = child.multipliers[0]
+    assert np.sort(np.abs(mu0)) == pytest.approx([r**4, 1.0], abs=1e-2)
+    np.testing.assert_allclose(np.prod(child.multipliers, axis=1).real, r**4, rtol=1e-7)
+
+
+def test_fold_at_the_existence_threshold():
+    r = 0.5
+    orb = table_orbit(r, 1.2)
+    branch = continue_orbit(lambda g: PoincareMap(vibrating_table(r, g), ImpactSection(0)),
+                            (1.2, 1.0), orb, detect=[BifurcationKind.FOLD])
+    folds = [b for b in branch.bifurcations if b.kind is BifurcationKind.FOLD]
+    assert len(folds) == 1
+    assert folds[0].parameter == pytest.approx(np.pi * (1 - r) / (1 + r), abs=1e-6)
+    # beyond the fold the branch returns along the sin φ < 0 orbits, which are unstable
+    assert branch.points[-1, 0] < 0 and not branch.stable[-1]
+
+
+def forced_oscillator(F, k=1.0, c=0.1, w=1.2, d=1.5):
+    """ẍ + cẋ + kx = F cos ωt with a wall x ≤ d (never touched while |X| < d)."""
+    wall = Constraint(lambda t, q: d - q[0], lambda t, q: np.array([-1.0]), law=Newton(0.8),
+                      name="wall")
+    sysm = MechanicalSystem(np.eye(1), lambda t, q, v: np.array(
+        [F * np.cos(w * t) - k * q[0] - c * v[0]]), [wall], period=2 * np.pi / w)
+    return PoincareMap(sysm, StroboscopicSection(2 * np.pi / w))
+
+
+def test_grazing_of_a_forced_oscillator():
+    k, c, w, d = 1.0, 0.1, 1.2, 1.5
+    D = abs(k - w * w + 1j * c * w)
+    F_graz = d * D
+    F0 = 0.8 * F_graz
+    X = F0 / (k - w * w + 1j * c * w)  # steady state x = Re(X e^{iωt})
+    orb = find_periodic_orbit(forced_oscillator(F0), 0.0, [X.real], [-w * X.imag])
+    branch = continue_orbit(forced_oscillator, (F0, 1.2 * F_graz), orb,
+                            detect=[BifurcationKind.GRAZING])
+    assert [b.kind for b in branch.bifurcations] == [BifurcationKind.GRAZING]
+    assert branch.bifurcations[0].parameter == pytest.approx(F_graz, abs=1e-6)
+    assert "grazing" in branch.message
+
+
+def test_bad_arguments():
+    orb = table_orbit(0.5, 1.3)
+    mk = lambda g: PoincareMap(vibrating_table(0.5, g), ImpactSection(0))  # noqa: E731
+    with pytest.raises(ValueError, match="`parameter_range`"):
+        continue_orbit(mk, (1.3, 1.3), orb)
+    with pytest.raises(ValueError, match="`tol`"):
+        continue_orbit(mk, (1.3, 1.4), orb, tol=0)
+    with pytest.raises(ValueError, match="`detect`"):
+        continue_orbit(mk, (1.3, 1.4), orb, detect=["fold"])

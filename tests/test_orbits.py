@@ -1,0 +1,79 @@
+"""Periodic orbits of the vibrating table against the closed form (derived by hand).
+
+Period-m orbit (one impact every m periods): the flight time is mT, so the rebound velocity is
+u = g m T / 2 = π m g / ω, and ḟ₊ = −r ḟ₋ gives (1 + r) aω cos φ = (1 − r) u, i.e.
+cos φ* = π m (1 − r)/((1 + r) Γ). Differentiating the impact map by hand at this point gives
+J = [[1, (1 + r)/g], [−(1 + r) aω² sin φ, r² − (1 + r)² Γ sin φ]]
+with trace 1 + r² − (1 + r)² Γ sin φ and determinant r²: μ² − tr μ + r² = 0.
+"""
+
+import numpy as np
+import pytest
+
+import hybrid
+from hybrid import ImpactSection, PoincareMap, find_periodic_orbit
+from systems.bouncing_ball import vibrating_table
+
+G, OMEGA = 9.81, 2 * np.pi
+
+
+def closed_form(r, gamma, m):
+    """(phase φ*, rebound u, multipliers) of the period-m orbit, sin φ* > 0."""
+    phi = np.arccos(np.pi * m * (1 - r) / ((1 + r) * gamma))
+    tr = 1 + r * r - (1 + r) ** 2 * gamma * np.sin(phi)
+    mu = np.roots([1.0, -tr, r * r]).astype(complex)
+    return phi, np.pi * m * G / OMEGA, mu[np.argsort(-np.abs(mu))]
+
+
+@pytest.mark.parametrize("r, gamma, m", [
+    (0.5, 1.3, 1),   # stable (Γ₁ = 1.047 < Γ < Γ_pd = 1.527), real multipliers
+    (0.8, 0.6, 1),   # stable, complex pair |μ| = r
+    (0.5, 2.0, 1),   # unstable after period doubling
+    (0.5, 2.3, 2),   # period 2, stable (Γ₂ = 2.094 < Γ < 2.371)
+    (0.8, 1.0, 2),   # period 2, stable complex pair
+])
+def test_period_m_orbit_phase_and_multipliers(r, gamma, m):
+    phi, u, mu = closed_form(r, gamma, m)
+    a = gamma * G / OMEGA**2
+    guess_t = (phi + 0.05) / OMEGA
+    pm = PoincareMap(vibrating_table(r, gamma), ImpactSection(0))
+    orb = find_periodic_orbit(pm, guess_t, [a * np.sin(OMEGA * guess_t)], [1.04 * u])
+    assert OMEGA * orb.t == pytest.approx(phi, abs=1e-9)
+    assert orb.v[0] == pytest.approx(u, rel=1e-10)
+    assert orb.q[0] == pytest.approx(a * np.sin(phi), abs=1e-10)
+    np.testing.assert_allclose(np.sort_complex(orb.multipliers), np.sort_complex(mu),
+                               rtol=1e-7, atol=1e-8)
+    assert orb.stable == bool(np.all(np.abs(mu) < 1))
+    assert np.prod(orb.multipliers).real == pytest.approx(r * r, rel=1e-9)
+    assert len(orb.impacts) == 1 and orb.trajectory.t[-1] - orb.trajectory.t[0] == \
+        pytest.approx(m * 2 * np.pi / OMEGA, rel=1e-10)
+    # eigenvectors: J e = μ e
+    for k in range(2):
+        e = orb.eigenvectors[:, k]
+        np.testing.assert_allclose(orb.jacobian @ e, orb.multipliers[k] * e, atol=1e-9)
+
+
+def test_fd_newton_finds_the_same_orbit():
+    r, gamma = 0.5, 1.3
+    phi, u, _ = closed_form(r, gamma, 1)
+    pm = PoincareMap(vibrating_table(r, gamma), ImpactSection(0))
+    orb = find_periodic_orbit(pm, phi / OMEGA + 0.01, [0.0], [u], method="fd")
+    assert OMEGA * orb.t == pytest.approx(phi, abs=1e-8)
+
+
+def test_no_orbit_raises_convergence_error_with_best_iterate():
+    """Below Γ_m = π(1 − r)/(1 + r) there is no period-1 orbit."""
+    r, gamma = 0.5, 1.0
+    pm = PoincareMap(vibrating_table(r, gamma), ImpactSection(0))
+    with pytest.raises(hybrid.ConvergenceError) as info:
+        find_periodic_orbit(pm, 0.02, [0.0], [np.pi * G / OMEGA], maxiter=15)
+    err = info.value
+    assert isinstance(err, RuntimeError)
+    assert err.residual > 1e-10 and len(err.best) == 3
+
+
+@pytest.mark.parametrize("kw, name", [({"tol": -1.0}, "`tol`"), ({"maxiter": 0}, "`maxiter`")])
+def test_bad_arguments(kw, name):
+    pm = PoincareMap(vibrating_table(0.5, 1.3), ImpactSection(0))
+    with pytest.raises(ValueError, match=name):
+        find_periodic_orbit(pm, 0.1, [0.0], [4.9], **kw)

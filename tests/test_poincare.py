@@ -1,0 +1,207 @@
+"""Return maps and their Jacobians: sections, reduced coordinates, variational vs differences.
+
+References are independent of the code under test: the vibrating table's impact map
+differentiated by hand (implicit function theorem on the exact parabolic flight), the flux
+argument for the determinant, and central differences of the whole map.
+"""
+
+import numpy as np
+import pytest
+
+import hybrid
+from hybrid import Direction, ImpactSection, PoincareMap, Section, StroboscopicSection
+from systems.bouncing_ball import exact_table_impacts, period_m_orbit, vibrating_table
+from systems.pendulum import pendulum_wall
+
+G, OMEGA = 9.81, 2 * np.pi
+
+
+def table_map_jacobian(r, gamma, t0, u0, t1, u1):
+    """Closed-form Jacobian of (t_k, u_k) ↦ (t_{k+1}, u_{k+1}) of the table's impact map.
+
+    F = a sin ωt_k + u_k τ − gτ²/2 − a sin ωt_{k+1} = 0, τ = t_{k+1} − t_k, and
+    u_{k+1} = (1 + r) aω cos ωt_{k+1} − r (u_k − gτ). Derived by hand, not by the library.
+    """
+    a = gamma * G / OMEGA**2
+    tau = t1 - t0
+    Ft0 = a * OMEGA * np.cos(OMEGA * t0) - u0 + G * tau
+    Fu0 = tau
+    Ft1 = u0 - G * tau - a * OMEGA * np.cos(OMEGA * t1)
+    dt1 = np.array([-Ft0 / Ft1, -Fu0 / Ft1])
+    k = -(1 + r) * a * OMEGA**2 * np.sin(OMEGA * t1) + r * G
+    du1 = k * dt1 + np.array([-r * G, -r])
+    return np.vstack((dt1, du1))
+
+
+def table_point(r, gamma, t0, z0, w0):
+    """A post-impact section point from the exact flight (independent of the engine)."""
+    t, wm, wp = exact_table_impacts(r, gamma, t0, z0, w0, 1)
+    a = gamma * G / OMEGA**2
+    return float(t[0]), np.array([a * np.sin(OMEGA * t[0])]), np.array([wp[0]])
+
+
+@pytest.mark.parametrize("r, gamma", [(0.5, 1.3), (0.8, 0.9), (0.5, 3.0)])
+def test_table_jacobian_matches_hand_derived_impact_map(r, gamma):
+    t0, q0, v0 = table_point(r, gamma, 0.0, 1.0, 0.3)
+    pm = PoincareMap(vibrating_table(r, gamma), ImpactSection(0))
+    t1, q1, v1 = pm(t0, q0, v0)
+    te, _, wp = exact_table_impacts(r, gamma, t0, q0[0], v0[0], 1)
+    T = 2 * np.pi / OMEGA
+    assert abs((te[0] - t1 + T / 2) % T - T / 2) < 1e-9
+    ref = table_map_jacobian(r, gamma, t0, v0[0], te[0], wp[0])
+    for method in ("variational", "fd"):
+        J = pm.jacobian(t0, q0, v0, method=method)
+        tol = 1e-8 if method == "variational" else 1e-6
+        np.testing.assert_allclose(J, ref, rtol=tol, atol=tol * np.abs(ref).max())
+
+
+@pytest.mark.parametrize("r", [0.5, 0.8, 1.0])
+def test_determinant_is_r_squared_times_flux_ratio(r):
+    """Volume of (t, z, ż) is conserved by free flight; the reset scales the flux |ḟ| dt dv by
+    r², so det J = r² ḟ₊(start) / ḟ₊(end): r² at a fixed point."""
+    gamma = 1.1
+    a = gamma * G / OMEGA**2
+    t0, q0, v0 = table_point(r, gamma, 0.0, 0.7, 0.0)
+    pm = PoincareMap(vibrating_table(r, gamma), ImpactSection(0))
+    t1, q1, v1 = pm(t0, q0, v0)
+    rel0 = v0[0] - a * OMEGA * np.cos(OMEGA * t0)
+    rel1 = v1[0] - a * OMEGA * np.cos(OMEGA * t1)
+    J = pm.jacobian(t0, q0, v0)
+    assert np.linalg.det(J) == pytest.approx(r * r * rel0 / rel1, rel=1e-9)
+    o = period_m_orbit(r, 1.3, 1)
+    pm1 = PoincareMap(vibrating_table(r, 1.3), ImpactSection(0))
+    J1 = pm1.jacobian(o.t, [o.height], [o.v_plus])
+    assert np.linalg.det(J1) == pytest.approx(r * r, rel=1e-9)
+
+
+def _pendulum_point():
+    sysm = pendulum_wall(0.8, wall=0.3)
+    pm = PoincareMap(sysm, ImpactSection(0))
+    return sysm, pm(0.0, np.zeros(2), np.array([2.0, 3.0]))
+
+
+def _moving_wall_system():
+    """A point mass in polar coordinates (A = diag(1, ρ²)) on a spring, hitting a wall that
+    oscillates horizontally: x = ρ sin θ ≥ −d + b sin ωt."""
+    k, L0, d, b, w = 20.0, 1.0, 0.25, 0.05, 3.0
+
+    def force(t, q, v):
+        rho, th = q
+        return np.array([rho * v[1] ** 2 - k * (rho - L0) + G * np.cos(th),
+                         -2 * rho * v[0] * v[1] - G * rho * np.sin(th)])
+
+    def grad(t, q):
+        return np.array([np.sin(q[1]), q[0] * np.cos(q[1])])
+
+    def vel(t, q):  # any w with ∇f·w = −∂f/∂t = b ω cos ωt (the law sees only ḟ for Newton)
+        g = grad(t, q)
+        return b * w * np.cos(w * t) * g / (g @ g)
+
+    wall = hybrid.Constraint(lambda t, q: q[0] * np.sin(q[1]) + d - b * np.sin(w * t), grad,
+                             vel, hybrid.Newton(0.7), "moving wall")
+    return hybrid.MechanicalSystem(lambda t, q: np.diag([1.0, q[0] ** 2]), force, [wall],
+                                   period=2 * np.pi / w)
+
+
+CASES = {
+    "double pendulum, impact section (autonomous, A(q))": lambda: (
+        pendulum_wall(0.8, wall=0.3), ImpactSection(0), 1, (0.0, [0.0, 0.0], [2.0, 3.0]), True),
+    "double pendulum, section θ₁ = 0 rising, 2 returns": lambda: (
+        pendulum_wall(0.8, wall=0.3), Section(lambda t, q, v: q[0], Direction.RISING), 2,
+        (0.0, [0.0, 0.0], [2.0, 3.0]), False),
+    "double pendulum, stroboscopic 1.3": lambda: (
+        pendulum_wall(0.8, wall=0.3), StroboscopicSection(1.3), 1,
+        (0.0, [0.0, 0.0], [2.0, 3.0]), False),
+    "polar spring mass, moving wall, impact section": lambda: (
+        _moving_wall_system(), ImpactSection(0), 1, (0.0, [1.0, 0.0], [0.0, -1.5]), True),
+}
+
+
+@pytest.mark.parametrize("case", list(CASES))
+def test_variational_matches_finite_differences(case):
+    sysm, section, iterates, start, first_return = CASES[case]()
+    pm = PoincareMap(sysm, section, iterates=iterates)
+    t, q, v = start
+    if first_return:  # start from a genuine post-impact point
+        t, q, v = PoincareMap(sysm, section)(t, q, v)
+    elif isinstance(section, Section):
+        t, q, v = PoincareMap(sysm, section)(t, q, v)
+    lin = pm.linearize(t, q, v)
+    assert len(lin.trajectory.impacts) >= 1  # the map goes through impacts
+    Jf = pm.jacobian(t, q, v, method="fd")
+    np.testing.assert_allclose(lin.jacobian, Jf, rtol=2e-6, atol=2e-6 * np.abs(Jf).max())
+
+
+def test_reduced_dimensions_follow_the_docstring():
+    sysm, p = _pendulum_point()
+    n = 2
+    assert PoincareMap(sysm, ImpactSection(0)).chart(*p).dim == 2 * n - 1  # autonomous
+    assert PoincareMap(sysm, StroboscopicSection(1.0)).chart(*p).dim == 2 * n
+    sec = Section(lambda t, q, v: q[0] - p.q[0], Direction.EITHER)
+    assert PoincareMap(sysm, sec).chart(*p).dim == 2 * n - 1
+    table = vibrating_table(0.5, 1.3)
+    o = period_m_orbit(0.5, 1.3)
+    ch = PoincareMap(table, ImpactSection(0)).chart(o.t, [o.height], [o.v_plus])
+    assert ch.labels == ("t mod T", "v[0]")
+    moving = _moving_wall_system()
+    pt = PoincareMap(moving, ImpactSection(0))(0.0, [1.0, 0.0], [0.0, -1.5])
+    assert PoincareMap(moving, ImpactSection(0)).chart(*pt).dim == 2 * n  # phase + 2n − 1
+
+
+def test_lift_inverts_reduce_on_the_constraint():
+    moving = _moving_wall_system()
+    pm = PoincareMap(moving, ImpactSection(0))
+    t, q, v = pm(0.0, [1.0, 0.0], [0.0, -1.5])
+    ch = pm.chart(t, q, v)
+    z = ch.reduce(t, q, v)
+    t2, q2, v2 = ch.lift(z + 1e-3 * ch.scales())
+    assert abs(moving.constraints[0].gap(t2, q2)) < 1e-13
+    np.testing.assert_allclose(ch.reduce(*ch.lift(z)), z, rtol=0, atol=1e-13)
+
+
+def test_start_on_a_section_is_not_a_return():
+    sysm = pendulum_wall(0.8, wall=0.3)
+    sec = Section(lambda t, q, v: q[0], Direction.RISING)
+    pm = PoincareMap(sysm, sec)
+    p1 = pm(0.0, [0.0, 0.0], [2.0, 3.0])  # q₁ = 0 at the start, rising: not counted
+    assert p1.t > 0.1 and abs(p1.q[0]) < 1e-12 and p1.v[0] > 0
+    # an independent count: the rising zeros of θ₁ sampled from a plain simulation
+    traj = hybrid.simulate(sysm, [0.0, 0.0], [2.0, 3.0], (0.0, p1.t + 1e-9))
+    ts = np.linspace(1e-6, p1.t - 1e-6, 20001)
+    th = traj(ts)[0][:, 0]
+    assert not np.any((th[:-1] < 0) & (th[1:] >= 0))
+    p2 = pm(*p1)
+    assert p2.t > p1.t + 0.1
+
+
+def test_stroboscopic_runs_exact_periods_and_wraps_time():
+    sysm = vibrating_table(0.95, 0.5)
+    pm = PoincareMap(sysm, StroboscopicSection(1.0, phase=0.25), iterates=3)
+    t, q, v = pm(0.25, [1.0], [0.0])
+    assert t == pytest.approx(0.25, abs=1e-12)
+    traj = hybrid.simulate(sysm, [1.0], [0.0], (0.25, 3.25))
+    np.testing.assert_allclose(q, traj.q[-1], rtol=1e-12)
+
+
+def test_bad_arguments_are_named():
+    sysm = vibrating_table(0.5, 1.0)
+    with pytest.raises(ValueError, match="`iterates`"):
+        PoincareMap(sysm, ImpactSection(0), iterates=0)
+    with pytest.raises(ValueError, match="`section`"):
+        PoincareMap(sysm, "impact")
+    with pytest.raises(ValueError, match="`method`"):
+        PoincareMap(sysm, ImpactSection(0)).jacobian(0.0, [0.5], [1.0], method="complex")
+    with pytest.raises(ValueError, match="`period`"):
+        StroboscopicSection(-1.0)
+    with pytest.raises(ValueError, match="`constraint`"):
+        ImpactSection(-1)
+    with pytest.raises(ValueError, match="`events`"):
+        PoincareMap(sysm, ImpactSection(0), events=())
+
+
+def test_no_return_raises_with_the_trajectory():
+    sysm = vibrating_table(0.5, 0.2)  # below Γ = 1 the ball settles (Zeno) on the table
+    pm = PoincareMap(sysm, ImpactSection(0), iterates=500)
+    with pytest.raises(hybrid.NoReturnError) as info:
+        pm(0.0, [0.1], [0.0])
+    assert info.value.trajectory.status in (hybrid.Status.ZENO, hybrid.Status.CONTACT)

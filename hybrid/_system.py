@@ -227,13 +227,15 @@ class MechanicalSystem:
             gap = float(c.gap(t, q))
             if not np.isfinite(gap):
                 raise ValueError(f"constraint {label}: `gap` returned {gap} at t={t:.17g}.")
-            if gap < 0:
-                raise ValueError(f"`q0` violates constraint {label}: gap = {gap:.6g} < 0 "
-                                 f"at t={t:.17g}; start on the admissible side (gap >= 0).")
             grad = np.asarray(c.gradient(t, q), dtype=float)
             if grad.shape != (n,):
                 raise ValueError(f"constraint {label}: `gradient` must return shape ({n},); "
                                  f"got shape {grad.shape}.")
+            # a start on the surface up to round-off (e.g. a recorded impact point) is allowed
+            roundoff = 64 * np.finfo(float).eps * (1.0 + np.linalg.norm(grad) * np.linalg.norm(q))
+            if gap < -roundoff:
+                raise ValueError(f"`q0` violates constraint {label}: gap = {gap:.6g} < 0 "
+                                 f"at t={t:.17g}; start on the admissible side (gap >= 0).")
             w = c.surface_velocity(t, q)
             if w.shape != (n,):
                 raise ValueError(f"constraint {label}: `velocity` must return shape ({n},); "

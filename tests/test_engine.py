@@ -303,3 +303,12 @@ def test_public_api_is_reexported():
     for name in ["MechanicalSystem", "Constraint", "Newton", "simulate", "Trajectory",
                  "Impact", "Status", "ImpactKind", "Event", "ImpactEvent", "Direction"]:
         assert hasattr(hybrid, name)
+
+
+def test_restart_from_a_recorded_impact_point_is_allowed():
+    """The projection leaves |f| at round-off; a new run may start from a recorded impact."""
+    orb = bb.period_m_orbit(0.5, 1.3)
+    system = bb.vibrating_table(0.5, 1.3)
+    first = simulate(system, [orb.height], [orb.v_plus], (orb.t, orb.t + 1.5)).impacts[0]
+    again = simulate(system, first.q, first.v_plus, (first.t, first.t + 1.5))
+    assert again.impacts[0].t == pytest.approx(first.t + 1.0, abs=1e-9)

@@ -19,6 +19,7 @@ from .laws import ImpactLaw as ImpactLaw
 from .laws import KelvinVoigt as KelvinVoigt
 from .laws import Newton as Newton
 from .laws import RoughImpact as RoughImpact
+from .laws import ViscousFriction as ViscousFriction
 from .laws import kelvin_voigt_restitution as kelvin_voigt_restitution
 
 # --- the engine and what it records ---

@@ -286,8 +286,8 @@ class _Run:
                 return self._trajectory(Status.COMPLETED, "reached the end of t_span.")
             # restart with the step size the solver had reached (a flight after an impact is
             # as smooth as the one before); the guard samples keep their spacing regardless
-            stepper = self.flow.start(self.system, t_star, self.rec_y[-1], t1,
-                                      first_step=tb - ta)
+            stepper = self.flow.restart(stepper, self.system, t_star, self.rec_y[-1], t1,
+                                        first_step=tb - ta)
 
     # ------------------------------------------------------------------ events
     def _user_events(self, nodes, Y, sol, t_end):

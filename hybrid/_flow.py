@@ -14,7 +14,7 @@ from abc import ABC, abstractmethod
 from dataclasses import dataclass, field
 
 import numpy as np
-from scipy.integrate import OdeSolver
+from scipy.integrate import DOP853, RK23, RK45, OdeSolver
 from scipy.integrate._ivp.ivp import METHODS
 
 __all__ = ["Flow", "NumericFlow", "ParabolicFlow"]
@@ -54,6 +54,15 @@ class Flow(ABC):
                 first_step = None
         return self._start(system, float(t0), np.asarray(y0, dtype=float), float(t_bound),
                            first_step)
+
+    def restart(self, stepper, system, t0: float, y0: np.ndarray, t_bound: float,
+                first_step: float | None = None):
+        """A stepper from (t0, y0) after a reset; `stepper` is the one that ran before.
+
+        The default starts a new one; flows may reuse `stepper` when that is exactly
+        equivalent and cheaper.
+        """
+        return self.start(system, t0, y0, t_bound, first_step)
 
     @abstractmethod
     def _start(self, system, t0: float, y0: np.ndarray, t_bound: float,
@@ -103,6 +112,22 @@ class NumericFlow(Flow):
     def samples(self) -> int:  # type: ignore[override]
         name = self.method if isinstance(self.method, str) else self.method.__name__
         return max(_MIN_SAMPLES, _DENSE_DEGREE.get(name, 7) + 1)
+
+    def restart(self, stepper, system, t0, y0, t_bound, first_step=None):
+        """Reuse a scipy explicit Runge–Kutta solver: its whole state is (t, y, f, h) and
+        resetting it is what constructing it with `first_step` does, without the overhead
+        (about 10% of the cost of an impact on the vibrating table)."""
+        if (type(stepper) in (RK23, RK45, DOP853) and first_step is not None
+                and stepper.t_bound == t_bound and stepper.fun_single == system.vector_field
+                and t_bound > t0):
+            y0 = np.array(y0, dtype=float)
+            stepper.t, stepper.y, stepper.t_old, stepper.y_old = float(t0), y0, None, None
+            stepper.f = stepper.fun(stepper.t, y0)
+            stepper.h_abs = min(float(first_step), t_bound - t0, stepper.max_step)
+            stepper.h_previous = None
+            stepper.status = "running"
+            return stepper
+        return self.start(system, t0, y0, t_bound, first_step)
 
     def _start(self, system, t0, y0, t_bound, first_step):
         solver = METHODS[self.method] if isinstance(self.method, str) else self.method

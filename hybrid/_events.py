@@ -12,6 +12,7 @@ of ḟ is checked too, so an excursion below f = 0 that enters and leaves betwee
 from __future__ import annotations
 
 import enum
+import math
 from collections.abc import Callable
 from dataclasses import dataclass, field
 
@@ -226,9 +227,8 @@ def _extremum(c, sol, n, a, b, fa, fb, da, db, maximum=False):
     c1 = h * da
     c2 = -3 * fa - 2 * h * da + 3 * fb - h * db
     c3 = 2 * fa + h * da - 2 * fb + h * db
-    roots = np.roots([3 * c3, 2 * c2, c1]) if c3 != 0 or c2 != 0 else np.array([])
-    roots = [r.real for r in np.atleast_1d(roots) if abs(r.imag) < 1e-12 and 0 < r.real < 1]
-    t = a + h * roots[0] if roots else a - h * da / (db - da)
+    x = _quadratic_root_in_unit_interval(3 * c3, 2 * c2, c1)
+    t = a + h * x if x is not None else a - h * da / (db - da)
     lo, hi, dlo, dhi = a, b, da, db
     side = 0
     f = fa
@@ -259,6 +259,21 @@ def _extremum(c, sol, n, a, b, fa, fb, da, db, maximum=False):
             return t, f
         t = t_new
     return t, f
+
+
+def _quadratic_root_in_unit_interval(A, B, C):
+    """A root of A x² + B x + C in (0, 1), or None (plain floats; stable formula)."""
+    if A == 0.0:
+        x = -C / B if B != 0.0 else None
+        return x if x is not None and 0.0 < x < 1.0 else None
+    disc = B * B - 4 * A * C
+    if disc < 0.0:
+        return None
+    q = -0.5 * (B + math.copysign(math.sqrt(disc), B))
+    for x in (q / A, C / q if q != 0.0 else None):
+        if x is not None and 0.0 < x < 1.0:
+            return x
+    return None
 
 
 def _gap_along(c, sol, n):

@@ -9,18 +9,24 @@ import numpy as np
 from .._metric import ContactFrame
 from ._base import ImpactLaw
 
-__all__ = ["Newton", "check_restitution"]
+__all__ = ["Newton", "check_interval", "check_restitution"]
+
+
+def check_interval(x, name: str, lo: float, hi: float) -> float:
+    """Return `x` as a float in the closed interval [lo, hi] or raise a ValueError naming it."""
+    try:
+        value = float(x)
+    except (TypeError, ValueError):
+        raise ValueError(f"`{name}` must be a real number in [{lo:g}, {hi:g}]; "
+                         f"got {x!r}.") from None
+    if not lo <= value <= hi:
+        raise ValueError(f"`{name}` must lie in [{lo:g}, {hi:g}]; got {x!r}.")
+    return value
 
 
 def check_restitution(e, name: str = "e") -> float:
-    """Return `e` as a float in [0, 1] or raise a ValueError naming it."""
-    try:
-        value = float(e)
-    except (TypeError, ValueError):
-        raise ValueError(f"`{name}` must be a real number in [0, 1]; got {e!r}.") from None
-    if not 0.0 <= value <= 1.0:
-        raise ValueError(f"`{name}` must lie in [0, 1]; got {e!r}.")
-    return value
+    """Return a coefficient of restitution as a float in [0, 1] or raise a ValueError."""
+    return check_interval(e, name, 0.0, 1.0)
 
 
 @dataclass(frozen=True)

@@ -19,19 +19,9 @@ import numpy as np
 
 from .._metric import ContactFrame
 from ._base import ImpactLaw
-from .newton import check_restitution
+from .newton import check_interval, check_restitution
 
 __all__ = ["ViscousFriction"]
-
-
-def _check_lam(lam) -> float:
-    try:
-        value = float(lam)
-    except (TypeError, ValueError):
-        raise ValueError(f"`lam` must be a real number in [0, 2]; got {lam!r}.") from None
-    if not 0.0 <= value <= 2.0:
-        raise ValueError(f"`lam` must lie in [0, 2]; got {lam!r}.")
-    return value
 
 
 @dataclass(frozen=True)
@@ -62,7 +52,7 @@ class ViscousFriction(ImpactLaw):
 
     def __post_init__(self):
         object.__setattr__(self, "kappa", check_restitution(self.kappa, "kappa"))
-        object.__setattr__(self, "lam", _check_lam(self.lam))
+        object.__setattr__(self, "lam", check_interval(self.lam, "lam", 0.0, 2.0))
 
     def _post_velocity(self, frame: ContactFrame, v: np.ndarray) -> np.ndarray:
         fdot = float(frame.grad @ v)

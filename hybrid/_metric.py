@@ -28,7 +28,7 @@ def check_vector(x, name: str, n: int | None = None) -> np.ndarray:
     return arr
 
 
-def check_mass_matrix(A, n: int | None = None, name: str = "mass", where: str = "") -> np.ndarray:
+def check_mass_matrix(A, n: int | None = None, name: str = "mass", where="") -> np.ndarray:
     """Validate a mass matrix and return its lower Cholesky factor.
 
     Parameters
@@ -39,14 +39,20 @@ def check_mass_matrix(A, n: int | None = None, name: str = "mass", where: str = 
         Expected dimension.
     name : str
         Name used in error messages.
-    where : str
-        Context appended to error messages (e.g. ``" at t=0.3, q=[...]"``).
+    where : str or callable returning str
+        Context appended to error messages (e.g. ``" at t=0.3, q=[...]"``); a callable is
+        only called when there is an error to report (formatting arrays is not free).
 
     Returns
     -------
     L : ndarray, shape (n, n)
         Lower-triangular Cholesky factor, ``A = L Lᵀ``.
     """
+    if callable(where):
+        try:
+            return check_mass_matrix(A, n, name)
+        except ValueError as err:
+            raise ValueError(f"{str(err)[:-1]}{where()}.") from None
     A = np.asarray(A, dtype=float)
     if A.ndim != 2 or A.shape[0] != A.shape[1]:
         raise ValueError(f"`{name}` must be a square matrix; got shape {A.shape}{where}.")

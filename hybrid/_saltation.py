@@ -51,7 +51,7 @@ def extended_field_jacobian(system, t, q, v) -> np.ndarray:
     D = np.zeros((2 * n + 1, 2 * n + 1))
     D[1:n + 1, n + 1:] = np.eye(n)
     x = np.concatenate(([t], q, v))
-    for i in range(2 * n + 1):
+    for i in range(n + 1):  # t and q: A(t, q) changes too
         h = _step(x[i])
         xp, xm = x.copy(), x.copy()
         xp[i] += h
@@ -59,6 +59,16 @@ def extended_field_jacobian(system, t, q, v) -> np.ndarray:
         ap = system.acceleration(xp[0], xp[1:n + 1], xp[n + 1:])
         am = system.acceleration(xm[0], xm[1:n + 1], xm[n + 1:])
         D[n + 1:, i] = (ap - am) / (2 * h)
+    # v: A does not depend on v, so ∂a/∂v = A⁻¹ ∂F/∂v with one factorization of A
+    dF = np.empty((n, n))
+    for j in range(n):
+        h = _step(v[j])
+        vp, vm = v.copy(), v.copy()
+        vp[j] += h
+        vm[j] -= h
+        dF[:, j] = (system.generalized_force(t, q, vp) - system.generalized_force(t, q, vm)) / (2 * h)
+    L = system.cholesky(t, q)
+    D[n + 1:, n + 1:] = np.linalg.solve(L.T, np.linalg.solve(L, dF))
     return D
 
 

@@ -166,7 +166,7 @@ class MechanicalSystem:
         if self._L is not None:
             return self.mass
         A = np.asarray(self.mass(t, q), dtype=float)
-        check_mass_matrix(A, q.shape[0], where=f" at t={t:.17g}, q={_fmt(q)}")
+        check_mass_matrix(A, q.shape[0], where=lambda: f" at t={t:.17g}, q={_fmt(q)}")
         return A
 
     def cholesky(self, t: float, q: np.ndarray) -> np.ndarray:
@@ -174,7 +174,7 @@ class MechanicalSystem:
         if self._L is not None:
             return self._L
         A = np.asarray(self.mass(t, q), dtype=float)
-        return check_mass_matrix(A, q.shape[0], where=f" at t={t:.17g}, q={_fmt(q)}")
+        return check_mass_matrix(A, q.shape[0], where=lambda: f" at t={t:.17g}, q={_fmt(q)}")
 
     def generalized_force(self, t: float, q: np.ndarray, v: np.ndarray) -> np.ndarray:
         """F(t, q, v), validated: shape (n,), finite."""

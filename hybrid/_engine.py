@@ -211,7 +211,7 @@ class _Run:
         self.dense = PiecewiseChebyshev(2 * n)
         y = np.concatenate((q, v))
         self._record(t0, y)
-        self.armed = [float(c.gap(t0, q)) > 0.0 for c in self.cons]
+        self.armed = [c.gap_value(t0, q) > 0.0 for c in self.cons]
         try:
             return self._loop(t0, t1, y)
         except SimulationError:
@@ -233,7 +233,7 @@ class _Run:
             y = self.rec_y[-1]
         spacing = self.opt.sample_spacing
         if spacing is None and self.system.period is not None:
-            spacing = self.system.period / 16
+            spacing = self.system.period / 8
         m0 = self.flow.samples
         stepper = self.flow.start(self.system, t0, y, t1)
         while True:
@@ -244,7 +244,7 @@ class _Run:
             ta, tb = stepper.t_old, stepper.t
             sol = stepper.dense_output()
             m = m0 if spacing is None else max(m0, 8 * int(np.ceil((tb - ta) / (8 * spacing))) + 1)
-            lob = lobatto_nodes(m)
+            lob = lobatto_nodes(2 * m - 1)  # the odd points check that the even ones resolve f
             nodes = ta + (tb - ta) * lob
             nodes[-1] = tb
             Y = np.asarray(sol(nodes)).T.copy()
@@ -311,7 +311,7 @@ class _Run:
     # ------------------------------------------------------------------ resets
     def _frame(self, i, t, q):
         c = self.cons[i]
-        grad = np.asarray(c.gradient(t, q), dtype=float)
+        grad = c.gradient_value(t, q)
         try:
             check_vector(grad, "gradient", self.n)
             return ContactFrame.from_cholesky(self.system.mass_matrix(t, q),
@@ -327,7 +327,7 @@ class _Run:
         for i in hit:
             frames[i] = frame = self._frame(i, t, q)
             if self.opt.project:
-                q = q - float(self.cons[i].gap(t, q)) / frame.norm2 * frame.N
+                q = q - self.cons[i].gap_value(t, q) / frame.norm2 * frame.N
         if self.opt.project and len(hit) > 1:
             frames = {i: self._frame(i, t, q) for i in hit}
         v = v_minus.copy()

@@ -15,9 +15,12 @@ import enum
 import math
 from collections.abc import Callable
 from dataclasses import dataclass, field
+from functools import lru_cache
 
 import numpy as np
 from scipy.optimize import brentq
+
+from ._dense import _fit_matrix, lobatto_nodes
 
 __all__ = ["Direction", "Event", "EventRecord", "GuardScan", "ImpactEvent", "locate_root",
            "scan_guards"]
@@ -64,7 +67,7 @@ def locate_crossing(c, sol, n, a, b, fa, fb, da, db) -> float:
     for _ in range(6):
         y = sol(t)
         q, v = y[:n], y[n:]
-        f = float(c.gap(t, q))
+        f = c.gap_value(t, q)
         d = c.normal_speed(t, q, v)
         if f == 0.0:
             return t
@@ -119,21 +122,7 @@ def scan_guards(constraints, armed, nodes, Y, sol, n) -> GuardScan:
     """
     out = GuardScan()
     for i, c in enumerate(constraints):
-        if c.vectorized:
-            f, fd = c.sample(nodes, Y[:, :n], Y[:, n:])
-
-            def fdot(j, fd=fd):
-                return fd[j]
-        else:
-            f = c.sample(nodes, Y[:, :n])
-            fd = None
-            speed = {}
-
-            def fdot(j, c=c, speed=speed):
-                if j not in speed:
-                    speed[j] = c.normal_speed(nodes[j], Y[j, :n], Y[j, n:])
-                return speed[j]
-
+        f, fd, fdot = _samples(c, nodes, Y, n)
         gap = _gap_along(c, sol, n)
         start = 0
         if not armed[i]:
@@ -146,6 +135,24 @@ def scan_guards(constraints, armed, nodes, Y, sol, n) -> GuardScan:
         if crossing is not None:
             out.crossings.append((crossing, i))
     return out
+
+
+def _samples(c, nodes, Y, n):
+    """Gap at the nodes, and ḟ: all of it (vectorized constraints) or lazily per node."""
+    if c.vectorized:
+        f, fd = c.sample(nodes, Y[:, :n], Y[:, n:])
+
+        def fdot(j):
+            return fd[j]
+        return f, fd, fdot
+    f = c.sample(nodes, Y[:, :n])
+    speed = {}
+
+    def fdot(j):
+        if j not in speed:
+            speed[j] = c.normal_speed(nodes[j], Y[j, :n], Y[j, n:])
+        return speed[j]
+    return f, None, fdot
 
 
 def _rearm(c, sol, n, nodes, f, fdot, out, i):
@@ -174,13 +181,51 @@ def _rearm(c, sol, n, nodes, f, fdot, out, i):
     return m
 
 
-def _armed_crossing(c, sol, n, nodes, f, fd, fdot, start, gap):
+#: resolution check: the gap at the odd samples may differ from the interpolant of the even
+#: ones by at most this fraction of the distance to the surface
+RESOLUTION_RTOL = 1e-3
+#: refinement levels for unresolved intervals (each resamples one at 17 points: up to 8⁵ finer)
+REFINE_LEVELS = 5
+_REFINE_NODES = 17
+
+
+@lru_cache(maxsize=None)
+def _odd_from_even(M: int) -> np.ndarray:
+    """Matrix, shape ((M−1)/2, (M+1)/2): samples at the even Lobatto points of `M` → their
+    Chebyshev interpolant at the odd points (the θ-midpoints of the even ones)."""
+    m = (M + 1) // 2
+    x = -np.cos(np.pi * (np.arange(m - 1) + 0.5) / (m - 1))
+    return np.polynomial.chebyshev.chebvander(x, m - 1) @ _fit_matrix(m)
+
+
+def _unresolved(f, lo, hi):
+    """Fine intervals in [lo, hi] that the samples do not resolve (f has 2m − 1 samples).
+
+    The gap at the odd samples is compared with the Chebyshev interpolant of the even ones
+    (spectrally accurate where f is resolved). A pair of fine intervals (2i, 2i+1), (2i+1,
+    2i+2) is unresolved when they differ by more than RESOLUTION_RTOL of the distance to the
+    surface (for a crossing pair: of its positive end, so an earlier root cannot hide), floored
+    at 1e-3 of the range of |f| on the step.
+    """
+    fe, fo = f[0::2], f[1::2]
+    err = np.abs(fo - _odd_from_even(f.shape[0]) @ fe)
+    fa, fb = fe[:-1], fe[1:]
+    scale = np.maximum(np.minimum(fa, np.where(fb > 0.0, fb, np.inf)), 0.0)
+    bad = np.flatnonzero(err > RESOLUTION_RTOL * np.maximum(scale, 1e-3 * np.abs(f).max()))
+    if not bad.size:
+        return set()
+    return {j for i in bad.tolist() for j in (2 * i + 1, 2 * i + 2) if lo <= j <= hi}
+
+
+def _armed_crossing(c, sol, n, nodes, f, fd, fdot, start, gap, depth=REFINE_LEVELS):
     """First crossing of an armed constraint after sample `start`, or None.
 
     A crossing is a sign change f > 0 → f ≤ 0 between two samples, or an excursion below 0
-    between two positive samples; the latter can only hide where ḟ goes from < 0 to > 0,
-    which is tested on every interval for vectorized constraints and, to save evaluations of
-    ḟ, next to each sampled local minimum of f otherwise.
+    between two positive samples. Intervals where the samples do not resolve f
+    (:func:`_unresolved`) are scanned again on finer points (up to REFINE_LEVELS times).
+    Otherwise an excursion can only hide where ḟ goes from < 0 to > 0, which is tested on
+    every interval for vectorized constraints and, to save evaluations of ḟ, next to each
+    sampled local minimum of f otherwise. `nodes` are the Lobatto points of an odd count.
     """
     m = nodes.shape[0]
     if start >= m - 1:
@@ -188,23 +233,33 @@ def _armed_crossing(c, sol, n, nodes, f, fd, fdot, start, gap):
     nonpos = np.flatnonzero(f[start + 1:] <= 0.0)
     j_cross = start + 1 + int(nonpos[0]) if nonpos.size else m
     lo = start + 1
-    if j_cross > lo:
-        if fd is not None:
-            cand = np.flatnonzero((fd[lo - 1:j_cross - 1] < 0.0) & (fd[lo:j_cross] > 0.0)) + lo
-        else:
-            left = np.empty(m - 1, dtype=bool)
-            left[0] = f[0] <= f[1]
-            left[1:] = f[1:m - 1] <= f[:m - 2]
-            right = np.ones(m - 1, dtype=bool)
-            right[:-1] = f[1:m - 1] <= f[2:m]
-            cand = np.flatnonzero((left | right)[lo - 1:j_cross - 1]) + lo
-        for j in cand:
-            if not (fdot(j - 1) < 0.0 < fdot(j)):
-                continue
-            t_min, f_min = _extremum(c, sol, n, nodes[j - 1], nodes[j], f[j - 1], f[j],
-                                     fdot(j - 1), fdot(j))
-            if f_min <= 0.0:
-                return locate_root(gap, nodes[j - 1], t_min)
+    refine = _unresolved(f, lo, min(j_cross, m - 1)) if depth > 0 else set()
+    if fd is not None:
+        cand = np.zeros(m, dtype=bool)
+        cand[1:] = (fd[:-1] < 0.0) & (fd[1:] > 0.0)
+    else:
+        left = np.empty(m - 1, dtype=bool)
+        left[0] = f[0] <= f[1]
+        left[1:] = f[1:m - 1] <= f[:m - 2]
+        right = np.ones(m - 1, dtype=bool)
+        right[:-1] = f[1:m - 1] <= f[2:m]
+        cand = np.concatenate(([False], left | right))
+    for j in sorted(refine | set(np.flatnonzero(cand[lo:j_cross]) + lo)):
+        if j in refine:
+            sub = nodes[j - 1] + (nodes[j] - nodes[j - 1]) * lobatto_nodes(_REFINE_NODES)
+            sub[-1] = nodes[j]
+            fs, fds, fdots = _samples(c, sub, np.asarray(sol(sub)).T, n)
+            fs[0], fs[-1] = f[j - 1], f[j]
+            crossing = _armed_crossing(c, sol, n, sub, fs, fds, fdots, 0, gap, depth - 1)
+            if crossing is not None or j == j_cross:
+                return crossing
+            continue
+        if j >= j_cross or not (fdot(j - 1) < 0.0 < fdot(j)):
+            continue
+        t_min, f_min = _extremum(c, sol, n, nodes[j - 1], nodes[j], f[j - 1], f[j],
+                                 fdot(j - 1), fdot(j))
+        if f_min <= 0.0:
+            return locate_root(gap, nodes[j - 1], t_min)
     if j_cross < m:
         j = j_cross
         return locate_crossing(c, sol, n, nodes[j - 1], nodes[j], f[j - 1], f[j], fdot(j - 1),
@@ -234,7 +289,7 @@ def _extremum(c, sol, n, a, b, fa, fb, da, db, maximum=False):
     f = fa
     for _ in range(60):
         y = sol(t)
-        f = float(c.gap(t, y[:n]))
+        f = c.gap_value(t, y[:n])
         if (f > 0.0) if maximum else (f <= 0.0):
             return t, f
         d = c.normal_speed(t, y[:n], y[n:])
@@ -278,8 +333,7 @@ def _quadratic_root_in_unit_interval(A, B, C):
 
 def _gap_along(c, sol, n):
     def gap(t):
-        y = sol(t)
-        return float(c.gap(t, y[:n]))
+        return c.gap_value(t, np.asarray(sol(t))[:n])
     return gap
 
 

@@ -68,19 +68,48 @@ class Constraint:
         if not isinstance(self.name, str):
             raise ValueError(f"`name` must be a str; got {type(self.name).__name__}.")
 
+    def _label(self) -> str:
+        return f" of constraint {self.name!r}" if self.name else ""
+
+    def _bad(self, what: str, expected: str, got, t) -> ValueError:
+        return ValueError(f"`{what}`{self._label()} must return {expected}; got {got} at "
+                          f"t={np.min(t):.17g}.")
+
+    def gap_value(self, t: float, q: np.ndarray) -> float:
+        """f(t, q) as a finite float (validated)."""
+        f = np.asarray(self.gap(t, q), dtype=float)
+        if f.size != 1:
+            raise self._bad("gap", "a scalar", f"shape {f.shape}", t)
+        value = float(f.reshape(()))
+        if not math.isfinite(value):
+            raise self._bad("gap", "a finite value", value, t)
+        return value
+
     def surface_velocity(self, t: float, q: np.ndarray) -> np.ndarray:
         """Generalized velocity w(t, q) of the surface, shape (n,) (zeros when at rest)."""
         if self.velocity is None:
             return np.zeros_like(q)
-        return np.asarray(self.velocity(t, q), dtype=float)
+        w = np.asarray(self.velocity(t, q), dtype=float)
+        if w.shape != q.shape:
+            raise self._bad("velocity", f"shape {q.shape}", f"shape {w.shape}", t)
+        return w
+
+    def gradient_value(self, t: float, q: np.ndarray) -> np.ndarray:
+        """∇f(t, q), shape (n,) (shape validated)."""
+        grad = np.asarray(self.gradient(t, q), dtype=float)
+        if grad.shape != q.shape:
+            raise self._bad("gradient", f"shape {q.shape}", f"shape {grad.shape}", t)
+        return grad
 
     def normal_speed(self, t: float, q: np.ndarray, v: np.ndarray) -> float:
-        """Relative normal velocity ḟ = ∇f·(q̇ − w) = ∂f/∂t + ∇f·q̇."""
-        grad = np.asarray(self.gradient(t, q), dtype=float)
-        return float(grad @ (v - self.surface_velocity(t, q)))
+        """Relative normal velocity ḟ = ∇f·(q̇ − w) = ∂f/∂t + ∇f·q̇ (validated finite)."""
+        value = float(self.gradient_value(t, q) @ (v - self.surface_velocity(t, q)))
+        if not math.isfinite(value):
+            raise self._bad("gradient` or `velocity", "finite values", f"ḟ = {value}", t)
+        return value
 
     def sample(self, t: np.ndarray, Q: np.ndarray, V: np.ndarray | None = None):
-        """Gap (and relative normal speed when V is given) at m sample points.
+        """Gap (and relative normal speed when V is given) at m sample points, validated.
 
         Parameters
         ----------
@@ -92,18 +121,28 @@ class Constraint:
         f : ndarray, shape (m,)
         fdot : ndarray, shape (m,), only when V is given
         """
-        if self.vectorized:
-            f = np.asarray(self.gap(t, Q.T), dtype=float).reshape(t.shape)
+        if not self.vectorized:
+            f = np.array([self.gap_value(tj, qj) for tj, qj in zip(t, Q)])
             if V is None:
                 return f
-            G = np.asarray(self.gradient(t, Q.T), dtype=float).reshape(Q.T.shape)
-            W = (0.0 if self.velocity is None
-                 else np.asarray(self.velocity(t, Q.T), dtype=float).reshape(Q.T.shape))
-            return f, np.sum(G * (V.T - W), axis=0)
-        f = np.array([float(self.gap(tj, qj)) for tj, qj in zip(t, Q)])
+            return f, np.array([self.normal_speed(tj, qj, vj) for tj, qj, vj in zip(t, Q, V)])
+        f = np.asarray(self.gap(t, Q.T), dtype=float)
+        if f.shape != t.shape or not math.isfinite(f.sum()):
+            raise self._bad("gap", f"finite values of shape {t.shape} (vectorized)",
+                            f"{f!r}", t)
         if V is None:
             return f
-        return f, np.array([self.normal_speed(tj, qj, vj) for tj, qj, vj in zip(t, Q, V)])
+        G = np.asarray(self.gradient(t, Q.T), dtype=float)
+        W = 0.0 if self.velocity is None else np.asarray(self.velocity(t, Q.T), dtype=float)
+        for what, arr in (("gradient", G), ("velocity", W)):
+            if np.ndim(arr) and np.shape(arr) != Q.T.shape:
+                raise self._bad(what, f"shape {Q.T.shape} (vectorized)",
+                                f"shape {np.shape(arr)}", t)
+        fdot = np.sum(G * (V.T - W), axis=0)
+        if not math.isfinite(fdot.sum()):
+            raise self._bad("gradient` or `velocity", f"finite arrays of shape {Q.T.shape} "
+                            "(vectorized)", f"ḟ = {fdot!r}", t)
+        return f, fdot
 
 
 @dataclass(frozen=True)
@@ -224,20 +263,25 @@ class MechanicalSystem:
         self.generalized_force(t, q, v)
         for i, c in enumerate(self.constraints):
             label = f"{i} ({c.name!r})" if c.name else f"{i}"
-            gap = float(c.gap(t, q))
-            if not np.isfinite(gap):
-                raise ValueError(f"constraint {label}: `gap` returned {gap} at t={t:.17g}.")
-            grad = np.asarray(c.gradient(t, q), dtype=float)
-            if grad.shape != (n,):
-                raise ValueError(f"constraint {label}: `gradient` must return shape ({n},); "
-                                 f"got shape {grad.shape}.")
+            gap = c.gap_value(t, q)
+            grad = c.gradient_value(t, q)
+            w = c.surface_velocity(t, q)
             # a start on the surface up to round-off (e.g. a recorded impact point) is allowed
             roundoff = 64 * np.finfo(float).eps * (1.0 + np.linalg.norm(grad) * np.linalg.norm(q))
             if gap < -roundoff:
                 raise ValueError(f"`q0` violates constraint {label}: gap = {gap:.6g} < 0 "
                                  f"at t={t:.17g}; start on the admissible side (gap >= 0).")
-            w = c.surface_velocity(t, q)
-            if w.shape != (n,):
-                raise ValueError(f"constraint {label}: `velocity` must return shape ({n},); "
-                                 f"got shape {w.shape}.")
+            self._check_surface_velocity(c, label, t, q, grad, w)
         return q, v
+
+    def _check_surface_velocity(self, c, label, t, q, grad, w):
+        """∂f/∂t (central difference) must equal −∇f·w: a moving surface needs `velocity`."""
+        h = 1e-6 * (self.period if self.period is not None else max(1.0, abs(t)))
+        dfdt = (c.gap_value(t + h, q) - c.gap_value(t - h, q)) / (2 * h)
+        claimed = -float(grad @ w) + 0.0  # no −0
+        if abs(dfdt - claimed) > 1e-5 * (abs(dfdt) + abs(claimed)) + 1e-8 * (
+                1.0 + np.linalg.norm(grad)):
+            raise ValueError(
+                f"constraint {label}: ∂f/∂t = {dfdt:.6g} (by finite differences) but "
+                f"−∇f·velocity = {claimed:.6g} at t={t:.17g}; a moving surface needs "
+                "`velocity(t, q)`, its generalized velocity w with ∂f/∂t = −∇f·w.")

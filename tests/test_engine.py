@@ -281,6 +281,17 @@ def test_mid_run_model_failure_keeps_the_record():
     assert isinstance(info.value, ValueError)
 
 
+def test_moving_surface_without_velocity_is_rejected():
+    """The table written without `velocity`: ∂f/∂t ≠ −∇f·w = 0, the physics would be wrong."""
+    a = 0.2
+    table = Constraint(lambda t, q: q[0] - a * np.sin(2 * np.pi * t), lambda t, q: np.ones(1),
+                       name="table")
+    system = MechanicalSystem(np.eye(1), lambda t, q, v: np.array([-G]), [table], period=1.0)
+    with pytest.raises(ValueError, match=r"constraint 0 \('table'\): ∂f/∂t = -1\.25664 .*= 0 at t=0; .*needs "
+                                         r"`velocity\(t, q\)`"):
+        simulate(system, [0.5], [0.0], (0.0, 1.0))
+
+
 def test_zero_gradient_at_impact_is_a_clear_error():
     floor = Constraint(lambda t, q: q[0], lambda t, q: np.zeros(1), name="flat")
     system = MechanicalSystem(np.eye(1), lambda t, q, v: np.array([-G]), [floor])

@@ -3,7 +3,8 @@
 import numpy as np
 import pytest
 
-from hybrid import Constraint, Direction, Event, ImpactEvent, MechanicalSystem, Status, simulate
+from hybrid import (Constraint, Direction, Event, ImpactEvent, MechanicalSystem, ParabolicFlow,
+                    SimulationError, Status, simulate)
 from hybrid._dense import lobatto_nodes
 from hybrid._events import scan_guards
 from systems import bouncing_ball as bb
@@ -11,7 +12,7 @@ from systems import bouncing_ball as bb
 G = 9.81
 
 
-def _scan(height, armed, m=8):
+def _scan(height, armed, m=15):
     """Scan the constraint q ≥ 0 along q(t) = height(t) sampled on [0, 1]."""
     c = Constraint(lambda t, q: q[0], lambda t, q: np.array([1.0]))
     eps = 1e-7
@@ -48,7 +49,7 @@ def test_round_off_below_zero_after_reset_is_not_an_impact():
     """Disarmed at f = −1e-16 and separating: no second impact, re-armed on separation."""
     scan = _scan(lambda t: -1e-16 + 0.5 * t, armed=False)
     assert scan.crossings == [] and scan.contact is None
-    assert scan.armed_at[0] == pytest.approx(lobatto_nodes(8)[1])
+    assert scan.armed_at[0] == pytest.approx(lobatto_nodes(15)[1])
 
 
 def test_sinking_without_separating_is_persistent_contact():
@@ -102,3 +103,45 @@ def test_impact_event_on_missing_constraint_is_named():
     system = MechanicalSystem(np.eye(1), lambda t, q, v: np.zeros(1), [])
     with pytest.raises(ValueError, match=r"`events\[0\].constraint` must index one of the 0"):
         simulate(system, [0.0], [0.0], (0.0, 1.0), events=[ImpactEvent(0)])
+
+
+def _corrugated(A, k):
+    """A particle under gravity above the fixed corrugated floor y ≥ A sin(kx)."""
+    floor = Constraint(lambda t, q: q[1] - A * np.sin(k * q[0]),
+                       lambda t, q: np.array([-A * k * np.cos(k * q[0]), 1.0]),
+                       name="corrugated")
+    return MechanicalSystem(np.eye(2), lambda t, q, v: np.array([0.0, -G]), [floor])
+
+
+@pytest.mark.parametrize("flow", [None, ParabolicFlow()], ids=["DOP853", "parabolic"])
+@pytest.mark.parametrize("A, k, y0, vx", [(0.05, 100, 10.0, 20.0), (0.1, 50, 2.0, 30.0),
+                                          (0.2, 40, 1.0, 50.0)])
+def test_unresolved_fine_relief_is_refined_not_tunnelled(flow, A, k, y0, vx):
+    """The flight is a parabola, so the solver takes huge steps over hundreds of corrugations:
+    the resolution check must refine them and find the first crest that is hit."""
+    system = _corrugated(A, k)
+    kwargs = {} if flow is None else {"flow": flow}
+    traj = simulate(system, [0.0, y0], [vx, 0.0], (0.0, 5.0), max_impacts=1, **kwargs)
+    # independent reference: the first root of y(t) − A sin(k x(t)) on a fine grid
+    t = np.linspace(0.0, 5.0, 2_000_001)
+    h = y0 - 0.5 * G * t**2 - A * np.sin(k * vx * t)
+    j = np.flatnonzero(h <= 0)[0]
+    assert traj.impacts[0].t == pytest.approx(t[j], abs=2.6e-6)
+
+
+@pytest.mark.filterwarnings("ignore:invalid value encountered in sqrt")
+def test_gap_turning_nan_mid_run_is_an_error_with_the_record():
+    floor = Constraint(lambda t, q: np.sqrt(q[0] + 1.0) - 1.0, lambda t, q: np.array([1.0]),
+                       name="floor")
+    system = MechanicalSystem(np.eye(1), lambda t, q, v: np.array([-G]), [floor])
+    with pytest.raises(SimulationError, match=r"`gap` of constraint 'floor' must return a "
+                                              r"finite value; got nan") as info:
+        simulate(system, [100.0], [-100.0], (0.0, 3.0))
+    assert info.value.trajectory.t[-1] > 0.0
+
+
+def test_gap_returning_an_array_is_named():
+    floor = Constraint(lambda t, q: q, lambda t, q: np.array([1.0]), name="floor")
+    system = MechanicalSystem(np.eye(2), lambda t, q, v: np.array([0.0, -G]), [floor])
+    with pytest.raises(ValueError, match=r"`gap` of constraint 'floor' must return a scalar"):
+        simulate(system, [1.0, 1.0], [0.0, 0.0], (0.0, 1.0))

@@ -156,8 +156,8 @@ def simulate(system, q0, v0, t_span, *, max_impacts=None, method="DOP853", rtol=
     """
     t0, t1 = _check_span(t_span)
     if max_impacts is not None and not (isinstance(max_impacts, (int, np.integer))
-                                        and max_impacts >= 0):
-        raise ValueError(f"`max_impacts` must be a non-negative int or None; got {max_impacts!r}.")
+                                        and max_impacts >= 1):
+        raise ValueError(f"`max_impacts` must be a positive int or None; got {max_impacts!r}.")
     if flow is None:
         flow = NumericFlow(method=method, rtol=rtol, atol=atol)
     elif not isinstance(flow, Flow):
@@ -211,14 +211,18 @@ class _Run:
         self.dense = PiecewiseChebyshev(2 * n)
         y = np.concatenate((q, v))
         self._record(t0, y)
-        self.armed = [c.gap_value(t0, q) > 0.0 for c in self.cons]
+        self.pending = None  # (t, y₋) of an impact being resolved
         try:
+            self.armed = [c.gap_value(t0, q) > 0.0 for c in self.cons]
             return self._loop(t0, t1, y)
         except SimulationError:
             raise
-        except ValueError as err:
-            t_last = self.rec_t[-1]
-            msg = f"{err} (the run stopped at t={t_last:.17g}; .trajectory holds the record so far)"
+        except Exception as err:  # a model or user-callback error: keep what was computed
+            if self.pending is not None and self.pending[0] > self.rec_t[-1]:
+                self._record(*self.pending)
+            t_fail = self.rec_t[-1]
+            what = str(err) if isinstance(err, ValueError) else f"{type(err).__name__}: {err}"
+            msg = f"{what} (the run stopped at t={t_fail:.17g}; .trajectory holds the record so far)"
             raise SimulationError(msg, self._trajectory(Status.FAILED, msg)) from err
 
     def _loop(self, t0, t1, y):
@@ -235,6 +239,8 @@ class _Run:
         if spacing is None and self.system.period is not None:
             spacing = self.system.period / 8
         m0 = self.flow.samples
+        degree = self.flow.dense_degree
+        keep = None if degree is None else degree + 1
         stepper = self.flow.start(self.system, t0, y, t1)
         while True:
             message = stepper.step()
@@ -265,21 +271,23 @@ class _Run:
             if self.user_events:
                 t_event = self._user_events(nodes, Y, sol, t_star)
                 if t_event is not None:
-                    self.dense.append(ta, tb, Y, end=t_event, keep=m0)
+                    self.dense.append(ta, tb, Y, end=t_event, keep=keep)
                     self._record(t_event, np.asarray(sol(t_event)))
                     return self._trajectory(Status.EVENT, self.stop_message)
             for i, ti in scan.armed_at.items():
                 if ti <= t_star:
                     self.armed[i] = True
             if t_star > ta:
-                self.dense.append(ta, tb, Y, end=t_star, keep=m0)
+                self.dense.append(ta, tb, Y, end=t_star, keep=keep)
             if not hit:
                 self._record(tb, Y[-1])
                 if stepper.status == "finished":
                     return self._trajectory(Status.COMPLETED, "reached the end of t_span.")
                 continue
             y_minus = Y[-1].copy() if t_star == tb else np.asarray(sol(t_star), dtype=float)
+            self.pending = (t_star, y_minus)
             outcome = self._resolve(t_star, y_minus, hit)
+            self.pending = None
             if outcome is not None:
                 return outcome
             if t_star >= t1:

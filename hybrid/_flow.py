@@ -30,6 +30,9 @@ class Flow(ABC):
 
     #: samples per step for the guard check and dense storage (Chebyshev–Lobatto points)
     samples: int = _MIN_SAMPLES
+    #: degree of the stepper's dense output when it is a polynomial in t (then only that
+    #: many + 1 Chebyshev coefficients are stored per step); None: not a polynomial
+    dense_degree: int | None = None
 
     def start(self, system, t0: float, y0: np.ndarray, t_bound: float,
               first_step: float | None = None):
@@ -109,9 +112,13 @@ class NumericFlow(Flow):
             raise ValueError(f"`max_step` must be positive; got {self.max_step!r}.")
 
     @property
-    def samples(self) -> int:  # type: ignore[override]
+    def dense_degree(self) -> int | None:  # type: ignore[override]
         name = self.method if isinstance(self.method, str) else self.method.__name__
-        return max(_MIN_SAMPLES, _DENSE_DEGREE.get(name, 7) + 1)
+        return _DENSE_DEGREE.get(name)
+
+    @property
+    def samples(self) -> int:  # type: ignore[override]
+        return max(_MIN_SAMPLES, (self.dense_degree or 7) + 1)
 
     def restart(self, stepper, system, t0, y0, t_bound, first_step=None):
         """Reuse a scipy explicit Runge–Kutta solver: its whole state is (t, y, f, h) and
@@ -155,21 +162,26 @@ class ParabolicFlow(Flow):
     """
 
     max_step: float = np.inf
+    dense_degree = 2
 
     def __post_init__(self):
         if not self.max_step > 0:
             raise ValueError(f"`max_step` must be positive; got {self.max_step!r}.")
 
     def _start(self, system, t0, y0, t_bound, first_step):
+        if system.dim is None:
+            raise ValueError("ParabolicFlow needs a constant `mass` matrix; got a callable "
+                             "(use NumericFlow).")
         n = y0.shape[0] // 2
         acc = system.acceleration(t0, y0[:n], y0[n:])
-        return _ParabolicStepper(t0, y0, acc, t_bound, self.max_step)
+        return _ParabolicStepper(system, t0, y0, acc, t_bound, self.max_step)
 
 
 class _ParabolicStepper:
     """OdeSolver-like stepper of :class:`ParabolicFlow`."""
 
-    def __init__(self, t0, y0, acc, t_bound, max_step):
+    def __init__(self, system, t0, y0, acc, t_bound, max_step):
+        self.system = system
         self.t0, self.y0, self.acc = t0, y0.copy(), acc
         self.n = acc.shape[0]
         self.t_old, self.t, self.y = None, t0, y0.copy()
@@ -188,6 +200,11 @@ class _ParabolicStepper:
         self.t_old = self.t
         self.t = min(self.t + self.max_step, self.t_bound)
         self.y = self._state(self.t)
+        acc = self.system.acceleration(self.t, self.y[: self.n], self.y[self.n:])
+        if not np.allclose(acc, self.acc, rtol=1e-12, atol=1e-12 * np.abs(self.acc).max()):
+            raise ValueError(f"ParabolicFlow needs a constant acceleration A⁻¹F; it changed "
+                             f"from {self.acc} to {acc} over [{self.t_old:.17g}, "
+                             f"{self.t:.17g}] (use NumericFlow).")
         if self.t >= self.t_bound:
             self.status = "finished"
         return None

@@ -9,6 +9,7 @@ from pathlib import Path
 import numpy as np
 
 from ._dense import PiecewiseChebyshev
+from ._events import EventRecord
 
 __all__ = ["Impact", "ImpactKind", "SimulationError", "Status", "Trajectory"]
 
@@ -139,6 +140,11 @@ class Trajectory:
             impact_constraint=np.array([i.constraint for i in imp], dtype=int),
             impact_name=np.array([i.name for i in imp], dtype=str),
             impact_kind=np.array([i.kind.value for i in imp], dtype=str),
+            event_t=np.array([r.t for r in self.events], dtype=float),
+            event_q=np.array([r.q for r in self.events], dtype=float).reshape(-1, n),
+            event_v=np.array([r.v for r in self.events], dtype=float).reshape(-1, n),
+            event_index=np.array([r.event for r in self.events], dtype=int),
+            event_name=np.array([r.name for r in self.events], dtype=str),
             status=np.array(self.status.value), message=np.array(self.message),
             **self._dense.to_arrays(),
         )
@@ -154,10 +160,12 @@ class Trajectory:
                     d["impact_t"], d["impact_q"], d["impact_v_minus"], d["impact_v_plus"],
                     d["impact_constraint"], d["impact_name"], d["impact_kind"])
             ]
+            events = [EventRecord(float(t), q, v, int(k), str(nm)) for t, q, v, k, nm in zip(
+                d["event_t"], d["event_q"], d["event_v"], d["event_index"], d["event_name"])]
             dense = PiecewiseChebyshev.from_arrays(d["dense_a"], d["dense_b"], d["dense_end"],
                                                  d["dense_c"])
             return cls(d["t"], d["q"], d["v"], impacts, Status(str(d["status"])),
-                       str(d["message"]), dense)
+                       str(d["message"]), dense, events=events)
 
 
 class SimulationError(ValueError):

@@ -239,7 +239,7 @@ def _ball():
     ({"q0": [-0.1]}, r"`q0` violates constraint 0 \('floor'\): gap = -0.1 < 0"),
     ({"t_span": (1.0, 0.0)}, r"`t_span` must be increasing"),
     ({"t_span": (0.0, np.inf)}, r"`t_span` must be finite"),
-    ({"max_impacts": -1}, r"`max_impacts` must be a non-negative int"),
+    ({"max_impacts": 0}, r"`max_impacts` must be a positive int or None; got 0"),
     ({"method": "Euler"}, r"`method` must be one of"),
     ({"rtol": -1.0}, r"`rtol` must be a positive finite number"),
 ])
@@ -292,11 +292,30 @@ def test_moving_surface_without_velocity_is_rejected():
         simulate(system, [0.5], [0.0], (0.0, 1.0))
 
 
-def test_zero_gradient_at_impact_is_a_clear_error():
+def test_zero_gradient_at_impact_is_a_clear_error_with_the_pre_impact_state():
     floor = Constraint(lambda t, q: q[0], lambda t, q: np.zeros(1), name="flat")
     system = MechanicalSystem(np.eye(1), lambda t, q, v: np.array([-G]), [floor])
-    with pytest.raises(SimulationError, match=r"constraint 0 \('flat'\).*`grad_f` must be nonzero"):
+    t_hit = np.sqrt(2 / G)
+    with pytest.raises(SimulationError, match=r"constraint 0 \('flat'\).*`grad_f` must be "
+                                              r"nonzero.*stopped at t=0\.451523") as info:
         simulate(system, [1.0], [0.0], (0.0, 1.0))
+    traj = info.value.trajectory
+    assert traj.t[-1] == pytest.approx(t_hit, rel=1e-12)
+    assert traj.v[-1, 0] == pytest.approx(-G * t_hit, rel=1e-10)
+
+
+def test_any_callback_error_keeps_the_record():
+    def gap(t, q):
+        if t > 0.5:
+            raise ZeroDivisionError("boom")
+        return q[0]
+
+    system = MechanicalSystem(np.eye(1), lambda t, q, v: np.array([-G]),
+                              [Constraint(gap, lambda t, q: np.ones(1))])
+    with pytest.raises(SimulationError, match="ZeroDivisionError: boom") as info:
+        simulate(system, [10.0], [0.0], (0.0, 1.0))
+    assert isinstance(info.value.__cause__, ZeroDivisionError)
+    assert info.value.trajectory.t[-1] > 0.0
 
 
 def test_solver_failure_returns_partial_record():

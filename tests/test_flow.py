@@ -48,3 +48,51 @@ def test_bad_flow_options_are_named(kwargs, match):
 def test_flow_must_move_forward():
     with pytest.raises(ValueError, match="`t_bound` must exceed t0"):
         NumericFlow().start(bb.fixed_floor(0.5), 1.0, np.array([1.0, 0.0]), 0.5)
+
+
+def test_parabolic_flow_rejects_a_non_constant_acceleration():
+    from hybrid import Constraint, MechanicalSystem, SimulationError
+    spring = MechanicalSystem(np.eye(1), lambda t, q, v: np.array([-9.81 - 10.0 * q[0]]),
+                              [Constraint(lambda t, q: q[0] + 5.0, lambda t, q: np.ones(1))])
+    with pytest.raises(SimulationError, match="ParabolicFlow needs a constant acceleration"):
+        simulate(spring, [1.0], [0.0], (0.0, 2.0), flow=ParabolicFlow())
+    pend = MechanicalSystem(lambda t, q: np.eye(1), lambda t, q, v: np.array([-1.0]), [])
+    with pytest.raises(ValueError, match="ParabolicFlow needs a constant `mass`"):
+        simulate(pend, [1.0], [0.0], (0.0, 2.0), flow=ParabolicFlow())
+
+
+class _CosineFlow(Flow):
+    """Closed-form harmonic oscillator q̈ = −q: a flow whose dense output is no polynomial."""
+
+    def __init__(self, step):
+        self.step = step
+
+    def _start(self, system, t0, y0, t_bound, first_step):
+        return _CosineStepper(t0, y0, t_bound, self.step)
+
+
+class _CosineStepper:
+    def __init__(self, t0, y0, t_bound, step):
+        self.t0, self.y0, self.t_bound, self.h = t0, y0.copy(), t_bound, step
+        self.t, self.t_old, self.y, self.status = t0, None, y0.copy(), "running"
+
+    def _state(self, t):
+        tau = np.asarray(t, dtype=float) - self.t0
+        q0, v0 = self.y0
+        return np.array([q0 * np.cos(tau) + v0 * np.sin(tau), -q0 * np.sin(tau) + v0 * np.cos(tau)])
+
+    def step(self):
+        self.t_old, self.t = self.t, min(self.t + self.h, self.t_bound)
+        self.y = self._state(self.t)
+        self.status = "finished" if self.t >= self.t_bound else "running"
+
+    def dense_output(self):
+        return self._state
+
+
+def test_custom_closed_form_flow_keeps_its_dense_output():
+    from hybrid import MechanicalSystem
+    osc = MechanicalSystem(np.eye(1), lambda t, q, v: -q, [])
+    traj = simulate(osc, [1.0], [0.0], (0.0, 12.0), flow=_CosineFlow(2.0))
+    t = np.linspace(0.0, 12.0, 1001)
+    np.testing.assert_allclose(traj(t)[0][:, 0], np.cos(t), atol=1e-9)

@@ -38,6 +38,10 @@ def test_npz_round_trip(tmp_path):
     np.testing.assert_array_equal(back(t)[0], traj(t)[0])
     np.testing.assert_array_equal(back(t)[1], traj(t)[1])
     assert repr(back) == repr(traj)
+    assert len(back.events) == len(traj.events) >= 5
+    for a, b in zip(back.events, traj.events):
+        assert (a.t, a.event, a.name) == (b.t, b.event, b.name)
+        np.testing.assert_array_equal(a.q, b.q)
 
 
 def test_empty_impact_list_round_trip(tmp_path):

@@ -222,7 +222,8 @@ class _Run:
                 self._record(*self.pending)
             t_fail = self.rec_t[-1]
             what = str(err) if isinstance(err, ValueError) else f"{type(err).__name__}: {err}"
-            msg = f"{what} (the run stopped at t={t_fail:.17g}; .trajectory holds the record so far)"
+            msg = (f"{what} (the run stopped at t={t_fail:.17g}; .trajectory holds the record "
+                   "so far)")
             raise SimulationError(msg, self._trajectory(Status.FAILED, msg)) from err
 
     def _loop(self, t0, t1, y):

@@ -15,7 +15,7 @@ import enum
 import math
 from collections.abc import Callable
 from dataclasses import dataclass, field
-from functools import lru_cache
+from functools import cache
 
 import numpy as np
 from scipy.optimize import brentq
@@ -189,7 +189,7 @@ REFINE_LEVELS = 5
 _REFINE_NODES = 17
 
 
-@lru_cache(maxsize=None)
+@cache
 def _odd_from_even(M: int) -> np.ndarray:
     """Matrix, shape ((M−1)/2, (M+1)/2): samples at the even Lobatto points of `M` → their
     Chebyshev interpolant at the odd points (the θ-midpoints of the even ones)."""

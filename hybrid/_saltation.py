@@ -66,7 +66,8 @@ def extended_field_jacobian(system, t, q, v) -> np.ndarray:
         vp, vm = v.copy(), v.copy()
         vp[j] += h
         vm[j] -= h
-        dF[:, j] = (system.generalized_force(t, q, vp) - system.generalized_force(t, q, vm)) / (2 * h)
+        dF[:, j] = (system.generalized_force(t, q, vp)
+                    - system.generalized_force(t, q, vm)) / (2 * h)
     L = system.cholesky(t, q)
     D[n + 1:, n + 1:] = np.linalg.solve(L.T, np.linalg.solve(L, dF))
     return D

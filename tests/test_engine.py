@@ -287,7 +287,8 @@ def test_moving_surface_without_velocity_is_rejected():
     table = Constraint(lambda t, q: q[0] - a * np.sin(2 * np.pi * t), lambda t, q: np.ones(1),
                        name="table")
     system = MechanicalSystem(np.eye(1), lambda t, q, v: np.array([-G]), [table], period=1.0)
-    with pytest.raises(ValueError, match=r"constraint 0 \('table'\): ∂f/∂t = -1\.25664 .*= 0 at t=0; .*needs "
+    with pytest.raises(ValueError, match=r"constraint 0 \('table'\): ∂f/∂t = -1\.25664 "
+                                         r".*= 0 at t=0; .*needs "
                                          r"`velocity\(t, q\)`"):
         simulate(system, [0.5], [0.0], (0.0, 1.0))
 

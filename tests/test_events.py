@@ -3,8 +3,17 @@
 import numpy as np
 import pytest
 
-from hybrid import (Constraint, Direction, Event, ImpactEvent, MechanicalSystem, ParabolicFlow,
-                    SimulationError, Status, simulate)
+from hybrid import (
+    Constraint,
+    Direction,
+    Event,
+    ImpactEvent,
+    MechanicalSystem,
+    ParabolicFlow,
+    SimulationError,
+    Status,
+    simulate,
+)
 from hybrid._dense import lobatto_nodes
 from hybrid._events import scan_guards
 from systems import bouncing_ball as bb

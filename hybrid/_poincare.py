@@ -25,6 +25,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ._engine import simulate
+from ._metric import check_vector
 from ._saltation import extended_field, flow_jacobian, saltation_matrix, section_projection
 from ._sections import PoincareSection, SectionChart, SectionPoint
 from ._trajectory import ImpactKind, Trajectory
@@ -174,7 +175,7 @@ class PoincareMap:
             When the run ends before the `iterates`-th return (Zeno, contact, failure,
             `max_time`).
         """
-        t = float(t)
+        t, q, v = self.point(t, q, v)
         sec = self.section
         t1 = sec.span(self.system, t, self.iterates, self.max_time)
         q, v = sec.prepare(self.system, t, q, v)
@@ -193,9 +194,17 @@ class PoincareMap:
         (), (n,), (n,); t modulo the period when there is one."""
         return self.run(t, q, v).point
 
+    def point(self, t, q, v) -> SectionPoint:
+        """(t, q, v) validated: t finite, q and v finite of one shape (n,) matching the system."""
+        t = float(t)
+        if not np.isfinite(t):
+            raise ValueError(f"`t` must be finite; got {t!r}.")
+        q = check_vector(q, "q", self.system.dim)
+        return SectionPoint(t, q, check_vector(v, "v", q.shape[0]))
+
     def chart(self, t, q, v) -> SectionChart:
         """Reduced coordinates around the section point (t, q, v)."""
-        return self.section.chart(self.system, t, np.asarray(q, float), np.asarray(v, float))
+        return self.section.chart(self.system, *self.point(t, q, v))
 
     def chart_like(self, chart: SectionChart, t, q, v) -> SectionChart:
         """`chart`'s coordinate choice around (t, q, v) on this map's section."""

@@ -205,3 +205,13 @@ def test_no_return_raises_with_the_trajectory():
     with pytest.raises(hybrid.NoReturnError) as info:
         pm(0.0, [0.1], [0.0])
     assert info.value.trajectory.status in (hybrid.Status.ZENO, hybrid.Status.CONTACT)
+
+
+def test_wrong_shape_of_the_point_is_named():
+    from systems.bouncing_ball import vibrating_table
+
+    pm = hybrid.PoincareMap(vibrating_table(0.5, 1.3), hybrid.ImpactSection(0))
+    with pytest.raises(ValueError, match=r"`q` must have shape \(1,\); got shape \(2,\)"):
+        pm.jacobian(0.1, [0.0, 1.0], [1.0])
+    with pytest.raises(ValueError, match=r"`v` must be finite"):
+        hybrid.find_periodic_orbit(pm, 0.1, [0.0], [np.nan])

@@ -925,9 +925,13 @@ class Profile(Relief):
             cur, top, i = b, psi(b), k
         return visible, hidden
 
-    def _pieces(self, intervals, mirrored: bool) -> tuple[np.ndarray, np.ndarray]:
-        """GL nodes and weights over pieces, split at the breakpoints (taken mod L)."""
+    def _pieces(self, intervals, mirrored: bool, panels: bool = True
+                ) -> tuple[np.ndarray, np.ndarray]:
+        """GL nodes and weights over pieces, split at the breakpoints (taken mod L) and, with
+        `panels`, into panels no wider than those of :meth:`_whole_period` (a long piece with
+        several wiggles of g′ gets as many panels as the moments over the whole period)."""
         L = self.period
+        width = L / max(1, int(self.resolution) // (4 * int(self.nodes))) if panels else np.inf
         bps = np.array(self._breaks(mirrored))
         xs, ws = [], []
         for a, b in intervals:
@@ -938,8 +942,12 @@ class Profile(Relief):
                     cuts.extend(p for p in bps + k * L if a < p < b)
             cuts = sorted(set(cuts)) + [b]
             for lo, hi in zip(cuts[:-1], cuts[1:], strict=True):
-                if hi - lo > 1e-12 * L:
-                    x, w = _gl(lo, hi, self.nodes)
+                if hi - lo <= 1e-12 * L:
+                    continue
+                count = 1 if not np.isfinite(width) else math.ceil((hi - lo) / width - 1e-9)
+                edges = np.linspace(lo, hi, max(1, count) + 1)
+                for e0, e1 in zip(edges[:-1], edges[1:], strict=True):
+                    x, w = _gl(e0, e1, self.nodes)
                     xs.append(x)
                     ws.append(w)
         if not xs:
@@ -986,13 +994,43 @@ class Profile(Relief):
                 parts.append(self._facets_on(hidden, mirrored, 0.5))
         return Facets.concat(parts)
 
-    def hit_points(self, tan_beta: float, mirrored: bool = False):
+    def _sums(self, c, s, dim):
+        """Under shading, S₀ and S₁ directly over the facets reached (no cancellation).
+
+        "All facets minus hidden facets" loses relative accuracy like 1/cos β at grazing
+        incidence, where S₀ ∝ cos β is small; the reached facets carry it without that loss.
+        Without shading the exact moments are used (base class).
+        """
+        reached = []
+        for mirrored in (False, True):
+            visible, hidden = self._partition(c, s, mirrored)
+            if not hidden:
+                continue
+            reached.append(self._facets_on(visible, mirrored, 0.5))
+        if not reached:
+            return super()._sums(c, s, dim)
+        for mirrored in (False, True):  # a mirror without shadows contributes whole
+            if not self._partition(c, s, mirrored)[1]:
+                reached.append(self._facets_on([(0.0, self.period)], mirrored, 0.5))
+        R = Facets.concat(reached)
+        vn = -c * R.normal + s * R.tangent  # (N, v̂) < 0 on reached facets
+        wv = R.weight * vn
+        S0 = float(np.sum(wv))
+        S1n = float(np.sum(wv * vn * R.normal))
+        S1l_over_s = float(np.sum(wv * vn * R.tangent)) / s
+        return S0, S1n, S1l_over_s, self._hidden(c, s, dim), None, self.moments(dim)
+
+    def hit_points(self, tan_beta: float, mirrored: bool = False, panels: bool = True):
         """Quadrature over the beam: first-hit abscissae x and beam-offset weights (sum 1).
 
         Parameters
         ----------
         tan_beta : float
         mirrored : bool
+        panels : bool
+            Split long visible pieces into panels as the law does (default); False keeps one
+            `nodes`-point rule per piece between breakpoints (what the costly compliant-contact
+            average over the impact point uses).
 
         Returns
         -------
@@ -1005,6 +1043,6 @@ class Profile(Relief):
         c = 1.0 / math.hypot(1.0, t)
         s = t * c
         vis, _ = self._partition(c, s, mirrored)
-        x, w = self._pieces(vis, mirrored)
+        x, w = self._pieces(vis, mirrored, panels)
         w = w * (c + s * self._gp(x, mirrored)) / (self.period * c)
         return x, w

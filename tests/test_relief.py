@@ -291,3 +291,53 @@ def test_profile_moments_against_direct_integration():
     assert m.cos == pytest.approx(1 / ds.mean(), rel=1e-13)
     assert m.cos3 == pytest.approx(np.mean(ds ** -2) / ds.mean(), rel=1e-13)
     assert m.sin2cos == pytest.approx(np.mean(gp ** 2 / ds ** 2) / ds.mean(), rel=1e-13)
+
+
+def _ray_marched_jump(profile, tan_beta, rays=400, steps=3000):
+    """Independent reference: a beam of straight rays, each taking the smooth impact
+    −(N, d) N (e = 0) on the first facet it meets, found by marching and bisection; the
+    relief is the profile and its mirror image, ½ each. Returns (jump_n, jump_l)."""
+    L, amp = profile.period, profile.amplitude
+    b = math.atan(tan_beta)
+    out = np.zeros(2)
+    for sgn in (1.0, -1.0):
+        d = np.array([sgn * math.sin(b), -math.cos(b)])
+        x0 = (np.arange(rays) + 0.5) / rays * L
+        y0 = amp * 1.001
+        t = np.linspace(0.0, 2.01 * amp / math.cos(b), steps)
+        X = x0[:, None] + t[None, :] * d[0]
+        H = (y0 + t[None, :] * d[1]) - profile.height(X.ravel()).reshape(X.shape)
+        j = np.argmax(H < 0, axis=1)
+        lo, hi = t[j - 1], t[j]
+        for _ in range(50):
+            mid = 0.5 * (lo + hi)
+            above = (y0 + mid * d[1]) - profile.height(x0 + mid * d[0]) > 0
+            lo, hi = np.where(above, mid, lo), np.where(above, hi, mid)
+        s = profile.slope(x0 + hi * d[0])
+        N = np.stack([-s, np.ones_like(s)], 1) / np.sqrt(1 + s * s)[:, None]
+        dv = (-(N @ d)[:, None] * N).mean(0)
+        dv[0] *= sgn
+        out += 0.5 * dv
+    return out[1], out[0]
+
+
+@pytest.mark.parametrize("tan_beta", [0.5, 2.0, 5.0])
+def test_shaded_random_profile_matches_ray_marching(tan_beta):
+    """A random Gaussian profile at oblique incidence: long hidden pieces with many wiggles."""
+    p = Profile.gaussian(1.0)
+    jn, jl = p.mean_jump(tan_beta)
+    rn, rl = _ray_marched_jump(p, tan_beta)
+    assert float(jn) == pytest.approx(rn, abs=2e-3)
+    assert float(jl) == pytest.approx(rl, abs=2e-3)
+
+
+@pytest.mark.parametrize("profile", [Profile.sinusoid(10.0), Profile.gaussian(1.0)],
+                         ids=["steep sinusoid", "gaussian"])
+@pytest.mark.parametrize("tan_beta", [10.0, 100.0, 1e4, 1e8])
+def test_grazing_incidence_on_a_steep_profile_does_not_create_energy(profile, tan_beta):
+    from hybrid import RoughImpact
+
+    law = RoughImpact(profile, 1.0)
+    v = np.array([tan_beta, -1.0]) / math.hypot(tan_beta, 1.0)
+    vp = law(np.eye(2), [0.0, 1.0], v)
+    assert vp @ vp <= v @ v * (1 + 1e-9)

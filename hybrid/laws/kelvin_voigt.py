@@ -205,7 +205,7 @@ class KelvinVoigt(ImpactLaw):
         tan_beta = s / -vn
         outs, counts, weights, durations = [], [], [], []
         for mirrored in (False, True):
-            xs, ws = self.relief.hit_points(tan_beta, mirrored)
+            xs, ws = self.relief.hit_points(tan_beta, mirrored, panels=False)
             for x, w in zip(xs, ws, strict=True):
                 u, cnt, T = self._micro_sequence(x, np.array([s, vn]), mirrored)
                 outs.append(u)

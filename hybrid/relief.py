@@ -89,6 +89,16 @@ def _check_positive(x, name: str) -> float:
     return value
 
 
+def check_int(x, name: str, minimum: int) -> int:
+    """Return `x` as an int >= `minimum` or raise a ValueError naming it."""
+    if isinstance(x, bool) or not isinstance(x, (int, np.integer, float)) or (
+            isinstance(x, float) and not x.is_integer()):
+        raise ValueError(f"`{name}` must be an integer >= {minimum}; got {x!r}.")
+    if int(x) < minimum:
+        raise ValueError(f"`{name}` must be an integer >= {minimum}; got {x!r}.")
+    return int(x)
+
+
 def _check_dim(dim) -> int:
     if isinstance(dim, bool) or not isinstance(dim, (int, np.integer)) or dim < 2:
         raise ValueError(f"`dim` must be an integer >= 2; got {dim!r}.")
@@ -471,8 +481,7 @@ class ConstantSlope(Relief):
 
     def __post_init__(self):
         object.__setattr__(self, "slope", _check_nonnegative(self.slope, "slope"))
-        if int(self.nodes) != self.nodes or self.nodes < 2:
-            raise ValueError(f"`nodes` must be an integer >= 2; got {self.nodes!r}.")
+        object.__setattr__(self, "nodes", check_int(self.nodes, "nodes", 2))
 
     @property
     def alpha(self) -> float:
@@ -561,8 +570,7 @@ class SlopeDistribution(Relief):
                              f"got {self.model!r}.") from None
         object.__setattr__(self, "model", model)
         object.__setattr__(self, "roughness", _check_positive(self.roughness, "roughness"))
-        if int(self.nodes) != self.nodes or self.nodes < 4:
-            raise ValueError(f"`nodes` must be an integer >= 4; got {self.nodes!r}.")
+        object.__setattr__(self, "nodes", check_int(self.nodes, "nodes", 4))
 
     @classmethod
     def beckmann(cls, roughness: float, **kwargs) -> SlopeDistribution:
@@ -587,8 +595,14 @@ class SlopeDistribution(Relief):
         return t ** (d - 1) * base * sec ** 3
 
     def _breaks(self) -> np.ndarray:
+        """Panel ends in α: tan α = r·2^k (k = −6…3) where the slope law changes, and
+        π/2 − 2^{−j} so that no panel ends much closer to the pole of sec α at π/2 than its own
+        width (Gauss–Legendre then converges at the same rate for any roughness)."""
         r = self.roughness
-        return np.arctan(r * np.array([0.5, 1.0, 2.0, 4.0, 8.0]))
+        scale = np.arctan(r * 2.0 ** np.arange(-6, 4))
+        top = scale[-1]
+        pole = 0.5 * math.pi - 2.0 ** -np.arange(1, 60, dtype=float)
+        return np.unique(np.concatenate((scale, pole[pole < top])))
 
     def _alpha_panels(self, lo: float, sqrt_first: bool):
         pts = [lo] + [b for b in self._breaks() if b > lo + 1e-14] + [0.5 * math.pi]
@@ -738,10 +752,8 @@ class Profile(Relief):
                              f"got {type(self.slope).__name__}.")
         bps = tuple(sorted({float(b) % L for b in self.breakpoints}))
         object.__setattr__(self, "breakpoints", bps)
-        if int(self.resolution) != self.resolution or self.resolution < 16:
-            raise ValueError(f"`resolution` must be an integer >= 16; got {self.resolution!r}.")
-        if int(self.nodes) != self.nodes or self.nodes < 2:
-            raise ValueError(f"`nodes` must be an integer >= 2; got {self.nodes!r}.")
+        object.__setattr__(self, "resolution", check_int(self.resolution, "resolution", 16))
+        object.__setattr__(self, "nodes", check_int(self.nodes, "nodes", 2))
         x = np.linspace(0.0, L, int(self.resolution), endpoint=False)
         g = np.asarray(self.height(x), dtype=float)
         gp = np.asarray(self.slope(x), dtype=float)
@@ -792,6 +804,7 @@ class Profile(Relief):
         """
         m = _check_positive(rms_slope, "rms_slope")
         L = _check_positive(period, "period")
+        modes = check_int(modes, "modes", 1)
         rng = np.random.default_rng(seed)
         j = np.arange(1, int(modes) + 1)
         k = 2.0 * math.pi * j / L

@@ -44,7 +44,7 @@ from hybrid import (
     find_periodic_orbit,
 )
 from hybrid.laws import ImpactLaw
-from hybrid.laws.newton import check_restitution
+from hybrid.laws.newton import check_interval, check_restitution
 from hybrid.relief import Relief
 
 __all__ = [
@@ -262,11 +262,9 @@ def stability_bound(lam: float, kappa: float, m: int) -> float:
     -------
     float
     """
-    lam = float(lam)
-    kappa = float(kappa)
+    lam = check_interval(lam, "lam", 0.0, 2.0)
+    kappa = check_interval(kappa, "kappa", 0.0, 1.0)
     m = _period(m)
-    if not 0.0 <= lam <= 2.0:
-        raise ValueError(f"`lam` must lie in [0, 2]; got {lam!r}.")
     if not 0.0 < kappa <= 1.0:
         raise ValueError(f"`kappa` must lie in (0, 1]; got {kappa!r}.")
     den = 1.0 + kappa - lam

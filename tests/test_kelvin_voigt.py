@@ -109,3 +109,12 @@ def test_bad_arguments():
         KelvinVoigt(0.1, 10.0, relief=Sawtooth(1.0))
     with pytest.raises(ValueError, match=r"`e` must lie in \[0, 1\]; got 2."):
         kelvin_voigt_damping(2)
+
+
+@pytest.mark.parametrize("kwargs, match", [
+    ({"rtol": "a"}, r"`rtol` must lie in \(0, 0.01\); got 'a'"),
+    ({"max_micro_impacts": "a"}, r"`max_micro_impacts` must be an integer >= 1"),
+])
+def test_bad_contact_options_are_named(kwargs, match):
+    with pytest.raises(ValueError, match=match):
+        KelvinVoigt(0.3, 1e3, **kwargs)

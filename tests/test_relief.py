@@ -341,3 +341,24 @@ def test_grazing_incidence_on_a_steep_profile_does_not_create_energy(profile, ta
     v = np.array([tan_beta, -1.0]) / math.hypot(tan_beta, 1.0)
     vp = law(np.eye(2), [0.0, 1.0], v)
     assert vp @ vp <= v @ v * (1 + 1e-9)
+
+
+@pytest.mark.parametrize("r", [1.0, 30.0, 300.0, 1000.0])
+def test_beckmann_normal_incidence_closed_form_at_any_roughness(r):
+    """n = 2, v_l = 0: −Δv_n/((1+e)|v|) = ∫cos³α dP/∫cos α dP = √π e^{1/r²} erfc(1/r)/r."""
+    from scipy.special import erfcx
+
+    exact = math.sqrt(math.pi) * erfcx(1.0 / r) / r
+    assert float(SlopeDistribution.beckmann(r).mean_jump(0.0, 2)[0]) == pytest.approx(
+        exact, rel=1e-12)
+
+
+@pytest.mark.parametrize("make, match", [
+    (lambda: ConstantSlope(0.5, nodes="x"), r"`nodes` must be an integer >= 2; got 'x'"),
+    (lambda: SlopeDistribution.beckmann(0.5, nodes=None), r"`nodes` must be an integer >= 4"),
+    (lambda: Profile.sinusoid(0.5, resolution="a"), r"`resolution` must be an integer >= 16"),
+    (lambda: Profile.gaussian(1.0, modes=0), r"`modes` must be an integer >= 1; got 0"),
+])
+def test_bad_quadrature_options_are_named(make, match):
+    with pytest.raises(ValueError, match=match):
+        make()

@@ -393,3 +393,8 @@ def test_axial_orbit_wrapper_and_frozen():
     with pytest.raises(AttributeError):
         bowl.rho = 3.0
     assert bowl.with_rho(3.0).rho == 3.0 and bowl.with_rho(3.0).relief == bowl.relief
+
+
+def test_stability_bound_names_non_numeric_arguments():
+    with pytest.raises(ValueError, match=r"`lam` must be a real number in \[0, 2\]; got 'a'"):
+        stability_bound("a", 0.5, 1)

@@ -26,7 +26,7 @@ from scipy.integrate import solve_ivp
 from scipy.optimize import brentq
 
 from .._metric import ContactFrame
-from ..relief import Profile
+from ..relief import Profile, check_int
 from ._base import ImpactLaw
 from .newton import check_restitution
 
@@ -148,11 +148,14 @@ class KelvinVoigt(ImpactLaw):
         if self.relief is not None and not isinstance(self.relief, Profile):
             raise ValueError("`relief` must be None (smooth surface) or a hybrid.relief.Profile; "
                              f"got {type(self.relief).__name__}.")
-        if not (0.0 < float(self.rtol) < 1e-2):
+        try:
+            rtol = float(self.rtol)
+        except (TypeError, ValueError):
+            rtol = float("nan")
+        if not 0.0 < rtol < 1e-2:
             raise ValueError(f"`rtol` must lie in (0, 0.01); got {self.rtol!r}.")
-        if int(self.max_micro_impacts) != self.max_micro_impacts or self.max_micro_impacts < 1:
-            raise ValueError("`max_micro_impacts` must be a positive integer; "
-                             f"got {self.max_micro_impacts!r}.")
+        object.__setattr__(self, "max_micro_impacts",
+                           check_int(self.max_micro_impacts, "max_micro_impacts", 1))
 
     @property
     def e(self) -> float:

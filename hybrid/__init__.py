@@ -41,6 +41,7 @@ from ._trajectory import Trajectory as Trajectory
 # --- return maps, orbits, continuation ---
 from ._continuation import Bifurcation as Bifurcation
 from ._continuation import BifurcationKind as BifurcationKind
+from ._continuation import ContinuationError as ContinuationError
 from ._continuation import Branch as Branch
 from ._continuation import continue_orbit as continue_orbit
 from ._continuation import switch_period_doubling as switch_period_doubling

@@ -33,7 +33,7 @@ import numpy as np
 from scipy.optimize import minimize_scalar
 
 from ._orbits import PeriodicOrbit, orbit_from_linearization
-from ._poincare import NoReturnError, PoincareMap
+from ._poincare import NoReturnError, PoincareMap, _method
 from ._sections import SectionChart
 from ._trajectory import ImpactKind
 
@@ -348,6 +348,14 @@ def continue_orbit(make_map, parameter_range, orbit: PeriodicOrbit, *, step=None
         When not even one step can be taken.
     """
     p0, p1 = _check_range(parameter_range)
+    if not callable(make_map):
+        raise ValueError(f"`make_map` must be callable as make_map(p) -> PoincareMap; "
+                         f"got {type(make_map).__name__}.")
+    method = _method(method)
+    if not (np.isfinite(fd_parameter_step) and fd_parameter_step > 0):
+        raise ValueError(f"`fd_parameter_step` must be positive; got {fd_parameter_step!r}.")
+    if direction is not None and direction not in (-1, 1):
+        raise ValueError(f"`direction` must be +1, -1 or None; got {direction!r}.")
     if not isinstance(orbit, PeriodicOrbit):
         raise ValueError(f"`orbit` must be a hybrid.PeriodicOrbit; got {type(orbit).__name__}.")
     if not (np.isfinite(tol) and tol > 0):
@@ -358,9 +366,11 @@ def continue_orbit(make_map, parameter_range, orbit: PeriodicOrbit, *, step=None
         raise ValueError(f"`max_points` must be an int >= 2; got {max_points!r}.")
     kinds = set()
     for k in detect:
-        if not isinstance(k, BifurcationKind):
-            raise ValueError(f"`detect` must hold BifurcationKind members; got {k!r}.")
-        kinds.add(k)
+        try:
+            kinds.add(BifurcationKind(k))
+        except ValueError:
+            raise ValueError(f"`detect` must hold BifurcationKind members (or their values "
+                             f"{[b.value for b in BifurcationKind]}); got {k!r}.") from None
     chart = orbit.chart
     cont = _Continuer(make_map, chart, orbit.map.iterates, tol, method, fd_parameter_step)
     d = chart.dim

@@ -16,8 +16,10 @@ import numpy as np
 from ._dense import PiecewiseChebyshev, lobatto_nodes
 from ._events import Event, EventRecord, ImpactEvent, scan_guards
 from ._flow import Flow, NumericFlow
-from ._metric import ContactFrame, check_vector
+from ._metric import ContactFrame
+from ._system import MechanicalSystem
 from ._trajectory import Impact, ImpactKind, SimulationError, Status, Trajectory
+from ._validate import check_int, check_vector
 
 __all__ = ["EngineOptions", "simulate"]
 
@@ -68,8 +70,9 @@ class EngineOptions:
             val = getattr(self, name)
             if not (np.isfinite(val) and 0 <= val < 1):
                 raise ValueError(f"`{name}` must lie in [0, 1); got {val!r}.")
-        if not (isinstance(self.zeno_impacts, int) and self.zeno_impacts >= 2):
-            raise ValueError(f"`zeno_impacts` must be an int >= 2; got {self.zeno_impacts!r}.")
+        object.__setattr__(self, "zeno_impacts", check_int(self.zeno_impacts, "zeno_impacts", 2))
+        if not isinstance(self.project, bool):
+            raise ValueError(f"`project` must be a bool; got {self.project!r}.")
 
 
 class _ZenoMonitor:
@@ -154,6 +157,9 @@ def simulate(system, q0, v0, t_span, *, max_impacts=None, method="DOP853", rtol=
         A model error in mid-run (mass matrix not positive definite, non-finite force, zero
         constraint gradient at an impact); its ``.trajectory`` holds everything so far.
     """
+    if not isinstance(system, MechanicalSystem):
+        raise ValueError(f"`system` must be a hybrid.MechanicalSystem; "
+                         f"got {type(system).__name__}.")
     t0, t1 = _check_span(t_span)
     if max_impacts is not None and not (isinstance(max_impacts, (int, np.integer))
                                         and max_impacts >= 1):
@@ -163,6 +169,12 @@ def simulate(system, q0, v0, t_span, *, max_impacts=None, method="DOP853", rtol=
     elif not isinstance(flow, Flow):
         raise ValueError(f"`flow` must be a hybrid Flow; got {type(flow).__name__}.")
     options = EngineOptions() if options is None else options
+    if not isinstance(options, EngineOptions):
+        raise ValueError(f"`options` must be a hybrid.EngineOptions or None; "
+                         f"got {type(options).__name__}.")
+    if isinstance(events, (Event, ImpactEvent)):
+        raise ValueError("`events` must be a sequence of events; got a single "
+                         f"{type(events).__name__} (wrap it in a list).")
     events = tuple(events)
     for k, ev in enumerate(events):
         if not isinstance(ev, (Event, ImpactEvent)):

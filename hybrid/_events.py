@@ -413,7 +413,8 @@ class ImpactEvent:
 
 
 def _check_terminal(terminal):
-    if terminal is not None and not (isinstance(terminal, (int, np.integer)) and terminal >= 1):
+    if terminal is not None and (isinstance(terminal, bool) or not (
+            isinstance(terminal, (int, np.integer)) and terminal >= 1)):
         raise ValueError(f"`terminal` must be a positive int or None; got {terminal!r}.")
 
 

@@ -11,21 +11,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ._validate import check_vector
+
 __all__ = ["ContactFrame", "check_mass_matrix", "check_vector"]
 
 _SYMMETRY_RTOL = 1e-10
-
-
-def check_vector(x, name: str, n: int | None = None) -> np.ndarray:
-    """Return `x` as a finite float array of shape (n,), or raise a ValueError naming `name`."""
-    arr = np.asarray(x, dtype=float)
-    if arr.ndim != 1 or (n is not None and arr.shape[0] != n):
-        want = f"({n},)" if n is not None else "(n,)"
-        raise ValueError(f"`{name}` must have shape {want}; got shape {arr.shape}.")
-    if not np.all(np.isfinite(arr)):
-        bad = int(np.flatnonzero(~np.isfinite(arr))[0])
-        raise ValueError(f"`{name}` must be finite; got {arr[bad]} at index {bad}.")
-    return arr
 
 
 def check_mass_matrix(A, n: int | None = None, name: str = "mass", where="") -> np.ndarray:
@@ -53,7 +43,10 @@ def check_mass_matrix(A, n: int | None = None, name: str = "mass", where="") -> 
             return check_mass_matrix(A, n, name)
         except ValueError as err:
             raise ValueError(f"{str(err)[:-1]}{where()}.") from None
-    A = np.asarray(A, dtype=float)
+    try:
+        A = np.asarray(A, dtype=float)
+    except (TypeError, ValueError):
+        raise ValueError(f"`{name}` must be a matrix of real numbers; got {A!r}{where}.") from None
     if A.ndim != 2 or A.shape[0] != A.shape[1]:
         raise ValueError(f"`{name}` must be a square matrix; got shape {A.shape}{where}.")
     if n is not None and A.shape[0] != n:

@@ -28,6 +28,7 @@ from ._engine import simulate
 from ._metric import check_vector
 from ._saltation import extended_field, flow_jacobian, saltation_matrix, section_projection
 from ._sections import PoincareSection, SectionChart, SectionPoint
+from ._system import MechanicalSystem
 from ._trajectory import ImpactKind, Trajectory
 
 __all__ = ["JacobianMethod", "Linearization", "NoReturnError", "PoincareMap", "Return"]
@@ -107,6 +108,9 @@ class Linearization:
     trajectory: Trajectory
 
 
+_SIMULATE_OPTIONS = frozenset({"method", "rtol", "atol", "flow", "options", "max_impacts"})
+
+
 class PoincareMap:
     """The return map of `system` to `section`, composed `iterates` times.
 
@@ -129,6 +133,9 @@ class PoincareMap:
 
     def __init__(self, system, section, *, iterates=1, max_time=None, fd_step=1e-5,
                  **simulate_options):
+        if not isinstance(system, MechanicalSystem):
+            raise ValueError(f"`system` must be a hybrid.MechanicalSystem; "
+                             f"got {type(system).__name__}.")
         if not isinstance(section, PoincareSection):
             raise ValueError("`section` must be a hybrid section (ImpactSection, "
                              f"StroboscopicSection, Section); got {type(section).__name__}.")
@@ -142,6 +149,10 @@ class PoincareMap:
             raise ValueError("`events` cannot be passed to a PoincareMap: the section sets them.")
         if "t_span" in simulate_options:
             raise ValueError("`t_span` cannot be passed to a PoincareMap: use `max_time`.")
+        unknown = set(simulate_options) - _SIMULATE_OPTIONS
+        if unknown:
+            raise ValueError(f"unknown simulate option(s) {sorted(unknown)}; a PoincareMap "
+                             f"passes only {sorted(_SIMULATE_OPTIONS)} to simulate().")
         self.system = system
         self.section = section
         self.iterates = int(iterates)

@@ -13,7 +13,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ._metric import check_mass_matrix, check_vector
+from ._metric import check_mass_matrix
+from ._validate import check_positive, check_vector
 from .laws import ImpactLaw, Newton
 
 __all__ = ["Constraint", "MechanicalSystem"]
@@ -182,18 +183,18 @@ class MechanicalSystem:
                              f"got {type(self.force).__name__}.")
         if isinstance(self.constraints, Constraint):
             object.__setattr__(self, "constraints", (self.constraints,))
-        cons = tuple(self.constraints)
+        try:
+            cons = tuple(self.constraints)
+        except TypeError:
+            raise ValueError("`constraints` must be a sequence of hybrid.Constraint; "
+                             f"got {self.constraints!r}.") from None
         for i, c in enumerate(cons):
             if not isinstance(c, Constraint):
                 raise ValueError(f"`constraints[{i}]` must be a hybrid.Constraint; "
                                  f"got {type(c).__name__}.")
         object.__setattr__(self, "constraints", cons)
         if self.period is not None:
-            p = float(self.period)
-            if not (np.isfinite(p) and p > 0):
-                raise ValueError(f"`period` must be a positive finite number or None; "
-                                 f"got {self.period!r}.")
-            object.__setattr__(self, "period", p)
+            object.__setattr__(self, "period", check_positive(self.period, "period"))
 
     @property
     def dim(self) -> int | None:

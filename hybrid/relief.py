@@ -51,6 +51,8 @@ import numpy as np
 from scipy.optimize import brentq
 from scipy.special import erfc, gammaln
 
+from ._validate import check_int, check_nonnegative, check_positive
+
 __all__ = [
     "ConstantSlope",
     "Facets",
@@ -67,42 +69,8 @@ __all__ = [
 # validation helpers and quadrature
 # ---------------------------------------------------------------------------------------------
 
-def _check_nonnegative(x, name: str) -> float:
-    try:
-        value = float(x)
-    except (TypeError, ValueError):
-        raise ValueError(f"`{name}` must be a real number >= 0; got {x!r}.") from None
-    if not math.isfinite(value):
-        raise ValueError(f"`{name}` must be finite; got {value!r}.")
-    if value < 0.0:
-        raise ValueError(f"`{name}` must be >= 0; got {value!r}.")
-    return value
-
-
-def _check_positive(x, name: str) -> float:
-    try:
-        value = float(x)
-    except (TypeError, ValueError):
-        raise ValueError(f"`{name}` must be a positive real number; got {x!r}.") from None
-    if not (math.isfinite(value) and value > 0.0):
-        raise ValueError(f"`{name}` must be positive; got {value!r}.")
-    return value
-
-
-def check_int(x, name: str, minimum: int) -> int:
-    """Return `x` as an int >= `minimum` or raise a ValueError naming it."""
-    if isinstance(x, bool) or not isinstance(x, (int, np.integer, float)) or (
-            isinstance(x, float) and not x.is_integer()):
-        raise ValueError(f"`{name}` must be an integer >= {minimum}; got {x!r}.")
-    if int(x) < minimum:
-        raise ValueError(f"`{name}` must be an integer >= {minimum}; got {x!r}.")
-    return int(x)
-
-
 def _check_dim(dim) -> int:
-    if isinstance(dim, bool) or not isinstance(dim, (int, np.integer)) or dim < 2:
-        raise ValueError(f"`dim` must be an integer >= 2; got {dim!r}.")
-    return int(dim)
+    return check_int(dim, "dim", 2)
 
 
 def _check_tan_beta(tan_beta) -> np.ndarray:
@@ -435,7 +403,7 @@ class Sawtooth(Relief):
     planar: ClassVar[bool] = True
 
     def __post_init__(self):
-        object.__setattr__(self, "slope", _check_nonnegative(self.slope, "slope"))
+        object.__setattr__(self, "slope", check_nonnegative(self.slope, "slope"))
 
     @property
     def alpha(self) -> float:
@@ -480,7 +448,7 @@ class ConstantSlope(Relief):
     nodes: int = 32
 
     def __post_init__(self):
-        object.__setattr__(self, "slope", _check_nonnegative(self.slope, "slope"))
+        object.__setattr__(self, "slope", check_nonnegative(self.slope, "slope"))
         object.__setattr__(self, "nodes", check_int(self.nodes, "nodes", 2))
 
     @property
@@ -569,7 +537,7 @@ class SlopeDistribution(Relief):
             raise ValueError(f"`model` must be one of {[m.value for m in SlopeModel]}; "
                              f"got {self.model!r}.") from None
         object.__setattr__(self, "model", model)
-        object.__setattr__(self, "roughness", _check_positive(self.roughness, "roughness"))
+        object.__setattr__(self, "roughness", check_positive(self.roughness, "roughness"))
         object.__setattr__(self, "nodes", check_int(self.nodes, "nodes", 4))
 
     @classmethod
@@ -743,7 +711,7 @@ class Profile(Relief):
         if not callable(self.height):
             raise ValueError("`height` must be callable as height(x); "
                              f"got {type(self.height).__name__}.")
-        L = _check_positive(self.period, "period")
+        L = check_positive(self.period, "period")
         object.__setattr__(self, "period", L)
         if self.slope is None:
             object.__setattr__(self, "slope", _numeric_derivative(self.height, 1e-4 * L))
@@ -770,8 +738,8 @@ class Profile(Relief):
     @classmethod
     def sinusoid(cls, max_slope: float, period: float = 1.0, **kwargs) -> Profile:
         """g = (max_slope L / 2π) sin(2πx/L): a C¹ (analytic) profile with max |g′| = max_slope."""
-        m = _check_nonnegative(max_slope, "max_slope")
-        L = _check_positive(period, "period")
+        m = check_nonnegative(max_slope, "max_slope")
+        L = check_positive(period, "period")
         k = 2.0 * math.pi / L
         kwargs.setdefault("name", f"sinusoid, max slope {m:g}")
         return cls(lambda x: (m / k) * np.sin(k * np.asarray(x, dtype=float)), L,
@@ -780,8 +748,8 @@ class Profile(Relief):
     @classmethod
     def sawtooth(cls, slope: float, period: float = 1.0, **kwargs) -> Profile:
         """Symmetric triangle wave with |g′| = slope (valleys at x = 0, crests at L/2)."""
-        m = _check_nonnegative(slope, "slope")
-        L = _check_positive(period, "period")
+        m = check_nonnegative(slope, "slope")
+        L = check_positive(period, "period")
 
         def height(x):
             u = np.mod(np.asarray(x, dtype=float), L)
@@ -802,8 +770,8 @@ class Profile(Relief):
         Mode j has amplitude ∝ j^{−3/2}; the realization is rescaled so that its mean square
         slope over the period is exactly rms_slope².
         """
-        m = _check_positive(rms_slope, "rms_slope")
-        L = _check_positive(period, "period")
+        m = check_positive(rms_slope, "rms_slope")
+        L = check_positive(period, "period")
         modes = check_int(modes, "modes", 1)
         rng = np.random.default_rng(seed)
         j = np.arange(1, int(modes) + 1)

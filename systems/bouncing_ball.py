@@ -14,6 +14,7 @@ import numpy as np
 from scipy.optimize import brentq
 
 from hybrid import Constraint, MechanicalSystem, Newton
+from hybrid._validate import check_positive
 from hybrid.laws.newton import check_restitution
 
 __all__ = [
@@ -25,13 +26,6 @@ __all__ = [
     "period_m_stability_interval",
     "vibrating_table",
 ]
-
-
-def _check_positive(x, name):
-    x = float(x)
-    if not (np.isfinite(x) and x > 0):
-        raise ValueError(f"`{name}` must be positive and finite; got {x!r}.")
-    return x
 
 
 def vibrating_table(restitution, gamma, omega=2 * np.pi, g=9.81, law=None):
@@ -59,8 +53,8 @@ def vibrating_table(restitution, gamma, omega=2 * np.pi, g=9.81, law=None):
     gamma = float(gamma)
     if not (np.isfinite(gamma) and gamma >= 0):
         raise ValueError(f"`gamma` must be a finite number >= 0; got {gamma!r}.")
-    omega = _check_positive(omega, "omega")
-    g = _check_positive(g, "g")
+    omega = check_positive(omega, "omega")
+    g = check_positive(g, "g")
     a = gamma * g / omega**2
     law = Newton(r) if law is None else law
     table = Constraint(
@@ -78,7 +72,7 @@ def vibrating_table(restitution, gamma, omega=2 * np.pi, g=9.81, law=None):
 def fixed_floor(restitution, g=9.81):
     """A ball above a fixed floor q ≥ 0 under gravity (Newton impacts with `restitution`)."""
     r = check_restitution(restitution, "restitution")
-    g = _check_positive(g, "g")
+    g = check_positive(g, "g")
     grad = np.array([1.0])
     floor = Constraint(lambda t, q: q[0], lambda t, q: grad, law=Newton(r), name="floor")
     force = np.array([-g])

@@ -43,9 +43,11 @@ from hybrid import (
     RoughImpact,
     find_periodic_orbit,
 )
+from hybrid._validate import check_int, check_interval, check_nonnegative, check_positive
 from hybrid.laws import ImpactLaw
-from hybrid.laws.newton import check_interval, check_restitution
+from hybrid.laws.newton import check_restitution
 from hybrid.relief import Relief
+from systems.bouncing_ball import period_m_stability_interval
 
 __all__ = [
     "AxialOrbit",
@@ -70,26 +72,6 @@ __all__ = [
 # validation
 # ---------------------------------------------------------------------------------------------
 
-def _positive(x, name: str) -> float:
-    try:
-        value = float(x)
-    except (TypeError, ValueError):
-        raise ValueError(f"`{name}` must be a positive real number; got {x!r}.") from None
-    if not (math.isfinite(value) and value > 0.0):
-        raise ValueError(f"`{name}` must be positive and finite; got {x!r}.")
-    return value
-
-
-def _nonnegative(x, name: str) -> float:
-    try:
-        value = float(x)
-    except (TypeError, ValueError):
-        raise ValueError(f"`{name}` must be a real number >= 0; got {x!r}.") from None
-    if not (math.isfinite(value) and value >= 0.0):
-        raise ValueError(f"`{name}` must be finite and >= 0; got {x!r}.")
-    return value
-
-
 def _dim(dim) -> int:
     if isinstance(dim, bool) or not isinstance(dim, (int, np.integer)) or dim not in (2, 3):
         raise ValueError(f"`dim` must be 2 (q = (x, z)) or 3 (q = (x, y, z)); got {dim!r}.")
@@ -97,9 +79,7 @@ def _dim(dim) -> int:
 
 
 def _period(m) -> int:
-    if isinstance(m, bool) or not isinstance(m, (int, np.integer)) or m < 1:
-        raise ValueError(f"`m` must be a positive int; got {m!r}.")
-    return int(m)
+    return check_int(m, "m", 1)
 
 
 # ---------------------------------------------------------------------------------------------
@@ -121,7 +101,7 @@ class Shape(ABC):
     rho: float
 
     def __post_init__(self):
-        object.__setattr__(self, "rho", _positive(self.rho, "rho"))
+        object.__setattr__(self, "rho", check_positive(self.rho, "rho"))
 
     @abstractmethod
     def height(self, r):
@@ -309,7 +289,7 @@ def vertical_matrix(kappa, gamma, m, *, g=1.0, omega=1.0) -> np.ndarray:
     ndarray, shape (2, 2)
     """
     m = _period(m)
-    gm = math.pi * m * (1.0 - kappa) / (1.0 + kappa)
+    gm = period_m_stability_interval(kappa, m)[0]
     if not gamma > gm:
         raise ValueError(f"`gamma` must exceed Γ_m = {gm:.6g}; got {gamma!r}.")
     sdd = -g * math.sqrt(gamma * gamma - gm * gm)
@@ -318,15 +298,16 @@ def vertical_matrix(kappa, gamma, m, *, g=1.0, omega=1.0) -> np.ndarray:
 
 
 def vertical_band(kappa: float, m: int) -> tuple[float, float]:
-    """(Γ_m, Γ_pd): the vertical period-m orbit exists for Γ > Γ_m, is stable up to Γ_pd."""
-    gm = math.pi * m * (1.0 - kappa) / (1.0 + kappa)
-    return gm, math.hypot(gm, 2.0 * (1.0 + kappa**2) / (1.0 + kappa) ** 2)
+    """(Γ_m, Γ_pd): the vertical period-m orbit exists for Γ > Γ_m, is stable up to Γ_pd
+    (the bouncing ball with restitution κ: ``bouncing_ball.period_m_stability_interval``)."""
+    return period_m_stability_interval(kappa, _period(m))
 
 
 def centered_gamma(kappa: float, m: int) -> float:
     """The Γ in the middle of the stable band where tr J_vertical = 0 (multipliers ±iκ):
     Γ sin φ* = (1 + κ²)/(1 + κ)², i.e. Γ = √(Γ_m² + ((1 + κ²)/(1 + κ)²)²)."""
-    gm = math.pi * m * (1.0 - kappa) / (1.0 + kappa)
+    kappa = check_restitution(kappa, "kappa")
+    gm = period_m_stability_interval(kappa, _period(m))[0]
     return math.hypot(gm, (1.0 + kappa**2) / (1.0 + kappa) ** 2)
 
 
@@ -381,13 +362,13 @@ class VibratingBowl:
     system: MechanicalSystem = field(init=False, repr=False, compare=False)
 
     def __post_init__(self):
-        object.__setattr__(self, "rho", _positive(self.rho, "rho"))
-        object.__setattr__(self, "gamma", _nonnegative(self.gamma, "gamma"))
+        object.__setattr__(self, "rho", check_positive(self.rho, "rho"))
+        object.__setattr__(self, "gamma", check_nonnegative(self.gamma, "gamma"))
         if not isinstance(self.law, ImpactLaw):
             raise ValueError(f"`law` must be an ImpactLaw; got {type(self.law).__name__}.")
         object.__setattr__(self, "dim", _dim(self.dim))
-        object.__setattr__(self, "g", _positive(self.g, "g"))
-        object.__setattr__(self, "omega", _positive(self.omega, "omega"))
+        object.__setattr__(self, "g", check_positive(self.g, "g"))
+        object.__setattr__(self, "omega", check_positive(self.omega, "omega"))
         shape = self.shape
         if shape is None:
             shape = Paraboloid(self.rho)
@@ -478,7 +459,7 @@ class VibratingBowl:
         if not kappa > 0.0:
             raise ValueError(f"the normal restitution at normal incidence is κ = {kappa:.6g} "
                              "≤ 0: the particle does not rebound, there is no axial orbit.")
-        gm = math.pi * m * (1.0 - kappa) / (1.0 + kappa)
+        gm = period_m_stability_interval(kappa, m)[0]
         if not self.gamma > gm:
             raise ValueError(f"`gamma` = {self.gamma!r} must exceed Γ_m = πm(1 − κ)/(1 + κ) = "
                              f"{gm:.6g} (κ = {kappa:.6g}, m = {m}) for an axial period-{m} "
@@ -736,7 +717,7 @@ def critical_curvature(bowl: VibratingBowl, m: int, *, start: float = 0.02,
         B < 0), or no unstable one up to 2²⁰·`start`.
     """
     m = _period(m)
-    start = _positive(start, "start")
+    start = check_positive(start, "start")
     unit = bowl.omega**2 / bowl.g
     ref = bowl.axial_orbit(m, **simulate_options) if orbit is None else orbit
     count = [0]

@@ -118,4 +118,29 @@ def test_bad_arguments():
     with pytest.raises(ValueError, match="`tol`"):
         continue_orbit(mk, (1.3, 1.4), orb, tol=0)
     with pytest.raises(ValueError, match="`detect`"):
-        continue_orbit(mk, (1.3, 1.4), orb, detect=["fold"])
+        continue_orbit(mk, (1.3, 1.4), orb, detect=["saddle"])
+
+
+def test_bad_continuation_arguments_are_named():
+    import hybrid
+    from systems.bouncing_ball import period_m_orbit, vibrating_table
+
+    def make(G):
+        return hybrid.PoincareMap(vibrating_table(0.5, G), hybrid.ImpactSection(0))
+
+    o = period_m_orbit(0.5, 1.3)
+    orb = hybrid.find_periodic_orbit(make(1.3), o.t, [o.height], [o.v_plus])
+    with pytest.raises(ValueError, match=r"`method` must be 'variational' or 'fd'; got 'foo'"):
+        hybrid.continue_orbit(make, (1.3, 1.4), orb, method="foo")
+    with pytest.raises(ValueError, match=r"`make_map` must be callable"):
+        hybrid.continue_orbit(3, (1.3, 1.4), orb)
+    with pytest.raises(ValueError, match=r"`direction` must be \+1, -1 or None; got 5"):
+        hybrid.continue_orbit(make, (1.3, 1.4), orb, direction=5)
+    with pytest.raises(ValueError, match=r"`fd_parameter_step` must be positive"):
+        hybrid.continue_orbit(make, (1.3, 1.4), orb, fd_parameter_step=0.0)
+    with pytest.raises(ValueError, match=r"unknown simulate option\(s\) \['foo'\]"):
+        hybrid.PoincareMap(vibrating_table(0.5, 1.3), hybrid.ImpactSection(0), foo=1)
+    with pytest.raises(ValueError, match=r"`system` must be a hybrid.MechanicalSystem"):
+        hybrid.PoincareMap("x", hybrid.ImpactSection(0))
+    branch = hybrid.continue_orbit(make, (1.3, 1.35), orb, detect=["period_doubling"])
+    assert branch.bifurcations == []

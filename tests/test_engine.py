@@ -343,3 +343,30 @@ def test_restart_from_a_recorded_impact_point_is_allowed():
     first = simulate(system, [orb.height], [orb.v_plus], (orb.t, orb.t + 1.5)).impacts[0]
     again = simulate(system, first.q, first.v_plus, (first.t, first.t + 1.5))
     assert again.impacts[0].t == pytest.approx(first.t + 1.0, abs=1e-9)
+
+
+@pytest.mark.parametrize("call, match", [
+    (lambda: simulate("x", [1.0], [0.0], (0.0, 1.0)),
+     r"`system` must be a hybrid.MechanicalSystem"),
+    (lambda: simulate(_ball(), [1.0], [0.0], (0.0, 1.0), events=hybrid.ImpactEvent(0)),
+     r"`events` must be a sequence of events; got a single ImpactEvent"),
+    (lambda: simulate(_ball(), [1.0], [0.0], (0.0, 1.0), options={}),
+     r"`options` must be a hybrid.EngineOptions or None; got dict"),
+    (lambda: simulate(_ball(), "ab", [0.0], (0.0, 1.0)), r"`q0` must be an array of real numbers"),
+    (lambda: MechanicalSystem(np.eye(1), lambda t, q, v: q, None), r"`constraints` must be a "
+                                                                   r"sequence"),
+    (lambda: MechanicalSystem("a", lambda t, q, v: q, []), r"`mass` must be a matrix of real"),
+    (lambda: MechanicalSystem(np.eye(1), lambda t, q, v: q, [], period="a"),
+     r"`period` must be a positive real number; got 'a'"),
+    (lambda: EngineOptions(zeno_impacts=1), r"`zeno_impacts` must be an integer >= 2"),
+    (lambda: EngineOptions(project="no"), r"`project` must be a bool"),
+    (lambda: hybrid.Event(lambda t, q, v: 0.0, terminal=True),
+     r"`terminal` must be a positive int"),
+])
+def test_bad_arguments_are_named(call, match):
+    with pytest.raises(ValueError, match=match):
+        call()
+
+
+def test_engine_options_accept_numpy_integers():
+    assert EngineOptions(zeno_impacts=np.int64(5)).zeno_impacts == 5

@@ -26,7 +26,8 @@ from scipy.integrate import solve_ivp
 from scipy.optimize import brentq
 
 from .._metric import ContactFrame
-from ..relief import Profile, check_int
+from .._validate import check_int, check_interval
+from ..relief import Profile
 from ._base import ImpactLaw
 from .newton import check_restitution
 
@@ -34,14 +35,9 @@ __all__ = ["ContactResult", "KelvinVoigt", "kelvin_voigt_damping", "kelvin_voigt
 
 
 def _check_k(k, upper_open: bool) -> float:
-    try:
-        value = float(k)
-    except (TypeError, ValueError):
-        raise ValueError(f"`k` must be a real number in [0, 1); got {k!r}.") from None
-    ok = 0.0 <= value < 1.0 if upper_open else 0.0 <= value <= 1.0
-    if not ok:
-        interval = "[0, 1)" if upper_open else "[0, 1]"
-        raise ValueError(f"`k` must lie in {interval}; got {k!r}.")
+    value = check_interval(k, "k", 0.0, 1.0)
+    if upper_open and value == 1.0:
+        raise ValueError(f"`k` must lie in [0, 1); got {k!r}.")
     return value
 
 

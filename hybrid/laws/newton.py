@@ -7,21 +7,10 @@ from dataclasses import dataclass
 import numpy as np
 
 from .._metric import ContactFrame
+from .._validate import check_interval
 from ._base import ImpactLaw
 
 __all__ = ["Newton", "check_interval", "check_restitution"]
-
-
-def check_interval(x, name: str, lo: float, hi: float) -> float:
-    """Return `x` as a float in the closed interval [lo, hi] or raise a ValueError naming it."""
-    try:
-        value = float(x)
-    except (TypeError, ValueError):
-        raise ValueError(f"`{name}` must be a real number in [{lo:g}, {hi:g}]; "
-                         f"got {x!r}.") from None
-    if not lo <= value <= hi:
-        raise ValueError(f"`{name}` must lie in [{lo:g}, {hi:g}]; got {x!r}.")
-    return value
 
 
 def check_restitution(e, name: str = "e") -> float:

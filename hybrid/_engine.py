@@ -348,7 +348,7 @@ class _Run:
         for i in hit:
             frames[i] = frame = self._frame(i, t, q)
             if self.opt.project:
-                q = q - self.cons[i].gap_value(t, q) / frame.norm2 * frame.N
+                q = frame.project(q, self.cons[i].gap_value(t, q))
         if self.opt.project and len(hit) > 1:
             frames = {i: self._frame(i, t, q) for i in hit}
         v = v_minus.copy()

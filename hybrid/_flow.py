@@ -93,7 +93,7 @@ class NumericFlow(Flow):
     rtol: float = 1e-10
     atol: float = 1e-12
     max_step: float = np.inf
-    options: dict = field(default_factory=dict)
+    options: dict = field(default_factory=dict, hash=False)
 
     def __post_init__(self):
         m = self.method

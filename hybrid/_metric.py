@@ -117,6 +117,22 @@ class ContactFrame:
         """Normal speed ḟ = ∇f·v = (N, v)."""
         return float(self.grad @ v)
 
+    def project(self, q, gap: float) -> np.ndarray:
+        """One Newton step from q onto f = 0 along N (the metric-orthogonal direction).
+
+        Parameters
+        ----------
+        q : ndarray, shape (n,)
+        gap : float
+            f at q.
+
+        Returns
+        -------
+        ndarray, shape (n,)
+            q − f / |N|² · N.
+        """
+        return np.asarray(q, dtype=float) - gap / self.norm2 * self.N
+
     def split(self, v) -> tuple[np.ndarray, np.ndarray]:
         """Split v into its normal part (along N) and its A-orthogonal tangential part."""
         v = np.asarray(v, dtype=float)

@@ -340,28 +340,6 @@ class ImpactSection(PoincareSection):
     def _candidates(self, system, n):
         return range(1, n + 1)
 
-    def _prepare(self, system, t, q, v):
-        """A section point may sit at f = −1e-17 (round-off of the engine's projection or of
-        :meth:`SectionChart.lift`); move it along N = A⁻¹∇f onto f ≥ 0 (by a few ulps)."""
-        c = self._con(system)
-        f = float(c.gap(t, q))
-        if f >= 0.0:
-            return q, v
-        grad = np.asarray(c.gradient(t, q), dtype=float)
-        N = np.linalg.solve(system.mass_matrix(t, q), grad)
-        n2 = float(grad @ N)
-        scale = max(1.0, float(np.max(np.abs(q))))
-        if -f > 1e-9 * scale * np.sqrt(n2):
-            return q, v  # a genuine violation: let the engine report it
-        q = q - f / n2 * N
-        h = 4 * np.finfo(float).eps * scale / np.sqrt(n2)
-        for _ in range(60):
-            if float(c.gap(t, q)) >= 0.0:
-                break
-            q = q + h * N
-            h *= 2
-        return q, v
-
     def _events(self, t0, iterates):
         return [ImpactEvent(self.constraint, terminal=iterates, name="impact section")]
 

@@ -34,6 +34,17 @@ from .newton import check_restitution
 __all__ = ["ContactResult", "KelvinVoigt", "kelvin_voigt_damping", "kelvin_voigt_restitution"]
 
 
+class _IvpEvent:
+    """An event function for ``solve_ivp`` with its `terminal` and `direction` as
+    constructor arguments (scipy reads them as attributes), not set on a function."""
+
+    def __init__(self, fun, *, terminal: bool, direction: float):
+        self.fun, self.terminal, self.direction = fun, terminal, direction
+
+    def __call__(self, t, y):
+        return self.fun(t, y)
+
+
 def _check_k(k, upper_open: bool) -> float:
     value = check_interval(k, "k", 0.0, 1.0)
     if upper_open and value == 1.0:
@@ -229,10 +240,7 @@ class KelvinVoigt(ImpactLaw):
         def rhs(t, y):
             return [y[1], -(M * M * y[0] + 2.0 * k * M * y[1])]
 
-        def exit_(t, y):
-            return y[0]
-
-        exit_.terminal, exit_.direction = True, 1.0
+        exit_ = _IvpEvent(lambda t, y: y[0], terminal=True, direction=1.0)
         tau = self.duration
         sol = solve_ivp(rhs, (0.0, 4.0 * tau), [0.0, vn], method="DOP853", events=exit_,
                         rtol=self.rtol, atol=self.rtol * abs(vn) * np.array([1.0 / M, 1.0]),
@@ -287,10 +295,7 @@ class KelvinVoigt(ImpactLaw):
             a = -(M * M * f + 2.0 * k * M * fd) * N
             return [y[2], y[3], a[0], a[1]]
 
-        def exit_(t, y):
-            return geom(y)[0]
-
-        exit_.terminal, exit_.direction = True, 1.0
+        exit_ = _IvpEvent(lambda t, y: geom(y)[0], terminal=True, direction=1.0)
         tau = self.duration
         speed = float(np.linalg.norm(u))
         atol = self.rtol * speed * np.array([1.0 / M, 1.0 / M, 1.0, 1.0])

@@ -14,7 +14,7 @@ import numpy as np
 from scipy.optimize import brentq
 
 from hybrid import Constraint, MechanicalSystem, Newton
-from hybrid._validate import check_positive
+from hybrid._validate import check_int, check_nonnegative, check_positive
 from hybrid.laws.newton import check_restitution
 
 __all__ = [
@@ -70,7 +70,20 @@ def vibrating_table(restitution, gamma, omega=2 * np.pi, g=9.81, law=None):
 
 
 def fixed_floor(restitution, g=9.81):
-    """A ball above a fixed floor q ≥ 0 under gravity (Newton impacts with `restitution`)."""
+    """A ball above a fixed floor q ≥ 0 under gravity (Newton impacts with `restitution`).
+
+    Parameters
+    ----------
+    restitution : float
+        Newton's coefficient r in [0, 1].
+    g : float
+        Gravity, > 0.
+
+    Returns
+    -------
+    MechanicalSystem
+        q = [height], A = [[1]], F = [−g], one constraint "floor" f = q ≥ 0.
+    """
     r = check_restitution(restitution, "restitution")
     g = check_positive(g, "g")
     grad = np.array([1.0])
@@ -85,11 +98,25 @@ def floor_impact_times(height, restitution, count, g=9.81, velocity=0.0, t0=0.0)
     The first impact is at t₁ = t₀ + (w + √(w² + 2gh))/g with speed u₁ = √(w² + 2gh); the k-th
     flight lasts 2 r^k u₁ / g.
 
+    Parameters
+    ----------
+    height : float
+        Release height h ≥ 0.
+    restitution : float
+        r in [0, 1].
+    count : int
+        Number of impacts, ≥ 1.
+    g, velocity, t0 : float
+        Gravity (> 0), upward release velocity w and release time.
+
     Returns
     -------
     ndarray, shape (count,)
     """
     r = check_restitution(restitution, "restitution")
+    height = check_nonnegative(height, "height")
+    count = check_int(count, "count", 1)
+    g = check_positive(g, "g")
     u1 = np.sqrt(velocity**2 + 2 * g * height)
     t1 = t0 + (velocity + u1) / g
     flights = 2 * u1 / g * r ** np.arange(1, count)
@@ -120,7 +147,13 @@ def exact_table_impacts(restitution, gamma, t0, z0, w0, count, omega=2 * np.pi, 
         below 1e-12 (chattering) before `count` impacts.
     """
     r = check_restitution(restitution, "restitution")
+    count = check_int(count, "count", 1)
+    gamma, omega, g = (check_nonnegative(gamma, "gamma"), check_positive(omega, "omega"),
+                       check_positive(g, "g"))
     a = gamma * g / omega**2
+    if z0 < a * np.sin(omega * t0) - 1e-12 * max(1.0, abs(z0)):
+        raise ValueError(f"`z0` must be on or above the table (≥ {a * np.sin(omega * t0):.6g} "
+                         f"at t0); got {z0!r}.")
     T = 2 * np.pi / omega
     ts, wm, wp = [], [], []
     t, z, w = float(t0), float(z0), float(w0)

@@ -17,6 +17,7 @@ from __future__ import annotations
 import numpy as np
 
 from hybrid import Constraint, MechanicalSystem, Newton
+from hybrid._validate import check_positive, check_real
 from hybrid.laws.newton import check_restitution
 
 __all__ = ["energy", "pendulum_wall", "tip_position"]
@@ -53,7 +54,10 @@ def pendulum_wall(restitution=1.0, wall=0.5, lengths=(1.0, 1.0), masses=(1.0, 1.
     r = check_restitution(restitution, "restitution")
     l1, l2 = _positive_pair(lengths, "lengths")
     m1, m2 = _positive_pair(masses, "masses")
-    d = float(wall)
+    d = check_real(wall, "wall")
+    if not np.isfinite(d):
+        raise ValueError(f"`wall` must be finite; got {wall!r}.")
+    g = check_positive(g, "g")
     law = Newton(r) if law is None else law
 
     def mass(t, q):

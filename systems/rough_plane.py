@@ -11,7 +11,9 @@ from __future__ import annotations
 
 import numpy as np
 
+from hybrid._validate import check_int
 from hybrid.laws import ImpactLaw
+from hybrid.relief import _check_tan_beta
 
 __all__ = ["impact_coefficients"]
 
@@ -36,12 +38,8 @@ def impact_coefficients(law: ImpactLaw, tan_beta, dim: int = 2):
     """
     if not isinstance(law, ImpactLaw):
         raise ValueError(f"`law` must be an ImpactLaw; got {type(law).__name__}.")
-    if isinstance(dim, bool) or not isinstance(dim, (int, np.integer)) or dim < 2:
-        raise ValueError(f"`dim` must be an integer >= 2; got {dim!r}.")
-    t = np.asarray(tan_beta, dtype=float)
-    if not np.all(np.isfinite(t)):
-        raise ValueError("`tan_beta` must be finite; got "
-                         f"{t[~np.isfinite(t)].flat[0]!r}.")
+    dim = check_int(dim, "dim", 2)
+    t = _check_tan_beta(tan_beta)
     A = np.eye(dim)
     grad = np.zeros(dim)
     grad[-1] = 1.0

@@ -21,6 +21,7 @@ from __future__ import annotations
 import enum
 import warnings
 from dataclasses import dataclass
+from types import MappingProxyType
 
 import numpy as np
 
@@ -160,9 +161,16 @@ class PoincareMap:
             max_time = 1000.0
         self.max_time = max_time
         self.fd_step = float(fd_step)
-        self.simulate_options = dict(simulate_options)
+        self.simulate_options = MappingProxyType(dict(simulate_options))
         self.rtol = float(simulate_options.get("rtol", 1e-10))
         self.atol = float(simulate_options.get("atol", 1e-12))
+        self._frozen = True
+
+    def __setattr__(self, name, value):
+        if getattr(self, "_frozen", False):
+            raise AttributeError(f"a PoincareMap is immutable (cannot set {name!r}); build a "
+                                 "new one, e.g. pm.with_iterates(k).")
+        object.__setattr__(self, name, value)
 
     def __repr__(self) -> str:
         return (f"PoincareMap({type(self.section).__name__}, iterates={self.iterates}, "

@@ -215,3 +215,14 @@ def test_wrong_shape_of_the_point_is_named():
         pm.jacobian(0.1, [0.0, 1.0], [1.0])
     with pytest.raises(ValueError, match=r"`v` must be finite"):
         hybrid.find_periodic_orbit(pm, 0.1, [0.0], [np.nan])
+
+
+def test_a_poincare_map_is_immutable():
+    from systems.bouncing_ball import vibrating_table
+
+    pm = hybrid.PoincareMap(vibrating_table(0.5, 1.3), hybrid.ImpactSection(0), rtol=1e-9)
+    with pytest.raises(AttributeError, match="a PoincareMap is immutable"):
+        pm.iterates = 2
+    with pytest.raises(TypeError):
+        pm.simulate_options["rtol"] = 1e-3
+    assert pm.with_iterates(2).iterates == 2 and pm.with_iterates(2).rtol == 1e-9

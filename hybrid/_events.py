@@ -380,7 +380,26 @@ class Event:
         _check_terminal(self.terminal)
 
     def crossings(self, nodes, Y, sol, n) -> list[float]:
-        """Times of the crossings inside one flow piece sampled at `nodes`."""
+        """Times of the crossings inside one flow piece sampled at `nodes`.
+
+        Parameters
+        ----------
+        nodes : ndarray, shape (m,)
+            Increasing sample times of the piece.
+        Y : ndarray, shape (m, 2n)
+            States (q, v) at the nodes.
+        sol : callable ``sol(t) -> ndarray, shape (2n,)``
+            Dense output of the piece.
+        n : int
+            Degrees of freedom.
+
+        Returns
+        -------
+        list of float
+            Crossing times in `direction`, in increasing order, each located by Brent's
+            method between the two samples that bracket a sign change (at most one crossing
+            per sample interval).
+        """
         s = np.array([float(self.function(nodes[j], Y[j, :n], Y[j, n:]))
                       for j in range(nodes.shape[0])])
 
@@ -400,7 +419,22 @@ class Event:
 
 @dataclass(frozen=True)
 class ImpactEvent:
-    """The impacts on one constraint, counted (and optionally terminal after `terminal`)."""
+    """The impacts on one constraint, counted (and optionally terminal after `terminal`).
+
+    Parameters
+    ----------
+    constraint : int
+        Index of the constraint in ``system.constraints`` (≥ 0).
+    terminal : int or None, optional
+        Stop the run (status EVENT) at this impact count (≥ 1); None records without
+        stopping. Default 1: stop at the first impact.
+    name : str
+        Label copied into each :class:`EventRecord` and used in messages.
+
+    Notes
+    -----
+    Grazing contacts are not impacts and are not counted.
+    """
 
     constraint: int
     terminal: int | None = 1
@@ -420,7 +454,21 @@ def _check_terminal(terminal):
 
 @dataclass(frozen=True)
 class EventRecord:
-    """One recorded event: time, state (post-impact for an ImpactEvent), event index."""
+    """One recorded event: time, state (post-impact for an ImpactEvent), event index.
+
+    Attributes
+    ----------
+    t : float
+        Time of the crossing or impact.
+    q : ndarray, shape (n,)
+        Configuration at `t`.
+    v : ndarray, shape (n,)
+        Velocity at `t`: the post-impact velocity v₊ for an :class:`ImpactEvent`.
+    event : int
+        Index of the event in the `events` passed to :func:`~hybrid.simulate`.
+    name : str
+        The event's `name`.
+    """
 
     t: float
     q: np.ndarray

@@ -47,7 +47,19 @@ class Flow(ABC):
         t_bound : float
             Final time, > t0.
         first_step : float, optional
-            A step-size hint (the engine passes the last step before a restart).
+            A step-size hint (the engine passes the last step before a restart); clipped to
+            ``t_bound - t0`` and ignored when not positive.
+
+        Returns
+        -------
+        stepper
+            An object following scipy's :class:`~scipy.integrate.OdeSolver` protocol (see
+            the module docstring), positioned at t0.
+
+        Raises
+        ------
+        ValueError
+            If `t_bound` does not exceed `t0`.
         """
         if not t_bound > t0:
             raise ValueError(f"`t_bound` must exceed t0={t0!r}; got {t_bound!r}.")
@@ -64,6 +76,30 @@ class Flow(ABC):
 
         The default starts a new one; flows may reuse `stepper` when that is exactly
         equivalent and cheaper.
+
+        Parameters
+        ----------
+        stepper : OdeSolver-like
+            The stepper of the flight that ended at the reset.
+        system : MechanicalSystem
+        t0 : float
+            Time of the reset.
+        y0 : ndarray, shape (2n,)
+            Post-reset state (q, v).
+        t_bound : float
+            Final time, > t0.
+        first_step : float, optional
+            A step-size hint (the engine passes the last step before the reset).
+
+        Returns
+        -------
+        stepper
+            An OdeSolver-like stepper positioned at (t0, y0).
+
+        Raises
+        ------
+        ValueError
+            If `t_bound` does not exceed `t0`.
         """
         return self.start(system, t0, y0, t_bound, first_step)
 
@@ -123,7 +159,36 @@ class NumericFlow(Flow):
     def restart(self, stepper, system, t0, y0, t_bound, first_step=None):
         """Reuse a scipy explicit Runge–Kutta solver: its whole state is (t, y, f, h) and
         resetting it is what constructing it with `first_step` does, without the overhead
-        (about 10% of the cost of an impact on the vibrating table)."""
+        (about 10% of the cost of an impact on the vibrating table).
+
+        Other steppers, or a call without `first_step` or with a different `t_bound` or
+        system, start a new solver as :meth:`Flow.start`.
+
+        Parameters
+        ----------
+        stepper : OdeSolver-like
+            The stepper of the flight that ended at the reset; modified in place and
+            returned when it is reused.
+        system : MechanicalSystem
+        t0 : float
+            Time of the reset.
+        y0 : ndarray, shape (2n,)
+            Post-reset state (q, v); copied.
+        t_bound : float
+            Final time, > t0.
+        first_step : float, optional
+            First step size, clipped to ``t_bound - t0`` and `max_step`.
+
+        Returns
+        -------
+        OdeSolver
+            A running scipy solver positioned at (t0, y0).
+
+        Raises
+        ------
+        ValueError
+            If a new solver is started and `t_bound` does not exceed `t0`.
+        """
         if (type(stepper) in (RK23, RK45, DOP853) and first_step is not None
                 and stepper.t_bound == t_bound and stepper.fun_single == system.vector_field
                 and t_bound > t0):

@@ -88,14 +88,51 @@ class ContactFrame:
 
     @classmethod
     def from_metric(cls, A, grad_f) -> ContactFrame:
-        """Build the frame from A and ∇f, validating both."""
+        """Build the frame from A and ∇f, validating both.
+
+        Parameters
+        ----------
+        A : array_like, shape (n, n)
+            Mass matrix at the contact configuration (symmetric positive definite).
+        grad_f : array_like, shape (n,)
+            Gradient ∇f of the constraint there; must be nonzero.
+
+        Returns
+        -------
+        ContactFrame
+
+        Raises
+        ------
+        ValueError
+            If `grad_f` is not a finite vector, if `A` is not a finite symmetric positive
+            definite matrix of shape (n, n), or if `grad_f` is zero.
+        """
         grad = check_vector(grad_f, "grad_f")
         L = check_mass_matrix(A, grad.shape[0], name="A")
         return cls.from_cholesky(A, L, grad)
 
     @classmethod
     def from_cholesky(cls, A, L, grad) -> ContactFrame:
-        """Build the frame from A, its (already validated) Cholesky factor L and ∇f."""
+        """Build the frame from A, its (already validated) Cholesky factor L and ∇f.
+
+        Parameters
+        ----------
+        A : array_like, shape (n, n)
+            Mass matrix at the contact configuration.
+        L : ndarray, shape (n, n)
+            Lower Cholesky factor of `A`, ``A = L Lᵀ``; not checked.
+        grad : array_like, shape (n,)
+            Gradient ∇f of the constraint; must be nonzero.
+
+        Returns
+        -------
+        ContactFrame
+
+        Raises
+        ------
+        ValueError
+            If `grad` is the zero vector (|N|² = 0).
+        """
         grad = np.asarray(grad, dtype=float)
         y = np.linalg.solve(L, grad) if L.shape[0] > 1 else grad / L[0, 0]
         norm2 = float(y @ y)
@@ -110,11 +147,31 @@ class ContactFrame:
         return self.N / np.sqrt(self.norm2)
 
     def dot(self, a, b) -> float:
-        """Metric inner product (a, b) = aᵀ A b."""
+        """Metric inner product (a, b) = aᵀ A b.
+
+        Parameters
+        ----------
+        a, b : array_like, shape (n,)
+
+        Returns
+        -------
+        float
+        """
         return float(np.asarray(a) @ self.A @ np.asarray(b))
 
     def normal_speed(self, v) -> float:
-        """Normal speed ḟ = ∇f·v = (N, v)."""
+        """Normal speed ḟ = ∇f·v = (N, v).
+
+        Parameters
+        ----------
+        v : array_like, shape (n,)
+            Velocity (relative to the surface).
+
+        Returns
+        -------
+        float
+            ḟ; negative when approaching the surface.
+        """
         return float(self.grad @ v)
 
     def project(self, q, gap: float) -> np.ndarray:
@@ -134,7 +191,20 @@ class ContactFrame:
         return np.asarray(q, dtype=float) - gap / self.norm2 * self.N
 
     def split(self, v) -> tuple[np.ndarray, np.ndarray]:
-        """Split v into its normal part (along N) and its A-orthogonal tangential part."""
+        """Split v into its normal part (along N) and its A-orthogonal tangential part.
+
+        Parameters
+        ----------
+        v : array_like, shape (n,)
+            Velocity (relative to the surface).
+
+        Returns
+        -------
+        vn : ndarray, shape (n,)
+            Normal part (∇f·v / |N|²) N.
+        vt : ndarray, shape (n,)
+            Tangential part v − vn, with (vt, N) = ∇f·vt = 0.
+        """
         v = np.asarray(v, dtype=float)
         vn = (self.grad @ v) / self.norm2 * self.N
         return vn, v - vn

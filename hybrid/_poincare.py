@@ -177,7 +177,24 @@ class PoincareMap:
                 f"n_constraints={len(self.system.constraints)})")
 
     def with_iterates(self, iterates: int) -> PoincareMap:
-        """The same map composed `iterates` times (e.g. 2·k after a period doubling)."""
+        """The same map composed `iterates` times (e.g. 2·k after a period doubling).
+
+        Parameters
+        ----------
+        iterates : int
+            Number of returns per evaluation of the new map (≥ 1).
+
+        Returns
+        -------
+        PoincareMap
+            Same system, section, `fd_step` and simulate options; `max_time`, when set, is
+            scaled by ``iterates / self.iterates``.
+
+        Raises
+        ------
+        ValueError
+            If `iterates` is not a positive int.
+        """
         mt = self.max_time
         if mt is not None:
             mt = mt * iterates / self.iterates
@@ -188,8 +205,24 @@ class PoincareMap:
     def run(self, t, q, v) -> Return:
         """Evaluate the map from (t, q, v), keeping the trajectory.
 
+        Parameters
+        ----------
+        t : float
+            Start time (or phase) of the section point.
+        q, v : array_like, shape (n,)
+            Configuration and velocity of the section point.
+
+        Returns
+        -------
+        Return
+            The point reached after `iterates` returns (time modulo the period when there is
+            one), the unwrapped time of the last return, and the trajectory.
+
         Raises
         ------
+        ValueError
+            If the start point is invalid (see :meth:`point` and
+            :meth:`MechanicalSystem.validate_state`).
         NoReturnError
             When the run ends before the `iterates`-th return (Zeno, contact, failure,
             `max_time`).
@@ -214,7 +247,24 @@ class PoincareMap:
         return self.run(t, q, v).point
 
     def point(self, t, q, v) -> SectionPoint:
-        """(t, q, v) validated: t finite, q and v finite of one shape (n,) matching the system."""
+        """(t, q, v) validated: t finite, q and v finite of one shape (n,) matching the system.
+
+        Parameters
+        ----------
+        t : float
+        q, v : array_like, shape (n,)
+
+        Returns
+        -------
+        SectionPoint
+            ``(t, q, v)`` as float, ndarray of shape (n,), ndarray of shape (n,).
+
+        Raises
+        ------
+        ValueError
+            If `t` is not finite, or `q`, `v` are not finite vectors of the system's
+            dimension.
+        """
         t = float(t)
         if not np.isfinite(t):
             raise ValueError(f"`t` must be finite; got {t!r}.")
@@ -222,16 +272,69 @@ class PoincareMap:
         return SectionPoint(t, q, check_vector(v, "v", q.shape[0]))
 
     def chart(self, t, q, v) -> SectionChart:
-        """Reduced coordinates around the section point (t, q, v)."""
+        """Reduced coordinates around the section point (t, q, v).
+
+        Parameters
+        ----------
+        t : float
+        q, v : array_like, shape (n,)
+            A point on the section (the reference of the chart).
+
+        Returns
+        -------
+        SectionChart
+            With d reduced coordinates (see :mod:`hybrid._sections`).
+
+        Raises
+        ------
+        ValueError
+            If the point is invalid (see :meth:`point`) or the section's gradient is zero
+            there.
+        """
         return self.section.chart(self.system, *self.point(t, q, v))
 
     def chart_like(self, chart: SectionChart, t, q, v) -> SectionChart:
-        """`chart`'s coordinate choice around (t, q, v) on this map's section."""
+        """`chart`'s coordinate choice around (t, q, v) on this map's section.
+
+        Parameters
+        ----------
+        chart : SectionChart
+            Chart whose kept and eliminated coordinates are reused (e.g. one built at a
+            nearby parameter value, so that Jacobians are comparable).
+        t : float
+        q, v : array_like, shape (n,)
+            The new reference point on the section.
+
+        Returns
+        -------
+        SectionChart
+            Same coordinates as `chart`, with reference (t, q, v) and this map's section
+            function.
+        """
         fresh = self.chart(t, q, v)
         return chart.with_reference(fresh.value, fresh.gradient, t, q, v)
 
     def reduced(self, z, chart: SectionChart) -> np.ndarray:
-        """The map in reduced coordinates: z ↦ reduce(pm(lift(z))), shape (d,)."""
+        """The map in reduced coordinates: z ↦ reduce(pm(lift(z))), shape (d,).
+
+        Parameters
+        ----------
+        z : array_like, shape (d,)
+            Reduced coordinates of the start point in `chart`.
+        chart : SectionChart
+
+        Returns
+        -------
+        ndarray, shape (d,)
+            Reduced coordinates of the image point in `chart`.
+
+        Raises
+        ------
+        ValueError
+            If `z` has the wrong shape or cannot be lifted onto the section.
+        NoReturnError
+            As :meth:`run`.
+        """
         p = self(*chart.lift(z))
         return chart.reduce(*p)
 
@@ -247,12 +350,47 @@ class PoincareMap:
         method : {"variational", "fd"} or JacobianMethod
         chart : SectionChart, optional
             Reduced coordinates (default: ``self.chart(t, q, v)``).
+
+        Returns
+        -------
+        ndarray, shape (d, d)
+            J = ∂z'/∂z, with d = ``chart.dim``; its eigenvalues are the Floquet multipliers.
+
+        Raises
+        ------
+        ValueError
+            If `method` is unknown or the point is invalid.
+        NoReturnError
+            As :meth:`run`.
         """
         return self.linearize(t, q, v, method, chart=chart).jacobian
 
     def linearize(self, t, q, v, method="variational", *,
                   chart: SectionChart | None = None) -> Linearization:
-        """The image point and the Jacobian together (one run for the variational method)."""
+        """The image point and the Jacobian together (one run for the variational method).
+
+        Parameters
+        ----------
+        t : float
+        q, v : array_like, shape (n,)
+            A point on the section.
+        method : {"variational", "fd"} or JacobianMethod
+        chart : SectionChart, optional
+            Reduced coordinates (default: ``self.chart(t, q, v)``).
+
+        Returns
+        -------
+        Linearization
+            The image point, the Jacobian, shape (d, d), the full (2n+1, 2n+1) derivative
+            (variational method only, else None), the chart and the trajectory.
+
+        Raises
+        ------
+        ValueError
+            If `method` is unknown or the point is invalid.
+        NoReturnError
+            As :meth:`run`.
+        """
         m = _method(method)
         q, v = np.asarray(q, float), np.asarray(v, float)
         chart = self.chart(t, q, v) if chart is None else chart

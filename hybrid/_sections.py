@@ -38,7 +38,18 @@ _H = np.finfo(float).eps ** (1 / 3)
 
 
 class SectionPoint(NamedTuple):
-    """A point on a section: time (phase modulo the period for a periodic system), q, v."""
+    """A point on a section: time (phase modulo the period for a periodic system), q, v.
+
+    Attributes
+    ----------
+    t : float
+        Time of the point; modulo the period when a return map reports it for a periodic
+        system or a stroboscopic section.
+    q : ndarray, shape (n,)
+        Configuration.
+    v : ndarray, shape (n,)
+        Generalized velocity (post-impact for an impact section).
+    """
 
     t: float
     q: np.ndarray
@@ -95,7 +106,20 @@ class SectionChart:
         return 0 in self.kept
 
     def reduce(self, t, q, v) -> np.ndarray:
-        """Reduced coordinates of a section point, shape (d,)."""
+        """Reduced coordinates of a section point, shape (d,).
+
+        Parameters
+        ----------
+        t : float
+        q, v : array_like, shape (n,)
+            A section point (not checked to lie on the section).
+
+        Returns
+        -------
+        z : ndarray, shape (d,)
+            The kept entries of x = (t, q, v); a kept phase is unwrapped to lie within half a
+            period of the reference time.
+        """
         x = _join(t, q, v)
         if self.time_kept and self.period is not None:
             T, t_ref = self.period, self.reference[0]
@@ -107,6 +131,22 @@ class SectionChart:
 
         The eliminated coordinate is found by Newton's method on s(x) = 0 from its reference
         value (exact in one step when s is linear in it, as for f = q − s(t)).
+
+        Parameters
+        ----------
+        z : array_like, shape (d,)
+            Reduced coordinates.
+
+        Returns
+        -------
+        SectionPoint
+            (t, q, v) with q, v of shape (n,); the time is not wrapped.
+
+        Raises
+        ------
+        ValueError
+            If `z` does not have shape (d,), if the section is tangent to the eliminated
+            coordinate (∂s/∂x_k = 0), or if Newton's method does not converge in 50 steps.
         """
         z = np.asarray(z, dtype=float)
         if z.shape != (self.dim,):
@@ -131,7 +171,20 @@ class SectionChart:
         return SectionPoint(*_split(x))
 
     def tangent(self, t, q, v) -> np.ndarray:
-        """Derivative of :meth:`lift` at a section point: the map δz ↦ δx, shape (2n+1, d)."""
+        """Derivative of :meth:`lift` at a section point: the map δz ↦ δx, shape (2n+1, d).
+
+        Parameters
+        ----------
+        t : float
+        q, v : array_like, shape (n,)
+            The section point where the derivative is taken.
+
+        Returns
+        -------
+        D : ndarray, shape (2n+1, d)
+            Identity on the kept coordinates; the row of the eliminated coordinate k is
+            −∂s/∂x_kept / ∂s/∂x_k (from s(x) = 0); other rows are zero.
+        """
         x = _join(t, q, v)
         D = np.zeros((x.shape[0], self.dim))
         for j, i in enumerate(self.kept):
@@ -143,13 +196,34 @@ class SectionChart:
         return D
 
     def selection(self, n: int) -> np.ndarray:
-        """The projection δx ↦ δz onto the kept coordinates, shape (d, 2n+1)."""
+        """The projection δx ↦ δz onto the kept coordinates, shape (d, 2n+1).
+
+        Parameters
+        ----------
+        n : int
+            Number of degrees of freedom.
+
+        Returns
+        -------
+        ndarray, shape (d, 2n+1)
+            0/1 matrix selecting the entries `kept` of x = (t, q, v).
+        """
         P = np.zeros((self.dim, 2 * n + 1))
         P[np.arange(self.dim), list(self.kept)] = 1.0
         return P
 
     def difference(self, z1, z0) -> np.ndarray:
-        """z1 − z0 with the phase difference wrapped to [−T/2, T/2), shape (d,)."""
+        """z1 − z0 with the phase difference wrapped to [−T/2, T/2), shape (d,).
+
+        Parameters
+        ----------
+        z1, z0 : array_like, shape (d,)
+            Reduced coordinates.
+
+        Returns
+        -------
+        ndarray, shape (d,)
+        """
         d = np.asarray(z1, dtype=float) - np.asarray(z0, dtype=float)
         if self.time_kept and self.period is not None:
             j = self.kept.index(0)
@@ -162,6 +236,11 @@ class SectionChart:
 
         The period for the phase; for q and v entries the largest |entry| of that block at the
         reference (at least 1e-3 of the other block's, and never 0).
+
+        Returns
+        -------
+        ndarray, shape (d,)
+            Positive scales; 1.0 for the time of an aperiodic system.
         """
         n = (self.reference.shape[0] - 1) // 2
         q, v = self.reference[1:n + 1], self.reference[n + 1:]
@@ -177,7 +256,24 @@ class SectionChart:
         return np.array(out)
 
     def with_reference(self, value, gradient, t, q, v) -> SectionChart:
-        """The same coordinate choice around a new reference (e.g. after a parameter change)."""
+        """The same coordinate choice around a new reference (e.g. after a parameter change).
+
+        Parameters
+        ----------
+        value : callable ``value(x) -> float``
+            Section function s of the extended state x, ndarray of shape (2n+1,).
+        gradient : callable ``gradient(x) -> ndarray, shape (2n+1,)``
+            Its gradient ∇s.
+        t : float
+        q, v : array_like, shape (n,)
+            The new reference point.
+
+        Returns
+        -------
+        SectionChart
+            Same `kept`, `eliminated`, `period` and `labels`; new reference, `value` and
+            `gradient`.
+        """
         return SectionChart(self.kept, self.eliminated, self.period, _join(t, q, v),
                             self.labels, value, gradient)
 
@@ -196,16 +292,52 @@ class PoincareSection(ABC):
         system : MechanicalSystem
         t : float
         q, v : ndarray, shape (n,)
+
+        Returns
+        -------
+        float
         """
         return float(self._value(system, float(t), np.asarray(q, float), np.asarray(v, float)))
 
     def gradient(self, system, t, q, v) -> np.ndarray:
-        """∇s in x = (t, q, v), shape (2n+1,)."""
+        """∇s in x = (t, q, v), shape (2n+1,).
+
+        Parameters
+        ----------
+        system : MechanicalSystem
+        t : float
+        q, v : ndarray, shape (n,)
+
+        Returns
+        -------
+        ndarray, shape (2n+1,)
+            (∂s/∂t, ∂s/∂q, ∂s/∂v); by central differences unless the section overrides
+            ``_gradient``.
+        """
         g = self._gradient(system, float(t), np.asarray(q, float), np.asarray(v, float))
         return np.asarray(g, dtype=float)
 
     def chart(self, system, t, q, v) -> SectionChart:
-        """Reduced coordinates around the section point (t, q, v) (see the module docstring)."""
+        """Reduced coordinates around the section point (t, q, v) (see the module docstring).
+
+        Parameters
+        ----------
+        system : MechanicalSystem
+        t : float
+        q, v : array_like, shape (n,)
+            The reference point, on the section.
+
+        Returns
+        -------
+        SectionChart
+            Eliminates the candidate coordinate with the largest |∂s/∂xᵢ|; keeps the phase
+            only for a periodic system (and a section that keeps time).
+
+        Raises
+        ------
+        ValueError
+            If ∂s/∂xᵢ is zero for every candidate coordinate at the point.
+        """
         q = np.asarray(q, dtype=float)
         n = q.shape[0]
         x = _join(t, q, v)
@@ -231,25 +363,92 @@ class PoincareSection(ABC):
                             value, gradient)
 
     def events(self, t0: float, iterates: int) -> tuple:
-        """Engine events that stop a run started at `t0` after `iterates` returns."""
+        """Engine events that stop a run started at `t0` after `iterates` returns.
+
+        Parameters
+        ----------
+        t0 : float
+            Start time of the run.
+        iterates : int
+            Number of returns before the run stops (≥ 1).
+
+        Returns
+        -------
+        tuple of Event or ImpactEvent
+            Possibly empty (a stroboscopic section stops at the end of the time span).
+        """
         return tuple(self._events(float(t0), iterates))
 
     def endpoint(self, system, traj, iterates: int) -> SectionPoint | None:
-        """The final section point of a run (time not wrapped), or None if not reached."""
+        """The final section point of a run (time not wrapped), or None if not reached.
+
+        Parameters
+        ----------
+        system : MechanicalSystem
+        traj : Trajectory
+            The run started by the return map.
+        iterates : int
+            Number of returns requested.
+
+        Returns
+        -------
+        SectionPoint or None
+        """
         return self._endpoint(system, traj, iterates)
 
     def prepare(self, system, t, q, v) -> tuple[np.ndarray, np.ndarray]:
-        """A start state the engine accepts: (q, v) with round-off violations removed."""
+        """A start state the engine accepts: (q, v) with round-off violations removed.
+
+        Parameters
+        ----------
+        system : MechanicalSystem
+        t : float
+        q, v : array_like, shape (n,)
+
+        Returns
+        -------
+        q, v : ndarray, shape (n,)
+            New arrays (the inputs are not modified).
+        """
         return self._prepare(system, float(t), np.array(q, dtype=float), np.array(v, dtype=float))
 
     def span(self, system, t0: float, iterates: int, max_time: float | None) -> float:
-        """End of the time span to simulate from t0."""
+        """End of the time span to simulate from t0.
+
+        Parameters
+        ----------
+        system : MechanicalSystem
+        t0 : float
+            Start time.
+        iterates : int
+            Number of returns.
+        max_time : float or None
+            Longest run; None: the section's default (100·iterates periods, with period 10
+            for an autonomous system).
+
+        Returns
+        -------
+        float
+            Final time of the simulation span.
+        """
         if max_time is not None:
             return t0 + max_time
         return t0 + self._default_span(system, iterates)
 
     def wrap(self, system, t: float) -> float:
-        """The reported time of a section point: modulo the period when there is one."""
+        """The reported time of a section point: modulo the period when there is one.
+
+        Parameters
+        ----------
+        system : MechanicalSystem
+        t : float
+            Unwrapped time.
+
+        Returns
+        -------
+        float
+            t mod T in [0, T) (T the system's period, or the stroboscopic period), else t.
+        """
         T = self._wrap_period(system)
         return float(t % T) if T is not None else float(t)
 
@@ -399,6 +598,23 @@ class StroboscopicSection(PoincareSection):
         return iterates * self.period
 
     def span(self, system, t0, iterates, max_time):
+        """End of the time span: exactly `iterates` periods after t0 (`max_time` ignored).
+
+        Parameters
+        ----------
+        system : MechanicalSystem
+        t0 : float
+            Start time.
+        iterates : int
+            Number of periods.
+        max_time : float or None
+            Ignored.
+
+        Returns
+        -------
+        float
+            ``t0 + iterates * period``.
+        """
         return t0 + iterates * self.period
 
     def _events(self, t0, iterates):

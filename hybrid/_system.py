@@ -77,7 +77,25 @@ class Constraint:
                           f"t={np.min(t):.17g}.")
 
     def gap_value(self, t: float, q: np.ndarray) -> float:
-        """f(t, q) as a finite float (validated)."""
+        """f(t, q) as a finite float (validated).
+
+        Parameters
+        ----------
+        t : float
+            Time.
+        q : ndarray, shape (n,)
+            Configuration.
+
+        Returns
+        -------
+        float
+            The gap f(t, q); f ≥ 0 on the admissible side.
+
+        Raises
+        ------
+        ValueError
+            If `gap` does not return a scalar, or returns a non-finite value.
+        """
         f = np.asarray(self.gap(t, q), dtype=float)
         if f.size != 1:
             raise self._bad("gap", "a scalar", f"shape {f.shape}", t)
@@ -87,7 +105,25 @@ class Constraint:
         return value
 
     def surface_velocity(self, t: float, q: np.ndarray) -> np.ndarray:
-        """Generalized velocity w(t, q) of the surface, shape (n,) (zeros when at rest)."""
+        """Generalized velocity w(t, q) of the surface, shape (n,) (zeros when at rest).
+
+        Parameters
+        ----------
+        t : float
+            Time.
+        q : ndarray, shape (n,)
+            Configuration.
+
+        Returns
+        -------
+        ndarray, shape (n,)
+            w(t, q), with ∂f/∂t = −∇f·w; zeros when `velocity` is None.
+
+        Raises
+        ------
+        ValueError
+            If `velocity` returns an array whose shape differs from that of `q`.
+        """
         if self.velocity is None:
             return np.zeros_like(q)
         w = np.asarray(self.velocity(t, q), dtype=float)
@@ -96,14 +132,52 @@ class Constraint:
         return w
 
     def gradient_value(self, t: float, q: np.ndarray) -> np.ndarray:
-        """∇f(t, q), shape (n,) (shape validated)."""
+        """∇f(t, q), shape (n,) (shape validated).
+
+        Parameters
+        ----------
+        t : float
+            Time.
+        q : ndarray, shape (n,)
+            Configuration.
+
+        Returns
+        -------
+        ndarray, shape (n,)
+            The gradient ∂f/∂q at (t, q).
+
+        Raises
+        ------
+        ValueError
+            If `gradient` returns an array whose shape differs from that of `q`.
+        """
         grad = np.asarray(self.gradient(t, q), dtype=float)
         if grad.shape != q.shape:
             raise self._bad("gradient", f"shape {q.shape}", f"shape {grad.shape}", t)
         return grad
 
     def normal_speed(self, t: float, q: np.ndarray, v: np.ndarray) -> float:
-        """Relative normal velocity ḟ = ∇f·(q̇ − w) = ∂f/∂t + ∇f·q̇ (validated finite)."""
+        """Relative normal velocity ḟ = ∇f·(q̇ − w) = ∂f/∂t + ∇f·q̇ (validated finite).
+
+        Parameters
+        ----------
+        t : float
+            Time.
+        q : ndarray, shape (n,)
+            Configuration.
+        v : ndarray, shape (n,)
+            Generalized velocity q̇.
+
+        Returns
+        -------
+        float
+            ḟ; negative when approaching the surface f = 0, positive when leaving it.
+
+        Raises
+        ------
+        ValueError
+            If the gradient or the surface velocity has the wrong shape, or ḟ is not finite.
+        """
         value = float(self.gradient_value(t, q) @ (v - self.surface_velocity(t, q)))
         if not math.isfinite(value):
             raise self._bad("gradient` or `velocity", "finite values", f"ḟ = {value}", t)
@@ -202,7 +276,26 @@ class MechanicalSystem:
         return None if self._L is None else self._L.shape[0]
 
     def mass_matrix(self, t: float, q: np.ndarray) -> np.ndarray:
-        """A(t, q), validated: shape (n, n), symmetric, positive definite."""
+        """A(t, q), validated: shape (n, n), symmetric, positive definite.
+
+        Parameters
+        ----------
+        t : float
+            Time.
+        q : ndarray, shape (n,)
+            Configuration.
+
+        Returns
+        -------
+        ndarray, shape (n, n)
+            The mass matrix (the constant matrix itself when `mass` is not a callable).
+
+        Raises
+        ------
+        ValueError
+            If a callable `mass` returns a matrix that is not finite, of shape (n, n),
+            symmetric and positive definite.
+        """
         if self._L is not None:
             return self.mass
         A = np.asarray(self.mass(t, q), dtype=float)
@@ -210,14 +303,54 @@ class MechanicalSystem:
         return A
 
     def cholesky(self, t: float, q: np.ndarray) -> np.ndarray:
-        """Lower Cholesky factor of A(t, q) (validated)."""
+        """Lower Cholesky factor of A(t, q) (validated).
+
+        Parameters
+        ----------
+        t : float
+            Time.
+        q : ndarray, shape (n,)
+            Configuration.
+
+        Returns
+        -------
+        L : ndarray, shape (n, n)
+            Lower-triangular factor with ``A(t, q) = L Lᵀ`` (cached when `mass` is constant).
+
+        Raises
+        ------
+        ValueError
+            If a callable `mass` returns a matrix that is not finite, of shape (n, n),
+            symmetric and positive definite.
+        """
         if self._L is not None:
             return self._L
         A = np.asarray(self.mass(t, q), dtype=float)
         return check_mass_matrix(A, q.shape[0], where=lambda: f" at t={t:.17g}, q={_fmt(q)}")
 
     def generalized_force(self, t: float, q: np.ndarray, v: np.ndarray) -> np.ndarray:
-        """F(t, q, v), validated: shape (n,), finite."""
+        """F(t, q, v), validated: shape (n,), finite.
+
+        Parameters
+        ----------
+        t : float
+            Time.
+        q : ndarray, shape (n,)
+            Configuration.
+        v : ndarray, shape (n,)
+            Generalized velocity q̇.
+
+        Returns
+        -------
+        F : ndarray, shape (n,)
+            The generalized force.
+
+        Raises
+        ------
+        ValueError
+            If `force` returns an array whose shape differs from that of `q`, or a
+            non-finite value.
+        """
         F = np.asarray(self.force(t, q, v), dtype=float)
         if F.shape != q.shape:
             raise ValueError(f"`force` must return shape {q.shape}; got shape {F.shape} "
@@ -228,7 +361,28 @@ class MechanicalSystem:
         return F
 
     def acceleration(self, t: float, q: np.ndarray, v: np.ndarray) -> np.ndarray:
-        """q̈ = A(q)⁻¹ F(t, q, v), shape (n,)."""
+        """q̈ = A(q)⁻¹ F(t, q, v), shape (n,).
+
+        Parameters
+        ----------
+        t : float
+            Time.
+        q : ndarray, shape (n,)
+            Configuration.
+        v : ndarray, shape (n,)
+            Generalized velocity q̇.
+
+        Returns
+        -------
+        ndarray, shape (n,)
+            The free-flight acceleration q̈.
+
+        Raises
+        ------
+        ValueError
+            If the force (or a callable mass matrix) fails validation, see
+            :meth:`generalized_force` and :meth:`cholesky`.
+        """
         F = np.asarray(self.force(t, q, v), dtype=float)
         if F.shape != q.shape or not math.isfinite(F.sum()):
             F = self.generalized_force(t, q, v)  # raises the detailed error
@@ -238,7 +392,25 @@ class MechanicalSystem:
         return np.linalg.solve(L.T, np.linalg.solve(L, F))
 
     def vector_field(self, t: float, y: np.ndarray) -> np.ndarray:
-        """First-order form ẏ = (v, A⁻¹F) for y = (q, v), shape (2n,)."""
+        """First-order form ẏ = (v, A⁻¹F) for y = (q, v), shape (2n,).
+
+        Parameters
+        ----------
+        t : float
+            Time.
+        y : ndarray, shape (2n,)
+            State, configuration q followed by velocity v.
+
+        Returns
+        -------
+        ndarray, shape (2n,)
+            ẏ = (v, q̈).
+
+        Raises
+        ------
+        ValueError
+            As :meth:`acceleration`.
+        """
         n = y.shape[0] // 2
         out = np.empty_like(y)
         out[:n] = y[n:]
@@ -246,16 +418,53 @@ class MechanicalSystem:
         return out
 
     def kinetic_energy(self, t: float, q, v) -> float:
-        """T = ½ vᵀ A(q) v."""
+        """T = ½ vᵀ A(q) v.
+
+        Parameters
+        ----------
+        t : float
+            Time.
+        q : array_like, shape (n,)
+            Configuration.
+        v : array_like, shape (n,)
+            Generalized velocity q̇.
+
+        Returns
+        -------
+        float
+            The kinetic energy T ≥ 0.
+
+        Raises
+        ------
+        ValueError
+            If a callable `mass` fails validation, see :meth:`mass_matrix`.
+        """
         v = np.asarray(v, dtype=float)
         return 0.5 * float(v @ self.mass_matrix(t, np.asarray(q, dtype=float)) @ v)
 
     def validate_state(self, t: float, q, v) -> tuple[np.ndarray, np.ndarray]:
         """Check a state (q, v) against the model: shapes, finiteness, A, F, constraints.
 
+        Parameters
+        ----------
+        t : float
+            Time of the state.
+        q : array_like, shape (n,)
+            Configuration; must satisfy every constraint, f_i(t, q) ≥ 0 (up to round-off).
+        v : array_like, shape (n,)
+            Generalized velocity q̇.
+
         Returns
         -------
         q, v : ndarray, shape (n,)
+            The state as finite float arrays.
+
+        Raises
+        ------
+        ValueError
+            If `q` or `v` has the wrong shape or is not finite; if the mass matrix or the
+            force fails validation at (t, q, v); if `q` violates a constraint; or if a
+            constraint's ∂f/∂t disagrees with −∇f·w (a moving surface without `velocity`).
         """
         q = check_vector(q, "q0", self.dim)
         n = q.shape[0]

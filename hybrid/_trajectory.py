@@ -127,7 +127,22 @@ class Trajectory:
 
     # --- persistence -----------------------------------------------------------------
     def save(self, path) -> Path:
-        """Save to a ``.npz`` file (no pickling); returns the path."""
+        """Save to a ``.npz`` file (no pickling); returns the path.
+
+        Stores the samples, the impacts, the event records, the status and message, and the
+        dense output, so that :meth:`load` restores an equivalent trajectory.
+
+        Parameters
+        ----------
+        path : str or path-like
+            Destination; ``.npz`` is appended when the name lacks that suffix (as
+            :func:`numpy.savez_compressed` does).
+
+        Returns
+        -------
+        Path
+            The path of the file written.
+        """
         path = Path(path)
         imp = self.impacts
         n = self.dim
@@ -152,7 +167,18 @@ class Trajectory:
 
     @classmethod
     def load(cls, path) -> Trajectory:
-        """Load a trajectory written by :meth:`save`."""
+        """Load a trajectory written by :meth:`save`.
+
+        Parameters
+        ----------
+        path : str or path-like
+            A ``.npz`` file written by :meth:`save` (read without pickling).
+
+        Returns
+        -------
+        Trajectory
+            With the same samples, impacts, events, status, message and dense output.
+        """
         with np.load(Path(path), allow_pickle=False) as d:
             impacts = [
                 Impact(float(t), q, vm, vp, int(c), str(nm), ImpactKind(str(k)))

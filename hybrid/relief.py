@@ -131,11 +131,31 @@ class Facets:
 
     @classmethod
     def empty(cls) -> Facets:
+        """The zero measure: no facets.
+
+        Returns
+        -------
+        Facets
+            All four arrays of shape (0,).
+        """
         z = np.zeros(0)
         return cls(z, z, z, z)
 
     @classmethod
     def concat(cls, parts: Sequence[Facets]) -> Facets:
+        """The sum of several discrete measures: their nodes and weights put together.
+
+        Parameters
+        ----------
+        parts : sequence of Facets
+            Measures to join, in order; empty ones are skipped.
+
+        Returns
+        -------
+        Facets
+            Arrays of shape (m,), m the total number of nodes of `parts` (empty when there
+            are none).
+        """
         parts = [p for p in parts if p.weight.size]
         if not parts:
             return cls.empty()
@@ -542,12 +562,48 @@ class SlopeDistribution(Relief):
 
     @classmethod
     def beckmann(cls, roughness: float, **kwargs) -> SlopeDistribution:
-        """Gaussian surface: slope components N(0, roughness²/2)."""
+        """Gaussian surface: slope components N(0, roughness²/2).
+
+        Parameters
+        ----------
+        roughness : float
+            r > 0 (dimensionless: a slope scale; in 3-D r² = E|s|²).
+        **kwargs
+            Further fields, e.g. ``nodes``.
+
+        Returns
+        -------
+        SlopeDistribution
+            With ``model=SlopeModel.BECKMANN``.
+
+        Raises
+        ------
+        ValueError
+            If `roughness` is not positive and finite, or `nodes` is not an int ≥ 4.
+        """
         return cls(SlopeModel.BECKMANN, roughness, **kwargs)
 
     @classmethod
     def ggx(cls, roughness: float, **kwargs) -> SlopeDistribution:
-        """GGX / Trowbridge–Reitz slopes."""
+        """GGX / Trowbridge–Reitz slopes.
+
+        Parameters
+        ----------
+        roughness : float
+            r > 0 (dimensionless slope scale).
+        **kwargs
+            Further fields, e.g. ``nodes``.
+
+        Returns
+        -------
+        SlopeDistribution
+            With ``model=SlopeModel.GGX``.
+
+        Raises
+        ------
+        ValueError
+            If `roughness` is not positive and finite, or `nodes` is not an int ≥ 4.
+        """
         return cls(SlopeModel.GGX, roughness, **kwargs)
 
     # density of the tilt per unit α, true-area weighted, unnormalized
@@ -630,6 +686,21 @@ class SlopeDistribution(Relief):
         Λ(β) = (1/μ) ∫_{q>μ} (q − μ) p₁(q) dq with μ = cot β and p₁ the law of the slope along
         the direction of v: Beckmann Λ = (e^{−a²}/(a√π) − erfc a)/2, a = cot β / r;
         GGX Λ = (√(1 + r² tan²β) − 1)/2.
+
+        Parameters
+        ----------
+        tan_beta : float or array_like
+            tan β ≥ 0, β the angle of attack from the normal n° (0: normal incidence).
+
+        Returns
+        -------
+        ndarray, same shape as `tan_beta`
+            Λ ≥ 0 (0 at normal incidence).
+
+        Raises
+        ------
+        ValueError
+            If an entry of `tan_beta` is negative or not finite.
         """
         t = _check_tan_beta(tan_beta)
         r = self.roughness
@@ -644,7 +715,23 @@ class SlopeDistribution(Relief):
         return out
 
     def smith_g1(self, tan_beta) -> np.ndarray:
-        """Smith's masking function G₁ = 1 / (1 + Λ): the unshaded fraction of reached facets."""
+        """Smith's masking function G₁ = 1 / (1 + Λ): the unshaded fraction of reached facets.
+
+        Parameters
+        ----------
+        tan_beta : float or array_like
+            tan β ≥ 0, β the angle of attack from the normal n°.
+
+        Returns
+        -------
+        ndarray, same shape as `tan_beta`
+            G₁ in (0, 1] (1 at normal incidence).
+
+        Raises
+        ------
+        ValueError
+            If an entry of `tan_beta` is negative or not finite.
+        """
         return 1.0 / (1.0 + self.smith_lambda(tan_beta))
 
 
@@ -737,7 +824,27 @@ class Profile(Relief):
 
     @classmethod
     def sinusoid(cls, max_slope: float, period: float = 1.0, **kwargs) -> Profile:
-        """g = (max_slope L / 2π) sin(2πx/L): a C¹ (analytic) profile with max |g′| = max_slope."""
+        """g = (max_slope L / 2π) sin(2πx/L): a C¹ (analytic) profile with max |g′| = max_slope.
+
+        Parameters
+        ----------
+        max_slope : float
+            Largest |g′| ≥ 0 (tan of the largest tilt).
+        period : float
+            Period L > 0.
+        **kwargs
+            Further fields (``resolution``, ``nodes``, ``name``).
+
+        Returns
+        -------
+        Profile
+            With exact slope g′ = max_slope cos(2πx/L).
+
+        Raises
+        ------
+        ValueError
+            If `max_slope` is negative or not finite, or `period` is not positive and finite.
+        """
         m = check_nonnegative(max_slope, "max_slope")
         L = check_positive(period, "period")
         k = 2.0 * math.pi / L
@@ -747,7 +854,27 @@ class Profile(Relief):
 
     @classmethod
     def sawtooth(cls, slope: float, period: float = 1.0, **kwargs) -> Profile:
-        """Symmetric triangle wave with |g′| = slope (valleys at x = 0, crests at L/2)."""
+        """Symmetric triangle wave with |g′| = slope (valleys at x = 0, crests at L/2).
+
+        Parameters
+        ----------
+        slope : float
+            |g′| ≥ 0 on every facet (tan α).
+        period : float
+            Period L > 0.
+        **kwargs
+            Further fields (``resolution``, ``nodes``, ``name``).
+
+        Returns
+        -------
+        Profile
+            Zero-mean, with kinks at x = 0 and L/2 as `breakpoints`.
+
+        Raises
+        ------
+        ValueError
+            If `slope` is negative or not finite, or `period` is not positive and finite.
+        """
         m = check_nonnegative(slope, "slope")
         L = check_positive(period, "period")
 
@@ -769,6 +896,30 @@ class Profile(Relief):
 
         Mode j has amplitude ∝ j^{−3/2}; the realization is rescaled so that its mean square
         slope over the period is exactly rms_slope².
+
+        Parameters
+        ----------
+        rms_slope : float
+            Root mean square of g′ over the period, > 0.
+        period : float
+            Period L > 0.
+        modes : int
+            Number of Fourier modes j = 1 … modes (≥ 1).
+        seed : int or None
+            Seed of :func:`numpy.random.default_rng` (None: a fresh random realization).
+        **kwargs
+            Further fields (``resolution``, ``nodes``, ``name``).
+
+        Returns
+        -------
+        Profile
+            Zero-mean, with the exact slope of the series.
+
+        Raises
+        ------
+        ValueError
+            If `rms_slope` or `period` is not positive and finite, or `modes` is not an
+            int ≥ 1.
         """
         m = check_positive(rms_slope, "rms_slope")
         L = check_positive(period, "period")

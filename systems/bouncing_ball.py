@@ -235,6 +235,25 @@ def period_m_stability_interval(restitution, m):
     """(Γ_m, Γ_pd): the period-m orbit exists for Γ > Γ_m and is stable up to Γ_pd.
 
     Γ_m = π m (1 − r)/(1 + r) and Γ_pd = √(Γ_m² + (2(1 + r²)/(1 + r)²)²) (NOTES.md).
+
+    Parameters
+    ----------
+    restitution : float
+        Newton's coefficient r in [0, 1].
+    m : int
+        Number of table periods between impacts, ≥ 1 (not validated here).
+
+    Returns
+    -------
+    gamma_m : float
+        Existence threshold Γ_m of the dimensionless table acceleration.
+    gamma_pd : float
+        Period-doubling threshold Γ_pd ≥ Γ_m, where the orbit loses stability.
+
+    Raises
+    ------
+    ValueError
+        If `restitution` is not in [0, 1].
     """
     r = check_restitution(restitution, "restitution")
     gm = np.pi * m * (1 - r) / (1 + r)
@@ -244,10 +263,30 @@ def period_m_stability_interval(restitution, m):
 def period_m_orbit(restitution, gamma, m=1, omega=2 * np.pi, g=9.81) -> PeriodicOrbitData:
     """The analytic period-m orbit: cos φ* = π m (1 − r)/((1 + r) Γ), v₊ = π m g / ω.
 
+    Parameters
+    ----------
+    restitution : float
+        Newton's coefficient r in [0, 1].
+    gamma : float
+        Dimensionless table acceleration Γ = a ω² / g; must exceed Γ_m.
+    m : int
+        Number of table periods between impacts, ≥ 1.
+    omega : float
+        Angular frequency ω of the table.
+    g : float
+        Gravity.
+
+    Returns
+    -------
+    PeriodicOrbitData
+        Impact phase φ* in (0, π/2], impact time and height, velocities v∓ = ∓π m g / ω,
+        and whether Γ_m < Γ < Γ_pd (stable).
+
     Raises
     ------
     ValueError
-        If Γ ≤ Γ_m (no such orbit).
+        If `restitution` is not in [0, 1], if `m` is not a positive int, or if Γ ≤ Γ_m (no
+        such orbit).
     """
     r = check_restitution(restitution, "restitution")
     if not (isinstance(m, (int, np.integer)) and m >= 1):

@@ -79,7 +79,20 @@ def pendulum_wall(restitution=1.0, wall=0.5, lengths=(1.0, 1.0), masses=(1.0, 1.
 
 
 def tip_position(q, lengths=(1.0, 1.0)):
-    """Cartesian tip position (x, y), shape (..., 2), for q of shape (..., 2)."""
+    """Cartesian tip position (x, y), shape (..., 2), for q of shape (..., 2).
+
+    Parameters
+    ----------
+    q : array_like, shape (..., 2)
+        Link angles (θ₁, θ₂) in radians from the downward vertical.
+    lengths : (float, float)
+        Link lengths l₁, l₂.
+
+    Returns
+    -------
+    ndarray, shape (..., 2)
+        x = l₁ sin θ₁ + l₂ sin θ₂ and y = −l₁ cos θ₁ − l₂ cos θ₂ (y up, pivot at the origin).
+    """
     q = np.asarray(q, dtype=float)
     l1, l2 = lengths
     return np.stack([l1 * np.sin(q[..., 0]) + l2 * np.sin(q[..., 1]),
@@ -87,7 +100,24 @@ def tip_position(q, lengths=(1.0, 1.0)):
 
 
 def energy(q, v, lengths=(1.0, 1.0), masses=(1.0, 1.0), g=9.81):
-    """Total mechanical energy T + V, computed from Cartesian point-mass positions."""
+    """Total mechanical energy T + V, computed from Cartesian point-mass positions.
+
+    Parameters
+    ----------
+    q : array_like, shape (..., 2)
+        Link angles (θ₁, θ₂) in radians from the downward vertical.
+    v : array_like, shape (..., 2)
+        Angular velocities (θ̇₁, θ̇₂).
+    lengths, masses : (float, float)
+        l₁, l₂ and m₁, m₂, as in :func:`pendulum_wall`.
+    g : float
+        Gravity.
+
+    Returns
+    -------
+    float or ndarray, shape (...)
+        T + V, with potential energy V = g Σ mᵢ yᵢ measured from the pivot height.
+    """
     q = np.asarray(q, dtype=float)
     v = np.asarray(v, dtype=float)
     l1, l2 = lengths

@@ -105,27 +105,94 @@ class Shape(ABC):
 
     @abstractmethod
     def height(self, r):
-        """h(r), same shape as r."""
+        """h(r), same shape as r.
+
+        Parameters
+        ----------
+        r : float or array_like
+            Distance r ≥ 0 from the axis (same length unit as ρ).
+
+        Returns
+        -------
+        ndarray, same shape as `r`
+            Height of the surface above its apex, h(r) ≥ 0 for a convex bowl.
+        """
 
     @abstractmethod
     def slope_over_r(self, r):
-        """k(r) = h′(r)/r (smooth at r = 0, k(0) = 1/ρ), same shape as r."""
+        """k(r) = h′(r)/r (smooth at r = 0, k(0) = 1/ρ), same shape as r.
+
+        Parameters
+        ----------
+        r : float or array_like
+            Distance r ≥ 0 from the axis.
+
+        Returns
+        -------
+        ndarray, same shape as `r`
+            k(r), in units of 1/length; ∇f = (−k x, [−k y,] 1).
+        """
 
     def slope(self, r):
-        """h′(r), same shape as r."""
+        """h′(r), same shape as r.
+
+        Parameters
+        ----------
+        r : float or array_like
+            Distance r ≥ 0 from the axis.
+
+        Returns
+        -------
+        ndarray, same shape as `r`
+            Slope h′(r) = r k(r) (dimensionless; tan of the tilt of the surface).
+
+        Raises
+        ------
+        ValueError
+            Where :meth:`slope_over_r` raises (e.g. off a :class:`SphericalCap`).
+        """
         r = np.asarray(r, dtype=float)
         return r * self.slope_over_r(r)
 
 
 @dataclass(frozen=True)
 class Paraboloid(Shape):
-    """h(r) = r²/(2ρ): the surface of (4.3), curvature 1/ρ at the apex."""
+    """h(r) = r²/(2ρ): the surface of (4.3), curvature 1/ρ at the apex.
+
+    Parameters
+    ----------
+    rho : float
+        Radius of curvature at the apex, ρ > 0.
+    """
 
     def height(self, r):
+        """h(r) = r²/(2ρ).
+
+        Parameters
+        ----------
+        r : float or array_like
+            Distance from the axis.
+
+        Returns
+        -------
+        ndarray, same shape as `r`
+        """
         r = np.asarray(r, dtype=float)
         return 0.5 * r * r / self.rho
 
     def slope_over_r(self, r):
+        """k(r) = 1/ρ for every r.
+
+        Parameters
+        ----------
+        r : float or array_like
+            Distance from the axis.
+
+        Returns
+        -------
+        ndarray, same shape as `r`
+            Constant 1/ρ.
+        """
         return np.full(np.shape(r), 1.0 / self.rho)
 
 
@@ -134,6 +201,11 @@ class SphericalCap(Shape):
     """The lower cap of the sphere of radius ρ: h(r) = ρ − √(ρ² − r²), for r < ρ.
 
     Raises ValueError when evaluated at r ≥ ρ (the particle has left the cap).
+
+    Parameters
+    ----------
+    rho : float
+        Radius ρ > 0 of the sphere (= radius of curvature at the apex).
     """
 
     def _root(self, r):
@@ -145,9 +217,41 @@ class SphericalCap(Shape):
         return np.sqrt(d)
 
     def height(self, r):
+        """h(r) = ρ − √(ρ² − r²).
+
+        Parameters
+        ----------
+        r : float or array_like
+            Distance from the axis, |r| < ρ.
+
+        Returns
+        -------
+        ndarray, same shape as `r`
+
+        Raises
+        ------
+        ValueError
+            If some |r| ≥ ρ.
+        """
         return self.rho - self._root(r)
 
     def slope_over_r(self, r):
+        """k(r) = 1/√(ρ² − r²).
+
+        Parameters
+        ----------
+        r : float or array_like
+            Distance from the axis, |r| < ρ.
+
+        Returns
+        -------
+        ndarray, same shape as `r`
+
+        Raises
+        ------
+        ValueError
+            If some |r| ≥ ρ.
+        """
         return 1.0 / self._root(r)
 
 
@@ -266,9 +370,30 @@ def transverse_matrix(lam, kappa, m, inv_rho, *, g=1.0, omega=1.0) -> np.ndarray
 
     det M = 1 − λ, tr M = 2 − λ − cT; the flip tr M = −(1 + det M) is 1/ρ = B of (4.3).
 
+    Parameters
+    ----------
+    lam : float
+        Tangential loss λ of (4.1) (not validated; [0, 2] for a physical law).
+    kappa : float
+        Restitution κ of (4.2) (not validated).
+    m : int
+        Impacts every m periods of the surface, ≥ 1.
+    inv_rho : float
+        Apex curvature 1/ρ, in 1/length (in units of ω²/g with the defaults g = ω = 1).
+    g : float
+        Gravity.
+    omega : float
+        Angular frequency ω of the surface.
+
     Returns
     -------
     ndarray, shape (2, 2)
+        M acting on (x, v_x) just after an impact.
+
+    Raises
+    ------
+    ValueError
+        If `m` is not an int ≥ 1.
     """
     m = _period(m)
     T = 2.0 * math.pi * m / omega
@@ -284,9 +409,28 @@ def vertical_matrix(kappa, gamma, m, *, g=1.0, omega=1.0) -> np.ndarray:
     J = [[1, (1 + κ)/g], [(1 + κ) s̈*, κ² + (1 + κ)² s̈*/g]], s̈* = −Γ g sin φ*, so det J = κ²
     and tr J = 1 + κ² − (1 + κ)² Γ sin φ*.
 
+    Parameters
+    ----------
+    kappa : float
+        Restitution κ of (4.2), in [0, 1].
+    gamma : float
+        Γ = a ω² / g; must exceed Γ_m.
+    m : int
+        Impacts every m periods of the surface, ≥ 1.
+    g : float
+        Gravity.
+    omega : float
+        Angular frequency ω of the surface (J does not depend on it).
+
     Returns
     -------
     ndarray, shape (2, 2)
+        J acting on (t, v_z) just after an impact.
+
+    Raises
+    ------
+    ValueError
+        If `kappa` is not in [0, 1], `m` is not an int ≥ 1, or Γ ≤ Γ_m (no orbit).
     """
     m = _period(m)
     gm = period_m_stability_interval(kappa, m)[0]
@@ -299,13 +443,49 @@ def vertical_matrix(kappa, gamma, m, *, g=1.0, omega=1.0) -> np.ndarray:
 
 def vertical_band(kappa: float, m: int) -> tuple[float, float]:
     """(Γ_m, Γ_pd): the vertical period-m orbit exists for Γ > Γ_m, is stable up to Γ_pd
-    (the bouncing ball with restitution κ: ``bouncing_ball.period_m_stability_interval``)."""
+    (the bouncing ball with restitution κ: ``bouncing_ball.period_m_stability_interval``).
+
+    Parameters
+    ----------
+    kappa : float
+        Restitution κ of (4.2), in [0, 1].
+    m : int
+        Impacts every m periods of the surface, ≥ 1.
+
+    Returns
+    -------
+    gamma_m, gamma_pd : float
+        Existence and period-doubling thresholds of Γ = a ω² / g.
+
+    Raises
+    ------
+    ValueError
+        If `kappa` is not in [0, 1] or `m` is not an int ≥ 1.
+    """
     return period_m_stability_interval(kappa, _period(m))
 
 
 def centered_gamma(kappa: float, m: int) -> float:
     """The Γ in the middle of the stable band where tr J_vertical = 0 (multipliers ±iκ):
-    Γ sin φ* = (1 + κ²)/(1 + κ)², i.e. Γ = √(Γ_m² + ((1 + κ²)/(1 + κ)²)²)."""
+    Γ sin φ* = (1 + κ²)/(1 + κ)², i.e. Γ = √(Γ_m² + ((1 + κ²)/(1 + κ)²)²).
+
+    Parameters
+    ----------
+    kappa : float
+        Restitution κ of (4.2), in [0, 1].
+    m : int
+        Impacts every m periods of the surface, ≥ 1.
+
+    Returns
+    -------
+    float
+        Γ, in (Γ_m, Γ_pd).
+
+    Raises
+    ------
+    ValueError
+        If `kappa` is not in [0, 1] or `m` is not an int ≥ 1.
+    """
     kappa = check_restitution(kappa, "kappa")
     gm = period_m_stability_interval(kappa, _period(m))[0]
     return math.hypot(gm, (1.0 + kappa**2) / (1.0 + kappa) ** 2)
@@ -392,7 +572,24 @@ class VibratingBowl:
         return 2.0 * math.pi / self.omega
 
     def with_rho(self, rho: float) -> VibratingBowl:
-        """The same bowl with apex radius `rho` (the shape family is kept)."""
+        """The same bowl with apex radius `rho` (the shape family is kept).
+
+        Parameters
+        ----------
+        rho : float
+            New apex radius of curvature ρ > 0.
+
+        Returns
+        -------
+        VibratingBowl
+            Of the same class (a :class:`RoughBowl` stays one), with every other parameter
+            unchanged and a shape ``type(self.shape)(rho)``.
+
+        Raises
+        ------
+        ValueError
+            If `rho` is not positive and finite.
+        """
         return _replace_rho(self, rho)
 
     def _build(self) -> MechanicalSystem:
@@ -438,6 +635,23 @@ class VibratingBowl:
 
         The flow between impacts is the exact parabola (:class:`hybrid.ParabolicFlow`, steps
         ≤ T/16 so that the guard samples resolve the moving surface).
+
+        Parameters
+        ----------
+        **simulate_options
+            Passed to :class:`hybrid.PoincareMap` (e.g. ``iterates``, ``max_time``, ``flow``,
+            ``rtol``, ``atol``); they override the defaults ``flow=ParabolicFlow(max_step=T/16)``,
+            ``rtol=1e-10``, ``atol=1e-12``.
+
+        Returns
+        -------
+        PoincareMap
+            On ``ImpactSection(0)`` of :attr:`system`.
+
+        Raises
+        ------
+        ValueError
+            For an option :class:`hybrid.PoincareMap` does not accept.
         """
         opts = {"flow": ParabolicFlow(max_step=self.period / 16), "rtol": 1e-10, "atol": 1e-12}
         opts.update(simulate_options)
@@ -449,10 +663,26 @@ class VibratingBowl:
         The bouncing ball with restitution κ of the law: cos φ* = πm(1 − κ)/((1 + κ)Γ),
         sin φ* > 0, v_z₊ = πmg/ω, z* = a sin φ*.
 
+        Parameters
+        ----------
+        m : int
+            One impact every m periods of the surface, ≥ 1.
+
+        Returns
+        -------
+        t : float
+            Impact time φ*/ω, in (0, T/4].
+        q : ndarray, shape (dim,)
+            (0, [0,] a sin φ*): on the axis, on the surface.
+        v : ndarray, shape (dim,)
+            (0, [0,] πmg/ω): the post-impact velocity.
+
         Raises
         ------
         ValueError
-            When κ ≤ 0 (the particle does not rebound) or Γ ≤ Γ_m (no such orbit).
+            When `m` is not an int ≥ 1, κ ≤ 0 (the particle does not rebound) or Γ ≤ Γ_m (no
+            such orbit); also when the law is not isotropic at normal incidence
+            (:func:`law_parameters`).
         """
         m = _period(m)
         _, kappa = self.linearized_law
@@ -539,8 +769,15 @@ class RoughBowl(VibratingBowl):
         Micro-relief of the surface.
     e : float
         Restitution of a smooth micro-impact, in [0, 1].
-    dim, g, omega, shape
-        As in :class:`VibratingBowl`.
+    dim : {2, 3}
+        q = (x, z) or q = (x, y, z); keyword-only, default 3.
+    g : float
+        Gravity, > 0; keyword-only, default 1.0.
+    omega : float
+        Angular frequency ω of the surface, > 0; keyword-only, default 1.0.
+    shape : Shape, or a Shape subclass, optional
+        The surface h(r) (default :class:`Paraboloid`); a class is called with `rho`, an
+        instance must have ``shape.rho == rho``.
 
     Attributes
     ----------

@@ -241,7 +241,7 @@ def period_m_stability_interval(restitution, m):
     restitution : float
         Newton's coefficient r in [0, 1].
     m : int
-        Number of table periods between impacts, ≥ 1 (not validated here).
+        Number of table periods between impacts, an int ≥ 1.
 
     Returns
     -------
@@ -253,9 +253,10 @@ def period_m_stability_interval(restitution, m):
     Raises
     ------
     ValueError
-        If `restitution` is not in [0, 1].
+        If `restitution` is not in [0, 1] or `m` is not an int ≥ 1.
     """
     r = check_restitution(restitution, "restitution")
+    m = check_int(m, "m", 1)
     gm = np.pi * m * (1 - r) / (1 + r)
     return gm, float(np.hypot(gm, 2 * (1 + r * r) / (1 + r) ** 2))
 

@@ -43,7 +43,13 @@ from hybrid import (
     RoughImpact,
     find_periodic_orbit,
 )
-from hybrid._validate import check_int, check_interval, check_nonnegative, check_positive
+from hybrid._validate import (
+    check_int,
+    check_interval,
+    check_nonnegative,
+    check_positive,
+    check_real,
+)
 from hybrid.laws import ImpactLaw
 from hybrid.laws.newton import check_restitution
 from hybrid.relief import Relief
@@ -373,9 +379,9 @@ def transverse_matrix(lam, kappa, m, inv_rho, *, g=1.0, omega=1.0) -> np.ndarray
     Parameters
     ----------
     lam : float
-        Tangential loss λ of (4.1) (not validated; [0, 2] for a physical law).
+        Tangential loss λ of (4.1), in [0, 2].
     kappa : float
-        Restitution κ of (4.2) (not validated).
+        Restitution κ of (4.2), in [0, 1].
     m : int
         Impacts every m periods of the surface, ≥ 1.
     inv_rho : float
@@ -396,6 +402,9 @@ def transverse_matrix(lam, kappa, m, inv_rho, *, g=1.0, omega=1.0) -> np.ndarray
         If `m` is not an int ≥ 1.
     """
     m = _period(m)
+    lam = check_interval(lam, "lam", 0.0, 2.0)
+    kappa = check_interval(kappa, "kappa", 0.0, 1.0)
+    inv_rho = check_real(inv_rho, "inv_rho")
     T = 2.0 * math.pi * m / omega
     U = math.pi * m * g / omega
     c = 2.0 * U * (1.0 + kappa - lam) / (1.0 + kappa) * inv_rho

@@ -19,6 +19,7 @@ import hybrid
 from systems.bouncing_ball import exact_table_impacts, vibrating_table
 
 G, OMEGA = 9.81, 2 * np.pi
+_LAST_STATUS: dict = {}
 
 
 def handwritten_loop(r, gamma, z0, w0, n_impacts, method, rtol, atol, t_max=1e4):
@@ -55,6 +56,7 @@ def engine_run(r, gamma, z0, w0, n_impacts, method, rtol, atol, t_max=1e4):
                            method=method, rtol=rtol, atol=atol)
     ts = np.array([i.t for i in traj.impacts if i.kind is not hybrid.ImpactKind.GRAZING])
     ws = np.array([i.v_plus[0] for i in traj.impacts if i.kind is not hybrid.ImpactKind.GRAZING])
+    _LAST_STATUS["engine"] = traj.status
     return ts, ws
 
 
@@ -72,6 +74,13 @@ def flight_errors(r, gamma, ts, ws, tol=1e-7):
         elif t_exact[0] < ts[k + 1] - tol:
             missed += 1
     return missed, spurious
+
+
+def _comes_back(r, gamma, t, w):
+    """Whether the exact flight from an impact at t with velocity w hits the table again."""
+    a = gamma * G / OMEGA**2
+    t_next, _, _ = exact_table_impacts(r, gamma, t, a * np.sin(OMEGA * t), w, 1, OMEGA, G)
+    return bool(t_next.size)
 
 
 def _time(fun, *args, repeat=3):
@@ -103,15 +112,26 @@ def main() -> str:
             tl, (ts_l, ws_l) = _time(handwritten_loop, *args)
             me, se = flight_errors(r, gamma, ts_e, ws_e)
             ml, sl = flight_errors(r, gamma, ts_l, ws_l)
+            # a run that stops short of n impacts without Zeno has flown through the table
+            # if the exact flight from its last impact comes back to it
+            for ts, ws, who in ((ts_e, ws_e, "engine"), (ts_l, ws_l, "loop")):
+                zeno = who == "engine" and _LAST_STATUS["engine"] is hybrid.Status.ZENO
+                if len(ts) < n and not zeno and _comes_back(r, gamma, ts[-1], ws[-1]):
+                    if who == "engine":
+                        me += 1
+                    else:
+                        ml += 1
             ze, zl = (int(np.sum(np.diff(ts) < 1e-12)) for ts in (ts_e, ts_l))
             rate_e, rate_l = len(ts_e) / te, len(ts_l) / tl
-            ratio = f"{rate_e / rate_l:.2f}" if ze == zl == 0 else "n/a (chattering)"
+            chatter = _LAST_STATUS["engine"] is hybrid.Status.ZENO or ze or zl
+            ratio = "n/a (chattering)" if chatter else f"{rate_e / rate_l:.2f}"
             rows.append(f"| {r}, {gamma} | {method} | {len(ts_e)} / {len(ts_l)} | {rate_e:,.0f} | "
                         f"{rate_l:,.0f} | {ratio} | {me} / {se} / {ze} | {ml} / {sl} / {zl} |")
     rows.append("")
     rows.append("Impacts/s from CPU time, best of 3. On the chattering case the engine stops "
-                "with status ZENO (and the accumulation time); the loop keeps re-firing at the "
-                "restart instant (zero-length flights), so its rate means nothing there.")
+                "with status ZENO (and the accumulation time) after the real impacts; the loop "
+                "either keeps re-firing at the restart instant (zero-length flights) or misses "
+                "an impact and falls through the table, so rates mean nothing there.")
     return "\n".join(rows)
 
 

@@ -44,6 +44,7 @@ def save(fig, name: str) -> list[Path]:
     OUTPUT.mkdir(parents=True, exist_ok=True)
     paths = [OUTPUT / f"{name}.{ext}" for ext in ("png", "pdf")]
     for p in paths:
-        fig.savefig(p)
+        # no creation date in the PDF: regenerating an unchanged figure changes no file
+        fig.savefig(p, metadata={"CreationDate": None} if p.suffix == ".pdf" else None)
     plt.close(fig)
     return paths

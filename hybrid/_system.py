@@ -296,11 +296,7 @@ class MechanicalSystem:
             If a callable `mass` returns a matrix that is not finite, of shape (n, n),
             symmetric and positive definite.
         """
-        if self._L is not None:
-            return self.mass
-        A = np.asarray(self.mass(t, q), dtype=float)
-        check_mass_matrix(A, q.shape[0], where=lambda: f" at t={t:.17g}, q={_fmt(q)}")
-        return A
+        return self.mass if self._L is not None else self._evaluate_mass(t, q)[0]
 
     def cholesky(self, t: float, q: np.ndarray) -> np.ndarray:
         """Lower Cholesky factor of A(t, q) (validated).
@@ -323,10 +319,16 @@ class MechanicalSystem:
             If a callable `mass` returns a matrix that is not finite, of shape (n, n),
             symmetric and positive definite.
         """
-        if self._L is not None:
-            return self._L
-        A = np.asarray(self.mass(t, q), dtype=float)
-        return check_mass_matrix(A, q.shape[0], where=lambda: f" at t={t:.17g}, q={_fmt(q)}")
+        return self._L if self._L is not None else self._evaluate_mass(t, q)[1]
+
+    def _evaluate_mass(self, t, q):
+        """(A, L) of a callable `mass` at (t, q), validated."""
+        try:
+            A = np.asarray(self.mass(t, q), dtype=float)
+        except (TypeError, ValueError) as err:
+            raise ValueError(f"`mass` must return a matrix of real numbers; got {err} at "
+                             f"t={t:.17g}.") from None
+        return A, check_mass_matrix(A, q.shape[0], where=lambda: f" at t={t:.17g}, q={_fmt(q)}")
 
     def generalized_force(self, t: float, q: np.ndarray, v: np.ndarray) -> np.ndarray:
         """F(t, q, v), validated: shape (n,), finite.

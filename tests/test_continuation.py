@@ -144,3 +144,19 @@ def test_bad_continuation_arguments_are_named():
         hybrid.PoincareMap("x", hybrid.ImpactSection(0))
     branch = hybrid.continue_orbit(make, (1.3, 1.35), orb, detect=["period_doubling"])
     assert branch.bifurcations == []
+
+
+@pytest.mark.parametrize("theta", [0.3, 1.2, 2.9])
+def test_neimark_sacker_test_function_changes_sign_when_a_complex_pair_crosses_the_circle(theta):
+    """ψ_NS = Π_{i<j}(μᵢμⱼ − 1): zero when |μ| = 1 for a complex pair (μ μ̄ = |μ|²), of one
+    sign inside and the other outside; a third real multiplier does not change that."""
+    from hybrid._continuation import _psi_ns
+
+    def psi(r):
+        return _psi_ns(np.array([r * np.exp(1j * theta), r * np.exp(-1j * theta), 0.3]))
+
+    assert psi(0.99) * psi(1.01) < 0
+    assert abs(psi(1.0)) < 1e-14
+    # a period doubling (real μ through −1) or a fold does not trip it
+    for m in (-0.99, -1.01, 0.99, 1.01):
+        assert _psi_ns(np.array([m, 0.5])) < 0

@@ -28,7 +28,7 @@ from __future__ import annotations
 import enum
 import math
 from abc import ABC, abstractmethod
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, fields
 
 import numpy as np
 from scipy.optimize import brentq
@@ -751,7 +751,7 @@ class VibratingBowl:
             raise ValueError(f"Newton converged to an orbit with {len(orbit.impacts)} impacts "
                              f"over {orbit.trajectory.t[-1] - orbit.trajectory.t[0]:.6g}, not "
                              f"the axial period-{m} orbit.")
-        return AxialOrbit(orbit, m, self.dim)
+        return AxialOrbit.from_orbit(orbit, m, self.dim)
 
 
 def _replace_rho(bowl: VibratingBowl, rho: float) -> VibratingBowl:
@@ -824,8 +824,9 @@ class RoughBowl(VibratingBowl):
 
 
 @dataclass(frozen=True)
-class AxialOrbit:
-    """The axial period-m orbit with its multipliers split into vertical and transverse.
+class AxialOrbit(PeriodicOrbit):
+    """The axial period-m orbit (a :class:`hybrid.PeriodicOrbit`) with its multipliers split
+    into vertical and transverse.
 
     The reduced coordinates of the impact section are (t mod T, x, [y], v_x, [v_y], v_z) (z is
     solved from f = 0). A multiplier is VERTICAL when its eigenvector lies in (phase, v_z) and
@@ -835,14 +836,28 @@ class AxialOrbit:
 
     Attributes
     ----------
-    orbit : PeriodicOrbit
     m : int
+        Impacts every m periods of the surface.
     dim : int
+        2 (x, z) or 3 (x, y, z).
+
+    All attributes of :class:`hybrid.PeriodicOrbit` (``t, q, v, multipliers, eigenvectors,
+    jacobian, stable, trajectory, impacts, chart, ...``) are there too.
     """
 
-    orbit: PeriodicOrbit
-    m: int
-    dim: int
+    m: int = 1
+    dim: int = 3
+
+    @classmethod
+    def from_orbit(cls, orbit: PeriodicOrbit, m: int, dim: int) -> AxialOrbit:
+        """The classification of an axial `orbit` found by :func:`hybrid.find_periodic_orbit`."""
+        return cls(**{f.name: getattr(orbit, f.name) for f in fields(PeriodicOrbit)},
+                   m=m, dim=dim)
+
+    @property
+    def orbit(self) -> PeriodicOrbit:
+        """The orbit itself (an AxialOrbit is a PeriodicOrbit)."""
+        return self
 
     def _indices(self):
         labels = list(self.orbit.chart.labels)
@@ -861,10 +876,6 @@ class AxialOrbit:
         """Indices of (x, [y], v_x, [v_y]) in the reduced coordinates."""
         return self._indices()[1]
 
-    @property
-    def multipliers(self) -> np.ndarray:
-        """All multipliers, shape (2·dim,), by decreasing modulus."""
-        return self.orbit.multipliers
 
     @property
     def kinds(self) -> tuple:

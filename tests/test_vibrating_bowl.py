@@ -238,6 +238,10 @@ def test_transverse_multipliers_match_the_closed_form(name, dim, e, m, frac):
                          np.repeat(np.linalg.eigvals(M), dim - 1), atol=1e-6)
     assert ax.transverse_radius < 1 if frac < 1 else ax.transverse_radius > 1
     assert ax.vertical_radius < 1
+    # it is a PeriodicOrbit: a point on the section, multipliers, stability
+    assert isinstance(ax, hybrid.PeriodicOrbit)
+    assert ax.stable == (frac < 1)
+    assert ax.q.shape == ax.v.shape == (dim,) and ax.multipliers.shape == (2 * dim,)
 
 
 @pytest.mark.parametrize("name, dim, e, m", [

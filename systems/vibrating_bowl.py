@@ -798,7 +798,7 @@ class RoughBowl(VibratingBowl):
     relief: Relief = None
     e: float = 1.0
 
-    def __init__(self, rho, gamma, relief, e, *, dim=3, g=1.0, omega=1.0, shape=None):
+    def __init__(self, rho, gamma, relief, e, dim=3, g=1.0, omega=1.0, *, shape=None):
         if not isinstance(relief, Relief):
             raise ValueError("`relief` must be a hybrid.relief.Relief (e.g. "
                              f"hybrid.relief.Sawtooth(0.5)); got {type(relief).__name__}.")

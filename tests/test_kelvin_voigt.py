@@ -118,3 +118,13 @@ def test_bad_arguments():
 def test_bad_contact_options_are_named(kwargs, match):
     with pytest.raises(ValueError, match=match):
         KelvinVoigt(0.3, 1e3, **kwargs)
+
+
+@pytest.mark.parametrize("k", [0.9, 0.99])
+def test_heavily_damped_contact_ends_at_its_closed_form_duration(k):
+    """As k → 1 the rebound speed e(k)|v_n| is exponentially small; the end of the contact
+    (f back to 0) must still be found at τ = π/(M√(1 − k²))."""
+    M = 10.0
+    res = KelvinVoigt(k, M).contact(np.eye(2), [0.0, 1.0], np.array([0.3, -1.0]))
+    assert res.duration == pytest.approx(math.pi / (M * math.sqrt(1 - k * k)), rel=1e-8)
+    assert res.v_plus[1] == pytest.approx(kelvin_voigt_restitution(k), rel=1e-6)

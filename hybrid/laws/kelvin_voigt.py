@@ -242,8 +242,11 @@ class KelvinVoigt(ImpactLaw):
 
         exit_ = _IvpEvent(lambda t, y: y[0], terminal=True, direction=1.0)
         tau = self.duration
+        # the velocity at the end is e·|v_n|, exponentially small as k → 1: scale the absolute
+        # tolerances by it so that the end of the contact (f back to 0) is located accurately
+        scale = self.rtol * abs(vn) * max(self.e, 1e-300)
         sol = solve_ivp(rhs, (0.0, 4.0 * tau), [0.0, vn], method="DOP853", events=exit_,
-                        rtol=self.rtol, atol=self.rtol * abs(vn) * np.array([1.0 / M, 1.0]),
+                        rtol=self.rtol, atol=scale * np.array([1.0 / M, 1.0]),
                         first_step=tau / 200.0)
         if sol.status != 1:
             raise RuntimeError(f"compliant impact did not end within 4τ = {4 * tau:.3g}.")

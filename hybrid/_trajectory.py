@@ -179,7 +179,15 @@ class Trajectory:
         Trajectory
             With the same samples, impacts, events, status, message and dense output.
         """
-        with np.load(Path(path), allow_pickle=False) as d:
+        try:
+            data = np.load(Path(path), allow_pickle=False)
+        except (ValueError, OSError) as err:
+            raise ValueError(f"`path` must be a .npz file written by Trajectory.save; got "
+                             f"{str(path)!r} ({err}).") from None
+        if not isinstance(data, np.lib.npyio.NpzFile) or "dense_c" not in data.files:
+            raise ValueError(f"`path` must be a .npz file written by Trajectory.save; got "
+                             f"{str(path)!r}.")
+        with data as d:
             impacts = [
                 Impact(float(t), q, vm, vp, int(c), str(nm), ImpactKind(str(k)))
                 for t, q, vm, vp, c, nm, k in zip(

@@ -30,6 +30,14 @@ def _positive_pair(x, name):
     return x
 
 
+def _angles(q, name):
+    q = np.asarray(q, dtype=float)
+    if q.ndim == 0 or q.shape[-1] != 2:
+        raise ValueError(f"`{name}` must have shape (..., 2) (the two link angles); "
+                         f"got shape {q.shape}.")
+    return q
+
+
 def pendulum_wall(restitution=1.0, wall=0.5, lengths=(1.0, 1.0), masses=(1.0, 1.0), g=9.81,
                   law=None):
     """A double pendulum whose tip hits the wall x = `wall`.
@@ -93,8 +101,8 @@ def tip_position(q, lengths=(1.0, 1.0)):
     ndarray, shape (..., 2)
         x = l₁ sin θ₁ + l₂ sin θ₂ and y = −l₁ cos θ₁ − l₂ cos θ₂ (y up, pivot at the origin).
     """
-    q = np.asarray(q, dtype=float)
-    l1, l2 = lengths
+    q = _angles(q, "q")
+    l1, l2 = _positive_pair(lengths, "lengths")
     return np.stack([l1 * np.sin(q[..., 0]) + l2 * np.sin(q[..., 1]),
                      -l1 * np.cos(q[..., 0]) - l2 * np.cos(q[..., 1])], axis=-1)
 
@@ -118,10 +126,11 @@ def energy(q, v, lengths=(1.0, 1.0), masses=(1.0, 1.0), g=9.81):
     float or ndarray, shape (...)
         T + V, with potential energy V = g Σ mᵢ yᵢ measured from the pivot height.
     """
-    q = np.asarray(q, dtype=float)
-    v = np.asarray(v, dtype=float)
-    l1, l2 = lengths
-    m1, m2 = masses
+    q, v = _angles(q, "q"), _angles(v, "v")
+    if q.shape != v.shape:
+        raise ValueError(f"`q` and `v` must have the same shape; got {q.shape} and {v.shape}.")
+    l1, l2 = _positive_pair(lengths, "lengths")
+    m1, m2 = _positive_pair(masses, "masses")
     x1v = l1 * np.cos(q[..., 0]) * v[..., 0]
     y1v = l1 * np.sin(q[..., 0]) * v[..., 0]
     x2v = x1v + l2 * np.cos(q[..., 1]) * v[..., 1]

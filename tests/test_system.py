@@ -73,3 +73,12 @@ def test_wrong_gradient_shape_is_named():
     with pytest.raises(ValueError, match=r"`gradient` of constraint 'wall' must return shape "
                                          r"\(2,\); got shape \(3,\)"):
         c.normal_speed(0.0, np.zeros(2), np.zeros(2))
+
+
+def test_pendulum_helpers_name_bad_shapes():
+    with pytest.raises(ValueError, match=r"`q` must have shape \(\.\.\., 2\)"):
+        pendulum.tip_position([1.0, 2.0, 3.0])
+    with pytest.raises(ValueError, match=r"`lengths` must be two positive numbers"):
+        pendulum.tip_position([1.0, 2.0], lengths=(1.0,))
+    with pytest.raises(ValueError, match=r"`v` must have shape"):
+        pendulum.energy([1.0, 2.0], [1.0])

@@ -50,3 +50,14 @@ def test_empty_impact_list_round_trip(tmp_path):
     assert back.impacts == [] and back.dim == 1
     assert back.success and traj.success
     assert back(0.05)[0][0] == pytest.approx(1.0 - 0.5 * 9.81 * 0.05**2)
+
+
+def test_loading_something_else_is_a_clear_error(tmp_path):
+    other = tmp_path / "other.npz"
+    np.savez(other, x=np.arange(3))
+    with pytest.raises(ValueError, match="`path` must be a .npz file written by Trajectory.save"):
+        Trajectory.load(other)
+    text = tmp_path / "notes.txt"
+    text.write_text("hello")
+    with pytest.raises(ValueError, match="`path` must be a .npz file written by Trajectory.save"):
+        Trajectory.load(text)

@@ -10,6 +10,7 @@ orbits (:class:`PoincareMap`, :func:`find_periodic_orbit`, :func:`continue_orbit
 
 # --- what the world is ---
 from ._metric import ContactFrame as ContactFrame
+from ._friction import Coulomb as Coulomb
 from ._system import Constraint as Constraint
 from ._system import MechanicalSystem as MechanicalSystem
 
@@ -23,6 +24,7 @@ from .laws import ViscousFriction as ViscousFriction
 from .laws import kelvin_voigt_restitution as kelvin_voigt_restitution
 
 # --- the engine and what it records ---
+from ._engine import ContactHandling as ContactHandling
 from ._engine import EngineOptions as EngineOptions
 from ._engine import simulate as simulate
 from ._events import Direction as Direction
@@ -32,9 +34,14 @@ from ._events import ImpactEvent as ImpactEvent
 from ._flow import Flow as Flow
 from ._flow import NumericFlow as NumericFlow
 from ._flow import ParabolicFlow as ParabolicFlow
+from ._trajectory import Contact as Contact
+from ._trajectory import ContactEnd as ContactEnd
+from ._trajectory import ContactStart as ContactStart
 from ._trajectory import Impact as Impact
 from ._trajectory import ImpactKind as ImpactKind
 from ._trajectory import SimulationError as SimulationError
+from ._trajectory import SlipInterval as SlipInterval
+from ._trajectory import SlipState as SlipState
 from ._trajectory import Status as Status
 from ._trajectory import Trajectory as Trajectory
 

@@ -13,6 +13,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from ._friction import Coulomb
 from ._metric import check_mass_matrix
 from ._validate import check_positive, check_vector
 from .laws import ImpactLaw, Newton
@@ -46,6 +47,24 @@ class Constraint:
         Whether `gap`, `gradient` and `velocity` also accept arrays, t of shape (m,) and q of
         shape (n, m), returning shapes (m,), (n, m) and (n, m) (as ``solve_ivp``'s
         `vectorized`). The engine then samples the guard in one call per step.
+    friction : Coulomb, optional
+        Friction in sustained contact (``hybrid.Coulomb(mu)``); None: frictionless contact.
+        Impacts are governed by `law` alone.
+    tangent : callable ``tangent(t, q) -> ndarray, shape (n,) or (k, n)``, optional
+        Contact geometry: the Jacobian of the contact point's tangential displacement (its
+        rows are the tangent directions of the surface at the contact point, k = 1 for a
+        planar contact, 2 for a spatial one), scaled like `gradient` (when f is a distance,
+        each row maps q̇ to a tangential speed). The slip velocity is c_t = T (q̇ − w) and a
+        friction force acts as Tᵀλ_t. Default (None): the tangent space is the A-orthogonal
+        complement of N = A⁻¹∇f, which is the contact's tangent plane for a point mass in any
+        coordinates; give `tangent` for a rigid body (otherwise sticking would also stop its
+        rotation).
+    gamma : callable ``gamma(t, q, v) -> float``, optional
+        The terms of the gap's second derivative that do not involve q̈:
+        f̈ = ∇f·q̈ + γ(t, q, v), with γ = (d∇f/dt)·(q̇ − w) − ∇f·(dw/dt) (surface curvature,
+        surface acceleration). The contact mode needs it to hold f = 0. Default: derived
+        from `gradient` and `velocity` by fourth-order central differences along (1, q̇)
+        (relative error ~1e-12 for smooth callables).
     """
 
     gap: Callable
@@ -54,6 +73,9 @@ class Constraint:
     law: ImpactLaw = field(default_factory=lambda: Newton(1.0))
     name: str = ""
     vectorized: bool = False
+    friction: Coulomb | None = None
+    tangent: Callable | None = None
+    gamma: Callable | None = None
 
     def __post_init__(self):
         for arg in ("gap", "gradient"):
@@ -68,6 +90,15 @@ class Constraint:
                              f"got {type(self.law).__name__}.")
         if not isinstance(self.name, str):
             raise ValueError(f"`name` must be a str; got {type(self.name).__name__}.")
+        if not isinstance(self.vectorized, bool):
+            raise ValueError(f"`vectorized` must be a bool; got {self.vectorized!r}.")
+        if self.friction is not None and not isinstance(self.friction, Coulomb):
+            raise ValueError("`friction` must be None or a hybrid.Coulomb (e.g. "
+                             f"hybrid.Coulomb(0.3)); got {type(self.friction).__name__}.")
+        for arg, sig in (("tangent", "tangent(t, q)"), ("gamma", "gamma(t, q, v)")):
+            if getattr(self, arg) is not None and not callable(getattr(self, arg)):
+                raise ValueError(f"`{arg}` must be None or callable as {sig}; "
+                                 f"got {type(getattr(self, arg)).__name__}.")
 
     def _label(self) -> str:
         return f" of constraint {self.name!r}" if self.name else ""
@@ -183,6 +214,69 @@ class Constraint:
             raise self._bad("gradient` or `velocity", "finite values", f"ḟ = {value}", t)
         return value
 
+    def tangent_value(self, t: float, q: np.ndarray) -> np.ndarray | None:
+        """The tangent Jacobian T(t, q), shape (k, n), validated; None without `tangent`.
+
+        Parameters
+        ----------
+        t : float
+            Time.
+        q : ndarray, shape (n,)
+            Configuration.
+
+        Returns
+        -------
+        ndarray, shape (k, n), or None
+            Rows: tangent directions at the contact point (k = 1 or 2).
+
+        Raises
+        ------
+        ValueError
+            If `tangent` does not return a finite array of shape (n,) or (k, n), k ≤ n − 1.
+        """
+        if self.tangent is None:
+            return None
+        T = np.asarray(self.tangent(t, q), dtype=float)
+        if T.ndim == 1:
+            T = T[None, :]
+        n = q.shape[0]
+        if T.ndim != 2 or T.shape[1] != n or not 1 <= T.shape[0] <= max(n - 1, 1):
+            raise self._bad("tangent", f"shape ({n},) or (k, {n}) with 1 <= k <= {n - 1}",
+                            f"shape {np.shape(self.tangent(t, q))}", t)
+        if not np.all(np.isfinite(T)):
+            raise self._bad("tangent", "finite values", T, t)
+        return T
+
+    def gamma_value(self, t: float, q: np.ndarray, v: np.ndarray, time_scale: float = 1.0
+                    ) -> float:
+        """γ(t, q, v) = f̈ − ∇f·q̈: from `gamma`, or by differences of `gradient`/`velocity`.
+
+        Parameters
+        ----------
+        t : float
+            Time.
+        q, v : ndarray, shape (n,)
+            Configuration and velocity q̇.
+        time_scale : float
+            Scale of the step of the central differences (the step is ε^(1/5)·time_scale).
+
+        Returns
+        -------
+        float
+            γ, so that f̈ = ∇f·q̈ + γ along the motion.
+
+        Raises
+        ------
+        ValueError
+            If `gamma` (or a callable it is derived from) returns a non-finite value.
+        """
+        if self.gamma is not None:
+            value = np.asarray(self.gamma(t, q, v), dtype=float)
+            if value.size != 1 or not math.isfinite(float(value.reshape(()))):
+                raise self._bad("gamma", "a finite scalar", value, t)
+            return float(value.reshape(()))
+        return float(directional_rate(self, t, q, v, time_scale))
+
     def sample(self, t: np.ndarray, Q: np.ndarray, V: np.ndarray | None = None):
         """Gap (and relative normal speed when V is given) at m sample points, validated.
 
@@ -218,6 +312,25 @@ class Constraint:
             raise self._bad("gradient` or `velocity", f"finite arrays of shape {Q.T.shape} "
                             "(vectorized)", f"ḟ = {fdot!r}", t)
         return f, fdot
+
+
+_H5 = np.finfo(float).eps ** 0.2
+
+
+def directional_rate(c: Constraint, t: float, q: np.ndarray, v: np.ndarray, time_scale: float,
+                     rows=None):
+    """d/ds J(t+s, q+sv)(v − w(t+s, q+sv)) at s = 0, v held fixed (4th-order differences).
+
+    J is the gradient (the default) or the given `rows(t, q)`, shape (k, n). For J = ∇f this
+    is γ of ``f̈ = ∇f·q̈ + γ``; for tangent rows it is the same term of the slip acceleration.
+    """
+    h = _H5 * time_scale
+    J = c.gradient_value if rows is None else rows
+
+    def phi(s):
+        ts, qs = t + s, q + s * v
+        return J(ts, qs) @ (v - c.surface_velocity(ts, qs))
+    return (8.0 * (phi(h) - phi(-h)) - (phi(2 * h) - phi(-2 * h))) / (12.0 * h)
 
 
 @dataclass(frozen=True)

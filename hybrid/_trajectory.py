@@ -11,7 +11,8 @@ import numpy as np
 from ._dense import PiecewiseChebyshev
 from ._events import EventRecord
 
-__all__ = ["Impact", "ImpactKind", "SimulationError", "Status", "Trajectory"]
+__all__ = ["Contact", "ContactEnd", "ContactStart", "Impact", "ImpactKind", "SimulationError",
+           "SlipInterval", "SlipState", "Status", "Trajectory"]
 
 
 class Status(enum.Enum):
@@ -40,6 +41,86 @@ class ImpactKind(enum.Enum):
     GRAZING = "grazing"
     #: one of several constraints hit at the same instant (resolved sequentially by index)
     SIMULTANEOUS = "simultaneous"
+    #: the law's output still approached the surface (e.g. κ < 0 on a steep relief); the
+    #: remaining normal approach was removed by a plastic impulse (ḟ₊ = 0)
+    CAPTURE = "capture"
+
+
+class ContactEnd(enum.Enum):
+    """How a contact phase ended."""
+
+    #: the normal force λ reached 0 from above and the constraint separated
+    LIFT_OFF = "lift_off"
+    #: the run reached the end of ``t_span`` in contact
+    END_OF_RUN = "end_of_run"
+    #: an impact (on this or another constraint) made the constraint separate
+    IMPACT = "impact"
+    #: the run stopped in contact (terminal event, max_impacts, error)
+    STOPPED = "stopped"
+
+
+class ContactStart(enum.Enum):
+    """How a contact phase began."""
+
+    #: an accumulating impact sequence (Zeno) was completed
+    ZENO = "zeno"
+    #: started, or left by a lift-off elsewhere, on the surface with zero normal velocity
+    #: and a compressive force
+    DIRECT = "direct"
+    #: an impact left zero normal velocity (plastic impact, capture)
+    IMPACT = "impact"
+
+
+class SlipState(enum.Enum):
+    """Friction state of a contact."""
+
+    #: sliding: friction −μλ ĉ_t opposes the slip velocity
+    SLIP = "slip"
+    #: sticking: zero slip velocity, friction inside the cone |λ_t| ≤ μλ
+    STICK = "stick"
+
+
+@dataclass(frozen=True)
+class SlipInterval:
+    """A stick or slip interval of a frictional contact.
+
+    Attributes
+    ----------
+    t_start, t_end : float
+    state : SlipState
+    """
+
+    t_start: float
+    t_end: float
+    state: SlipState
+
+
+@dataclass(frozen=True)
+class Contact:
+    """One contact phase of a constraint (it was active, f = 0 held, λ ≥ 0).
+
+    Attributes
+    ----------
+    constraint : int
+        Index of the constraint in ``system.constraints``.
+    name : str
+        The constraint's name.
+    t_start, t_end : float
+        The phase. For a Zeno entry `t_start` is the accumulation time extrapolated from
+        the impact sequence.
+    ended_by : ContactEnd
+    entered_by : ContactStart
+    slip : tuple of SlipInterval
+        Stick/slip intervals (frictional contacts; empty for frictionless ones).
+    """
+
+    constraint: int
+    name: str
+    t_start: float
+    t_end: float
+    ended_by: ContactEnd
+    entered_by: ContactStart = ContactStart.DIRECT
+    slip: tuple = ()
 
 
 @dataclass(frozen=True)
@@ -91,7 +172,7 @@ class Trajectory:
     """
 
     def __init__(self, t, q, v, impacts, status: Status, message: str,
-                 dense: PiecewiseChebyshev, events=()):
+                 dense: PiecewiseChebyshev, events=(), contacts=(), contact_force=None):
         self.t = np.asarray(t, dtype=float)
         self.q = np.asarray(q, dtype=float)
         self.v = np.asarray(v, dtype=float)
@@ -100,6 +181,31 @@ class Trajectory:
         self.message = str(message)
         self._dense = dense
         self.events = list(events)
+        self.contacts = tuple(contacts)
+        self._force = contact_force
+
+    def contact_force(self, t):
+        """Normal contact forces λ of all constraints at `t` (0 in flight).
+
+        Parameters
+        ----------
+        t : float or ndarray, shape (k,)
+
+        Returns
+        -------
+        ndarray, shape (m,) or (k, m)
+        """
+        tt = np.atleast_1d(np.asarray(t, dtype=float))
+        m = 0 if self._force is None else self._force.dim
+        out = np.zeros((tt.size, m))
+        if self._force is not None and len(self._force):
+            a, b, e, _ = self._force._arrays()
+            inside = np.zeros(tt.size, dtype=bool)
+            for lo, hi in zip(a, e):
+                inside |= (tt >= lo) & (tt <= hi)
+            if inside.any():
+                out[inside] = self._force(tt[inside])
+        return out[0] if np.ndim(t) == 0 else out
 
     @property
     def dim(self) -> int:

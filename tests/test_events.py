@@ -15,7 +15,7 @@ from hybrid import (
     simulate,
 )
 from hybrid._dense import lobatto_nodes
-from hybrid._events import scan_guards
+from hybrid._engine._guards import scan_guards
 from systems import bouncing_ball as bb
 
 G = 9.81

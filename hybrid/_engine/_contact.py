@@ -1,0 +1,421 @@
+"""The contact mode: constrained flow, contact forces, stick and slip.
+
+A *mode* is the set of active constraints (in contact), each sticking or slipping when it has
+Coulomb friction. In a mode the motion is the index-reduced DAE
+
+    A q̈ = F + Σᵢ Cᵢ Λᵢ,        Jᵢ q̈ + γᵢ = 0   (i active),
+
+where for a frictionless or slipping contact Jᵢ = ∇fᵢ (the gap's acceleration
+f̈ᵢ = ∇fᵢ·q̈ + γᵢ is zero), Λᵢ = λᵢ the normal force, and Cᵢ = ∇fᵢ − μᵢ Tᵢᵀĉᵢ (the friction
+−μλ opposes the slip direction ĉ); for a sticking contact Jᵢ = [∇fᵢ; Tᵢ] (the slip
+acceleration is zero too), Cᵢ = Jᵢᵀ and Λᵢ = (λᵢ, λ_t,ᵢ). Eliminating q̈ gives the square
+system (J A⁻¹ C) Λ = −(J A⁻¹ F + γ); for frictionless contacts J A⁻¹ C = W = G A⁻¹ Gᵀ, the
+Delassus matrix.
+
+Which constraints are active is decided at each transition by the acceleration-level
+complementarity problem λ ≥ 0, f̈ = Wλ + b ≥ 0, λᵀf̈ = 0, a symmetric positive semidefinite
+LCP: it is the optimality condition of min ½λᵀWλ + bᵀλ over λ ≥ 0, i.e. (W = RᵀR) the
+non-negative least-squares problem min ‖Rλ + R⁻ᵀb‖ (:func:`scipy.optimize.nnls`). Friction
+states are then chosen contact by contact and the whole mode is checked for consistency
+(λ ≥ 0, sticking forces inside the cone, slip accelerating along the slip); no consistent mode
+is an error, never a silent choice.
+
+Default tangent (no ``Constraint.tangent``): the A-orthogonal complement of N = A⁻¹∇f, with
+rows T = |N| Bᵀ Lᵀ (A = LLᵀ, B an orthonormal basis of (L⁻¹∇f)^⊥): for a point mass these are
+the unit tangent directions, and the friction force is −μλ|N| A û, û the A-unit slip.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.optimize import nnls
+
+from .._system import directional_rate
+from .._trajectory import SlipState
+
+__all__ = ["ActiveContact", "ContactDynamics", "ModeError", "select_mode"]
+
+
+class ModeError(ValueError):
+    """No consistent contact mode (λ ≥ 0, Coulomb cone, slip direction) was found."""
+
+
+@dataclass
+class ActiveContact:
+    """One active constraint of a mode.
+
+    Attributes
+    ----------
+    index : int
+        Index of the constraint.
+    state : SlipState or None
+        STICK or SLIP for a frictional contact, None for a frictionless one.
+    direction : ndarray, shape (k,), or None
+        Unit slip direction ĉ in tangent coordinates (SLIP): fixed during a planar slip
+        phase (k = 1), the current slip direction when k ≥ 2 (this is the phase's start).
+    """
+
+    index: int
+    state: SlipState | None = None
+    direction: np.ndarray | None = None
+
+
+@dataclass
+class _Geometry:
+    grad: np.ndarray        # (n,)
+    w: np.ndarray           # (n,)
+    T: np.ndarray | None    # (k, n) tangent rows, for frictional contacts
+    default_tangent: bool
+
+
+def _householder_complement(u: np.ndarray) -> np.ndarray:
+    """Orthonormal basis, shape (n, n−1), of the complement of the unit vector `u`."""
+    n = u.shape[0]
+    e = np.zeros(n)
+    k = int(np.argmax(np.abs(u)))
+    e[k] = 1.0
+    h = u + np.copysign(1.0, u[k]) * e
+    H = np.eye(n) - 2.0 * np.outer(h, h) / (h @ h)
+    return np.delete(H, k, axis=1)
+
+
+class ContactDynamics:
+    """The constrained flow of one mode (a smooth vector field while the mode lasts).
+
+    Parameters
+    ----------
+    system : MechanicalSystem
+    contacts : sequence of ActiveContact
+    time_scale : float
+        Scale of the difference steps of γ (``system.period / 2π`` or 1).
+    """
+
+    def __init__(self, system, contacts, time_scale: float):
+        self.system = system
+        self.contacts = list(contacts)
+        self.time_scale = time_scale
+        self.m = len(system.constraints)
+        self.dim = system.dim
+        self.period = system.period
+
+    # ---------------------------------------------------------------- geometry
+    def _geometry(self, t, q, L):
+        out = []
+        for ac in self.contacts:
+            c = self.system.constraints[ac.index]
+            grad = c.gradient_value(t, q)
+            w = c.surface_velocity(t, q)
+            T, default = None, False
+            if ac.state is not None:
+                T = c.tangent_value(t, q)
+                if T is None:
+                    default = True
+                    y = np.linalg.solve(L, grad)
+                    ny = np.sqrt(y @ y)
+                    B = _householder_complement(y / ny)
+                    T = ny * (B.T @ L.T)
+            out.append(_Geometry(grad, w, T, default))
+        return out
+
+    def slip_velocity(self, t, q, v, k: int) -> np.ndarray:
+        """c_t = T (q̇ − w) of the k-th contact of the mode, shape (k,)."""
+        L = self.system.cholesky(t, q)
+        g = self._geometry(t, q, L)[k]
+        return g.T @ (v - g.w)
+
+    # ------------------------------------------------------------------ solve
+    def solve(self, t, q, v):
+        """Accelerations and contact forces of the mode at (t, q, v).
+
+        Returns
+        -------
+        qdd : ndarray, shape (n,)
+        lam : ndarray, shape (p,)
+            Normal force of each contact of the mode.
+        lam_t : list of ndarray or None
+            Tangential (friction) force in tangent coordinates of each contact (sticking:
+            the reaction; slipping: −μλĉ; frictionless: None).
+        """
+        system = self.system
+        L = system.cholesky(t, q)
+        F = system.generalized_force(t, q, v)
+        geo = self._geometry(t, q, L)
+        rows, cols, bias, sizes = [], [], [], []
+        for ac, g in zip(self.contacts, geo):
+            c = system.constraints[ac.index]
+            gam = c.gamma_value(t, q, v, self.time_scale)
+            if ac.state is SlipState.STICK:
+                rows.extend([g.grad, *g.T])
+                cols.extend([g.grad, *g.T])
+                if g.default_tangent:
+                    gt = g.T @ directional_rate(c, t, q, v, self.time_scale,
+                                                rows=lambda ts, qs: np.eye(q.shape[0]))
+                else:
+                    gt = directional_rate(c, t, q, v, self.time_scale, rows=c.tangent_value)
+                bias.extend([gam, *np.atleast_1d(gt)])
+                sizes.append(1 + g.T.shape[0])
+            else:
+                rows.append(g.grad)
+                col = g.grad
+                if ac.state is SlipState.SLIP:
+                    d = self._slip_direction(ac, g, v)
+                    col = g.grad - c.friction.mu * (g.T.T @ d)
+                cols.append(col)
+                bias.append(gam)
+                sizes.append(1)
+        J = np.array(rows)
+        C = np.array(cols).T
+        AinvC = _ainv(system, L, C)
+        AinvF = _ainv(system, L, F)
+        M = J @ AinvC
+        rhs = -(J @ AinvF + np.array(bias))
+        try:
+            Lam = np.linalg.solve(M, rhs)
+            if not np.all(np.isfinite(Lam)):
+                raise np.linalg.LinAlgError
+        except np.linalg.LinAlgError:  # redundant contacts: the least-norm forces
+            Lam = np.linalg.lstsq(M, rhs, rcond=None)[0]
+        qdd = AinvF + AinvC @ Lam
+        lam = np.empty(len(self.contacts))
+        lam_t: list = []
+        pos = 0
+        for k, (ac, size) in enumerate(zip(self.contacts, sizes)):
+            lam[k] = Lam[pos]
+            if ac.state is SlipState.STICK:
+                lam_t.append(Lam[pos + 1: pos + size].copy())
+            elif ac.state is SlipState.SLIP:
+                mu = system.constraints[ac.index].friction.mu
+                lam_t.append(-mu * Lam[pos] * self._slip_direction(ac, geo[k], v))
+            else:
+                lam_t.append(None)
+            pos += size
+        return qdd, lam, lam_t
+
+    @staticmethod
+    def _slip_direction(ac, g, v):
+        if ac.direction.shape[0] == 1:
+            return ac.direction
+        ct = g.T @ (v - g.w)
+        norm = np.sqrt(ct @ ct)
+        return ct / norm if norm > 0 else ac.direction
+
+    def vector_field(self, t, y):
+        """ẏ = (v, q̈) of the mode, shape (2n,) (the Flow protocol's system interface)."""
+        n = y.shape[0] // 2
+        out = np.empty_like(y)
+        out[:n] = y[n:]
+        out[n:] = self.solve(t, y[:n], y[n:])[0]
+        return out
+
+    def acceleration(self, t, q, v):
+        """q̈ of the mode, shape (n,)."""
+        return self.solve(t, q, v)[0]
+
+    # --------------------------------------------------------------- guards
+    def guard_values(self, t, q, v):
+        """Transition guards of the mode, each positive while the mode lasts.
+
+        Returns
+        -------
+        values : ndarray, shape (g,)
+        labels : list of (str, int)
+            ("lift", k): λ of contact k; ("cone", k): μλ − |λ_t| of a sticking contact;
+            ("slip", k): the slip velocity along the phase's slip direction.
+        lam : ndarray, shape (p,)
+        """
+        _, lam, lam_t = self.solve(t, q, v)
+        values, labels = [], []
+        L = None
+        for k, ac in enumerate(self.contacts):
+            values.append(lam[k])
+            labels.append(("lift", k))
+            if ac.state is SlipState.STICK:
+                mu = self.system.constraints[ac.index].friction.mu
+                values.append(mu * lam[k] - np.sqrt(lam_t[k] @ lam_t[k]))
+                labels.append(("cone", k))
+            elif ac.state is SlipState.SLIP:
+                if L is None:
+                    L = self.system.cholesky(t, q)
+                    geo = self._geometry(t, q, L)
+                g = geo[k]
+                values.append(float(ac.direction @ (g.T @ (v - g.w))))
+                labels.append(("slip", k))
+        return np.array(values), labels, lam
+
+    def forces(self, t, q, v) -> np.ndarray:
+        """Normal forces of all m constraints, shape (m,) (0 for inactive ones)."""
+        out = np.zeros(self.m)
+        _, lam, _ = self.solve(t, q, v)
+        for ac, value in zip(self.contacts, lam):
+            out[ac.index] = value
+        return out
+
+    # ----------------------------------------------------------- projection
+    def project(self, t, y) -> np.ndarray:
+        """(q, v) projected onto fᵢ = 0 and Jᵢ(q̇ − wᵢ) = 0 of the mode (metric of A)."""
+        system = self.system
+        n = y.shape[0] // 2
+        q, v = y[:n].copy(), y[n:].copy()
+        for _ in range(2):  # Newton on the gaps (quadratically convergent; 2 suffice)
+            L = system.cholesky(t, q)
+            G = np.array([system.constraints[ac.index].gradient_value(t, q)
+                          for ac in self.contacts])
+            f = np.array([system.constraints[ac.index].gap_value(t, q) for ac in self.contacts])
+            q = q - _metric_correction(L, G, f)
+        L = system.cholesky(t, q)
+        rows, rel = [], []
+        for ac, g in zip(self.contacts, self._geometry(t, q, L)):
+            J = np.vstack([g.grad, g.T]) if ac.state is SlipState.STICK else g.grad[None, :]
+            rows.append(J)
+            rel.append(J @ (v - g.w))
+        J = np.vstack(rows)
+        v = v - _metric_correction(L, J, np.concatenate(rel))
+        return np.concatenate((q, v))
+
+
+def _ainv(system, L, X):
+    """A⁻¹X from the Cholesky factor (the cached inverse for a constant mass matrix)."""
+    Ainv = getattr(system, "_Ainv", None)
+    if Ainv is not None:
+        return Ainv @ X
+    return np.linalg.solve(L.T, np.linalg.solve(L, X))
+
+
+def _metric_correction(L, J, r):
+    """δ = A⁻¹Jᵀ(J A⁻¹ Jᵀ)⁺ r: the A-smallest change with J δ = r."""
+    X = np.linalg.solve(L, J.T)                 # L⁻¹ Jᵀ
+    W = X.T @ X                                  # J A⁻¹ Jᵀ
+    mult = np.linalg.lstsq(W, r, rcond=None)[0]
+    return np.linalg.solve(L.T, X @ mult)
+
+
+def _lcp_nnls(W, b):
+    """λ ≥ 0 with Wλ + b ≥ 0, λᵀ(Wλ + b) = 0, W symmetric positive semidefinite (nnls).
+
+    W = V diag(s) Vᵀ, R = diag(√s) Vᵀ over the positive eigenvalues: min ½λᵀWλ + bᵀλ equals
+    min ½‖Rλ + diag(1/√s) Vᵀb‖² up to a constant when b lies in the range of W (redundant
+    contacts: one of the equivalent force distributions, nnls's).
+    """
+    s, V = np.linalg.eigh(W)
+    keep = s > 1e-12 * max(s.max(), 1e-300)
+    R = np.sqrt(s[keep])[:, None] * V[:, keep].T
+    target = -(V[:, keep].T @ b) / np.sqrt(s[keep])
+    lam, _ = nnls(R, target)
+    return lam
+
+
+def select_mode(system, t, q, v, candidates, previous, time_scale, *, vtol, released=()):
+    """The consistent mode among the touching constraints `candidates` at (t, q, v).
+
+    Parameters
+    ----------
+    system : MechanicalSystem
+    t : float
+    q, v : ndarray, shape (n,)
+        State on the surfaces (f = 0, ḟ = 0 for the candidates).
+    candidates : list of int
+        Touching constraints (and the active ones of the mode that ends).
+    previous : dict int -> ActiveContact
+        The mode that ends (to keep slip directions).
+    time_scale : float
+    vtol : float
+        Slip speed below which a frictional contact may stick.
+    released : collection of int
+        Constraints whose lift-off was located: they leave the mode.
+
+    Returns
+    -------
+    list of ActiveContact
+        The new mode (possibly empty: free flight).
+
+    Raises
+    ------
+    ModeError
+        If no consistent mode is found (e.g. Painlevé's paradox of a frictional contact).
+    """
+    cands = [i for i in candidates if i not in released]
+    if not cands:
+        return []
+    L = system.cholesky(t, q)
+    F = system.generalized_force(t, q, v)
+    G = np.array([system.constraints[i].gradient_value(t, q) for i in cands])
+    X = np.linalg.solve(L, G.T)
+    W = X.T @ X
+    gam = np.array([system.constraints[i].gamma_value(t, q, v, time_scale) for i in cands])
+    b = G @ np.linalg.solve(L.T, np.linalg.solve(L, F)) + gam
+    lam = _lcp_nnls(W, b)
+    scale = max(float(np.max(np.abs(b) / np.diag(W))), 1e-300)
+    active = [i for i, x in zip(cands, lam) if x > 1e-10 * scale]
+    mode = []
+    for i in active:
+        c = system.constraints[i]
+        if c.friction is None:
+            mode.append(ActiveContact(i))
+            continue
+        dyn = ContactDynamics(system, [ActiveContact(i, SlipState.STICK)], time_scale)
+        ct = dyn.slip_velocity(t, q, v, 0)
+        speed = float(np.sqrt(ct @ ct))
+        if speed > vtol:
+            mode.append(ActiveContact(i, SlipState.SLIP, ct / speed))
+        else:
+            prev = previous.get(i)
+            mode.append(ActiveContact(i, SlipState.STICK,
+                                      None if prev is None else prev.direction))
+    return _make_consistent(system, t, q, v, mode, time_scale, scale)
+
+
+def _make_consistent(system, t, q, v, mode, time_scale, scale):
+    """Adjust the mode until λ ≥ 0 and the Coulomb conditions hold (a bounded iteration)."""
+    tol = 1e-10 * scale
+    for _ in range(4 * len(mode) + 4):
+        if not mode:
+            return mode
+        dyn = ContactDynamics(system, mode, time_scale)
+        qdd, lam, lam_t = dyn.solve(t, q, v)
+        k = int(np.argmin(lam))
+        if lam[k] < -tol:
+            mode = mode[:k] + mode[k + 1:]
+            continue
+        changed = False
+        for j, ac in enumerate(mode):
+            if ac.state is not SlipState.STICK:
+                continue
+            mu = system.constraints[ac.index].friction.mu
+            ft = lam_t[j]
+            norm = float(np.sqrt(ft @ ft))
+            if norm > mu * lam[j] + tol:
+                # the required friction leaves the cone: slip against it
+                mode[j] = ActiveContact(ac.index, SlipState.SLIP, -ft / norm)
+                changed = True
+                break
+        if changed:
+            dyn = ContactDynamics(system, mode, time_scale)
+            qdd, lam, lam_t = dyn.solve(t, q, v)
+            for j, ac in enumerate(mode):
+                if ac.state is SlipState.SLIP:
+                    ct_dot = _slip_acceleration(dyn, j, t, q, v, qdd)
+                    if float(ac.direction @ ct_dot) < -tol:
+                        raise ModeError(
+                            f"no consistent contact mode on constraint {ac.index} at "
+                            f"t={t:.17g}: sticking needs friction outside the Coulomb cone "
+                            "and slipping decelerates against its own direction (Painlevé's "
+                            "paradox); the rigid-contact model has no solution here.")
+            continue
+        return mode
+    raise ModeError(f"no consistent contact mode found at t={t:.17g} among constraints "
+                    f"{[ac.index for ac in mode]} (the mode iteration did not settle).")
+
+
+def _slip_acceleration(dyn, k, t, q, v, qdd):
+    """d/dt of the slip velocity T(q̇ − w) of contact k at q̈ = qdd."""
+    c = dyn.system.constraints[dyn.contacts[k].index]
+    L = dyn.system.cholesky(t, q)
+    g = dyn._geometry(t, q, L)[k]
+    if g.default_tangent:
+        rate = g.T @ directional_rate(c, t, q, v, dyn.time_scale,
+                                      rows=lambda ts, qs: np.eye(q.shape[0]))
+    else:
+        rate = directional_rate(c, t, q, v, dyn.time_scale, rows=c.tangent_value)
+    return g.T @ qdd + np.atleast_1d(rate)

@@ -1,0 +1,139 @@
+"""Impacts: projection onto the surfaces and the sequential resolution of the jump.
+
+At an impact instant the *impact set* is every constraint that fired and every one that
+touches its surface (f = 0 up to round-off: resting contacts, a row of touching balls). The
+configuration is projected onto all their surfaces at once (Newton steps in the metric of A,
+q ← q − A⁻¹Gᵀ(GA⁻¹Gᵀ)⁺f), then the laws are applied sequentially in constraint-index order,
+sweeping the set until no constraint of it still approaches (ḟ < 0): an active contact pushed
+into its surface by another impact's impulse takes its own law, so a resting contact is never
+violated. This is the sequential (propagation) model of multiple impacts; it gives Newton's
+cradle its textbook outcome. A law whose output still approaches its own surface (κ < 0 on a
+steep relief) is *captured*: the remaining normal approach is removed by a plastic impulse
+(recorded as ImpactKind.CAPTURE), after which the constraint may enter contact. If the sweep
+has not settled after ``10 ×`` the size of the set, the remaining approach is removed by one
+plastic impulse LCP (also CAPTURE).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .._metric import ContactFrame
+from .._trajectory import Impact, ImpactKind
+from .._validate import check_vector
+from ._contact import _lcp_nnls, _metric_correction
+
+__all__ = ["frame_of", "project_onto", "resolve"]
+
+
+def frame_of(system, i, t, q) -> ContactFrame:
+    """The contact frame of constraint `i` at (t, q), validated, with a located message."""
+    c = system.constraints[i]
+    grad = c.gradient_value(t, q)
+    try:
+        check_vector(grad, "gradient", q.shape[0])
+        return ContactFrame.from_cholesky(system.mass_matrix(t, q), system.cholesky(t, q), grad)
+    except ValueError as err:
+        raise ValueError(f"constraint {i} ({c.name!r}) at t={t:.17g}: {err}") from None
+
+
+def project_onto(system, t, q, indices, iterations: int = 2) -> np.ndarray:
+    """q moved A-orthogonally onto fᵢ = 0 for all i in `indices` (Newton iterations)."""
+    for _ in range(iterations):
+        G = np.array([system.constraints[i].gradient_value(t, q) for i in indices])
+        f = np.array([system.constraints[i].gap_value(t, q) for i in indices])
+        if not np.any(f):
+            break
+        q = q - _metric_correction(system.cholesky(t, q), G, f)
+    return q
+
+
+def resolve(system, options, t, q, v_minus, hit, touching):
+    """Apply the impact laws at time t.
+
+    Parameters
+    ----------
+    system : MechanicalSystem
+    options : EngineOptions
+    t : float
+    q : ndarray, shape (n,)
+        Configuration at the impact (before projection).
+    v_minus : ndarray, shape (n,)
+    hit : list of int
+        Constraints that fired.
+    touching : list of int
+        Other constraints at f = 0 (active contacts, touching surfaces).
+
+    Returns
+    -------
+    q : ndarray, shape (n,)
+        The projected configuration.
+    v : ndarray, shape (n,)
+        The post-impact velocity.
+    impacts : list of Impact
+        In the order applied; grazing contacts of the fired constraints included.
+    """
+    cons = system.constraints
+    group = sorted(set(hit) | set(touching))
+    if options.project:
+        q = project_onto(system, t, q, group if len(group) > 1 else hit)
+    frames = {i: frame_of(system, i, t, q) for i in group}
+    v = v_minus.copy()
+    new: list[Impact] = []
+    pending_grazing = set(hit)
+
+    def approach(i, v):
+        frame = frames[i]
+        w = cons[i].surface_velocity(t, q)
+        v_rel = v - w
+        fdot = frame.normal_speed(v_rel)
+        return fdot, options.grazing_rtol * np.sqrt(frame.norm2 * frame.dot(v_rel, v_rel)), w
+
+    settled = False
+    for _ in range(10 * len(group)):
+        changed = False
+        for i in group:
+            fdot, threshold, w = approach(i, v)
+            if fdot < -threshold:
+                frame = frames[i]
+                v_plus = cons[i].law.post_velocity(frame, v - w) + w
+                new.append(Impact(t, q, v.copy(), v_plus, i, cons[i].name, ImpactKind.IMPACT))
+                fdot_plus, thr_plus, _ = approach(i, v_plus)
+                if fdot_plus < -thr_plus:
+                    captured = v_plus - fdot_plus / frame.norm2 * frame.N
+                    new.append(Impact(t, q, v_plus, captured, i, cons[i].name,
+                                      ImpactKind.CAPTURE))
+                    v_plus = captured
+                v = v_plus
+                changed = True
+                pending_grazing.discard(i)
+            elif i in pending_grazing and fdot <= threshold:
+                new.append(Impact(t, q, v.copy(), v.copy(), i, cons[i].name,
+                                  ImpactKind.GRAZING))
+            pending_grazing.discard(i)
+        if not changed:
+            settled = True
+            break
+    if not settled:
+        v = _plastic_completion(system, t, q, v, group, frames, new)
+    impulsive = {imp.constraint for imp in new if imp.kind is not ImpactKind.GRAZING}
+    if len(impulsive) > 1:
+        new = [Impact(imp.t, imp.q, imp.v_minus, imp.v_plus, imp.constraint, imp.name,
+                      ImpactKind.SIMULTANEOUS) if imp.kind is ImpactKind.IMPACT else imp
+               for imp in new]
+    return q, v, new
+
+
+def _plastic_completion(system, t, q, v, group, frames, new):
+    """Remove the remaining approach of the group by one plastic impulse (an LCP, nnls)."""
+    cons = system.constraints
+    G = np.array([frames[i].grad for i in group])
+    fdot = np.array([frames[i].normal_speed(v - cons[i].surface_velocity(t, q)) for i in group])
+    L = system.cholesky(t, q)
+    X = np.linalg.solve(L, G.T)
+    P = _lcp_nnls(X.T @ X, fdot)
+    v_new = v + np.linalg.solve(L.T, X @ P)
+    for i, p in zip(group, P):
+        if p > 0.0:
+            new.append(Impact(t, q, v.copy(), v_new, i, cons[i].name, ImpactKind.CAPTURE))
+    return v_new

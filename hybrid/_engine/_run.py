@@ -1,0 +1,523 @@
+"""The run loop: a small state machine over modes.
+
+A *mode* is the set of active constraints with their friction states (empty: free flight).
+One run is a sequence of phases; each phase integrates the smooth flow of its mode (free, or
+constrained by :mod:`._contact`) and scans, piece by piece of each accepted step, three kinds of
+guards: the gaps of the inactive constraints (impacts, :mod:`._guards`), the mode's own
+guards (λ → 0: lift-off; μλ − |λ_t| → 0: stick → slip; slip velocity → 0: slip → stick or
+reversal) and the user's events. The first guard that fires ends the phase with a
+*transition*: an impact (:mod:`._resets`), a Zeno completion (:mod:`._zeno`), a lift-off or a
+friction change, after which the next mode is selected (:func:`._contact.select_mode`) and a
+new phase starts. Steps return transitions, never finished runs; the run ends at the end of
+``t_span``, at a terminal event, after ``max_impacts``, or on a failure, always with the whole
+record.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from .._dense import PiecewiseChebyshev, lobatto_nodes
+from .._events import Event, EventRecord, ImpactEvent
+from .._trajectory import (
+    Contact,
+    ContactEnd,
+    ContactStart,
+    ImpactKind,
+    SimulationError,
+    SlipInterval,
+    Status,
+    Trajectory,
+)
+from ._contact import ActiveContact, ContactDynamics, ModeError, select_mode
+from ._guards import scan_guards, sign_crossing
+from ._options import ContactHandling
+from ._resets import frame_of, resolve
+from ._zeno import ZenoMonitor
+
+__all__ = ["Run"]
+
+_EPS = np.finfo(float).eps
+#: a step whose stages fail (e.g. the force is undefined beyond a surface) is retried this
+#: many times, each 4× shorter
+_RETRIES = 40
+
+
+class _Stop(Exception):
+    """Internal: the run ends with `status` and `message` (not an error)."""
+
+    def __init__(self, status, message):
+        super().__init__(message)
+        self.status, self.message = status, message
+
+
+class Run:
+    """State of one simulation: the record so far, the mode, the armed flags, the monitors."""
+
+    def __init__(self, system, flow, options, max_impacts, events=()):
+        self.system = system
+        self.flow = flow
+        self.opt = options
+        self.max_impacts = max_impacts
+        self.user_events = tuple(events)
+        self.event_counts = [0] * len(self.user_events)
+        self.events: list[EventRecord] = []
+        self.cons = system.constraints
+        self.m = len(self.cons)
+        self.zeno = [ZenoMonitor(options.zeno_impacts, options.zeno_speed_ratio)
+                     for _ in self.cons]
+        self.impacts: list = []
+        self.n_impacts = 0
+        self.rec_t: list[float] = []
+        self.rec_y: list[np.ndarray] = []
+        self.mode: list[ActiveContact] = []
+        self.open: dict[int, dict] = {}
+        self.contacts: list[Contact] = []
+        self.force = PiecewiseChebyshev(self.m)
+        self.pending = None
+        self.time_scale = (system.period / (2 * np.pi) if system.period is not None else 1.0)
+        spacing = options.sample_spacing
+        if spacing is None and system.period is not None:
+            spacing = system.period / 8
+        self.spacing = spacing
+
+    # ------------------------------------------------------------------ records
+    def _trajectory(self, status, message):
+        n = self.n
+        t_end = self.rec_t[-1]
+        ended = ContactEnd.END_OF_RUN if status is Status.COMPLETED else ContactEnd.STOPPED
+        contacts = list(self.contacts)
+        for i in sorted(self.open):
+            contacts.append(self._contact_record(i, t_end, ended))
+        contacts.sort(key=lambda c: (c.t_start, c.constraint))
+        Y = np.array(self.rec_y).reshape(-1, 2 * n)
+        return Trajectory(np.array(self.rec_t), Y[:, :n], Y[:, n:], self.impacts, status,
+                          message, self.dense, events=self.events, contacts=contacts,
+                          contact_force=self.force)
+
+    def _record(self, t, y):
+        self.rec_t.append(float(t))
+        self.rec_y.append(np.array(y, dtype=float))
+
+    def _contact_record(self, i, t_end, ended_by) -> Contact:
+        rec = self.open[i]
+        slip = tuple(rec["slip"])
+        if rec["state"] is not None:
+            slip = slip + (SlipInterval(rec["slip_t0"], t_end, rec["state"]),)
+        return Contact(i, self.cons[i].name, rec["t_start"], t_end, ended_by, rec["entered_by"],
+                       slip)
+
+    # --------------------------------------------------------------------- run
+    def run(self, t0, t1, q, v):
+        """Simulate from (t0, q, v) to t1; return the Trajectory."""
+        self.n = n = q.shape[0]
+        self.dense = PiecewiseChebyshev(2 * n)
+        self.t1 = t1
+        y = np.concatenate((q, v))
+        self._record(t0, y)
+        self.floors = [self._floor(i, t0, q) for i in range(self.m)]
+        try:
+            self.armed = [c.gap_value(t0, q) > self.floors[i] for i, c in enumerate(self.cons)]
+            return self._loop(t0, t1, y)
+        except _Stop as stop:
+            return self._trajectory(stop.status, stop.message)
+        except SimulationError:
+            raise
+        except KeyboardInterrupt as err:
+            self._flush_pending()
+            err.trajectory = self._trajectory(Status.FAILED, "interrupted (KeyboardInterrupt)")
+            raise
+        except Exception as err:  # a model or user-callback error: keep what was computed
+            self._flush_pending()
+            t_fail = self.rec_t[-1]
+            what = str(err) if isinstance(err, ValueError) else f"{type(err).__name__}: {err}"
+            msg = (f"{what} (the run stopped at t={t_fail:.17g}; .trajectory holds the record "
+                   "so far)")
+            raise SimulationError(msg, self._trajectory(Status.FAILED, msg)) from err
+
+    def _flush_pending(self):
+        if self.pending is not None and self.pending[0] >= self.rec_t[-1]:
+            self._record(*self.pending)
+        self.pending = None
+
+    def _floor(self, i, t, q) -> float:
+        """Round-off floor of gap i near (t, q): 64 ε (|f| + |∇f| |q|)."""
+        c = self.cons[i]
+        grad = c.gradient_value(t, q)
+        return 64 * _EPS * (abs(c.gap_value(t, q)) + float(np.linalg.norm(grad))
+                            * (1.0 + float(np.linalg.norm(q))))
+
+    # ------------------------------------------------------------------- loop
+    def _loop(self, t0, t1, y):
+        t, first_step = t0, None
+        y = self._start_transition(t0, y)
+        while True:
+            if t >= t1:
+                raise _Stop(Status.COMPLETED, "reached the end of t_span.")
+            t, y, first_step = self._phase(self.rec_t[-1], self.rec_y[-1], t1, first_step)
+
+    def _touching(self, t, q, exclude=()):
+        """Inactive constraints at f = 0 up to round-off (the gap floor)."""
+        out = []
+        for i, c in enumerate(self.cons):
+            if i in exclude:
+                continue
+            if abs(c.gap_value(t, q)) <= max(self.floors[i], self._floor(i, t, q)):
+                out.append(i)
+        return out
+
+    def _start_transition(self, t0, y):
+        """A start on surfaces: approaching ones are impacts, resting ones may be contacts."""
+        n = self.n
+        q, v = y[:n], y[n:]
+        touching = self._touching(t0, q)
+        if not touching:
+            return y
+        approaching = [i for i in touching if self.cons[i].normal_speed(t0, q, v) < 0.0]
+        if approaching:
+            self._impact(t0, y.copy(), approaching, touching)
+        else:
+            self._select(t0, y, touching, entered_by=ContactStart.DIRECT)
+        return self.rec_y[-1]
+
+    # ------------------------------------------------------------------ phase
+    def _phase(self, t, y, t1, first_step):
+        """Integrate the current mode from (t, y) until a transition or the end."""
+        n = self.n
+        dyn = ContactDynamics(self.system, self.mode, self.time_scale) if self.mode else None
+        field = self.system if dyn is None else dyn
+        active = {ac.index for ac in self.mode}
+        mode_armed = None
+        m0 = self.flow.samples
+        degree = self.flow.dense_degree
+        keep = None if degree is None else degree + 1
+        stepper = self.flow.start(field, t, y, t1, first_step)
+        t_cur, y_cur = t, y
+        while True:
+            stepper, message, outcome = self._step(stepper, field, t_cur, y_cur, t1)
+            if outcome is not None:
+                return outcome
+            if stepper.status == "failed":
+                raise _Stop(Status.FAILED, f"solver failed at t={stepper.t:.17g}: {message}")
+            ta, tb = stepper.t_old, stepper.t
+            sol = stepper.dense_output()
+            for pa, pb, nodes in self._pieces(ta, tb, m0):
+                Y = np.asarray(sol(nodes)).T.copy()
+                if pb == tb:
+                    Y[-1] = stepper.y
+                scan = scan_guards(self.cons, self.armed, nodes, Y, sol, n, self.floors,
+                                   skip=active)
+                t_star, what = pb, None
+                if scan.crossings:
+                    t_c = min(tc for tc, _ in scan.crossings)
+                    window = self.opt.simultaneity_rtol * max(1.0, abs(t_c))
+                    hit = sorted(i for tc, i in scan.crossings if tc - t_c <= window)
+                    t_star, what = t_c, ("impact", hit)
+                if scan.contact is not None and scan.contact[0] < t_star:
+                    t_star, what = scan.contact[0], ("penetration", [scan.contact[1]])
+                lam_nodes = None
+                if dyn is not None:
+                    values, labels, lam_nodes = self._mode_guards(dyn, nodes, Y)
+                    if mode_armed is None:
+                        mode_armed = values[0] > 0.0
+                    t_g, g_label, mode_armed = self._first_mode_crossing(
+                        dyn, values, labels, nodes, sol, mode_armed)
+                    if t_g is not None and t_g < t_star:
+                        t_star, what = t_g, ("mode", g_label)
+                if self.user_events:
+                    t_event = self._user_events(nodes, Y, sol, t_star)
+                    if t_event is not None:
+                        self._append(pa, pb, Y, t_event, keep, lam_nodes)
+                        self._record(t_event, np.asarray(sol(t_event)))
+                        raise _Stop(Status.EVENT, self.stop_message)
+                for i, ti in scan.armed_at.items():
+                    if ti <= t_star:
+                        self.armed[i] = True
+                if t_star > pa:
+                    self._append(pa, pb, Y, t_star, keep, lam_nodes)
+                if what is None:
+                    continue
+                y_star = Y[-1].copy() if t_star == pb == tb else np.asarray(sol(t_star), float)
+                return self._transition(t_star, y_star, what, tb - ta)
+            y_end = stepper.y
+            if dyn is not None:  # hold f = 0 and the mode's velocity constraints exactly
+                y_end = dyn.project(tb, stepper.y)
+            self._record(tb, y_end)
+            if stepper.status == "finished":
+                raise _Stop(Status.COMPLETED, "reached the end of t_span.")
+            if dyn is not None:  # go on with the step size the solver proposes next
+                h_next = getattr(stepper, "h_abs", None) or (tb - ta)
+                stepper = self.flow.restart(stepper, field, tb, y_end, t1, first_step=h_next)
+            t_cur, y_cur = tb, y_end
+
+    def _step(self, stepper, field, t_cur, y_cur, t1):
+        """One accepted step; a step whose stages fail is retried shorter (4× each time).
+
+        Returns (stepper, message, outcome): `outcome` is a transition when the failing
+        region starts at a surface reached from the admissible side.
+        """
+        h = None
+        for attempt in range(_RETRIES + 1):
+            try:
+                return stepper, stepper.step(), None
+            except (ValueError, ArithmeticError) as err:
+                h_try = getattr(stepper, "h_abs", None) or h or (t1 - t_cur)
+                h = 0.25 * min(h_try, t1 - t_cur)
+                if attempt == _RETRIES or h <= 8 * _EPS * max(1.0, abs(t_cur)):
+                    outcome = self._surface_from_left(t_cur, y_cur)
+                    if outcome is None:
+                        raise err
+                    return stepper, None, outcome
+                stepper = self.flow.start(field, t_cur, y_cur, t1, first_step=h)
+        raise AssertionError("unreachable")
+
+    def _surface_from_left(self, t, y):
+        """The model fails just ahead of (t, y): an armed constraint about to be reached
+        there is the impact (located from the admissible side, within the failing step)."""
+        n = self.n
+        q, v = y[:n], y[n:]
+        near = [i for i, c in enumerate(self.cons) if self.armed[i]
+                and c.normal_speed(t, q, v) < 0.0
+                and c.gap_value(t, q) <= 1e-6 * abs(c.normal_speed(t, q, v)) * max(1.0, abs(t))]
+        if not near:
+            return None
+        return self._transition(t, y.copy(), ("impact", near), None)
+
+    def _pieces(self, ta, tb, m0):
+        """Consecutive guard pieces of one step, each with at most `max_samples` samples."""
+        m = m0
+        if self.spacing is not None:
+            m = max(m0, 8 * math.ceil((tb - ta) / (8 * self.spacing)) + 1)
+        k = max(1, math.ceil((m - 1) / (self.opt.max_samples - 1)))
+        m = max(m0, math.ceil((m - 1) / k) + 1)
+        lob = lobatto_nodes(2 * m - 1)
+        edges = ta + (tb - ta) * np.arange(k + 1) / k
+        edges[-1] = tb
+        for j in range(k):
+            pa, pb = edges[j], edges[j + 1]
+            nodes = pa + (pb - pa) * lob
+            nodes[-1] = pb
+            yield pa, pb, nodes
+
+    def _append(self, pa, pb, Y, end, keep, lam_nodes):
+        self.dense.append(pa, pb, Y, end=end, keep=keep)
+        if lam_nodes is not None:
+            self.force.append(pa, pb, lam_nodes, end=end)
+
+    # --------------------------------------------------------- mode guards
+    def _mode_guards(self, dyn, nodes, Y):
+        n = self.n
+        vals, lams = [], []
+        labels = None
+        for tj, yj in zip(nodes, Y):
+            g, labels, lam = dyn.guard_values(tj, yj[:n], yj[n:])
+            vals.append(g)
+            full = np.zeros(self.m)
+            for ac, x in zip(dyn.contacts, lam):
+                full[ac.index] = x
+            lams.append(full)
+        return np.array(vals), labels, np.array(lams)
+
+    def _first_mode_crossing(self, dyn, values, labels, nodes, sol, armed):
+        """First crossing of an armed mode guard (a guard arms once it is > 0)."""
+        n = self.n
+        best, label = None, None
+        armed = armed.copy()
+        for j in range(values.shape[1]):
+            col = values[:, j]
+            start = 0
+            if not armed[j]:
+                pos = np.flatnonzero(col > 0.0)
+                if not pos.size:
+                    continue
+                start = int(pos[0])
+                armed[j] = True
+
+            def fun(t, j=j):
+                y = np.asarray(sol(t))
+                return float(dyn.guard_values(t, y[:n], y[n:])[0][j])
+            tc = sign_crossing(col[start:], nodes[start:], fun)
+            if tc is not None and (best is None or tc < best):
+                best, label = tc, labels[j]
+        return best, label, armed
+
+    # ------------------------------------------------------------ transitions
+    def _transition(self, t, y, what, last_step):
+        """Apply a transition at (t, y); return (t, y, first_step) of the next phase."""
+        kind, data = what
+        if kind == "impact":
+            active = [ac.index for ac in self.mode]
+            touching = self._touching(t, y[:self.n], exclude=set(data) | set(active))
+            self.pending = (t, y)
+            self._impact(t, y, data, active + touching)
+            self.pending = None
+        elif kind == "penetration":
+            if self.opt.contact is ContactHandling.STOP:
+                self._record(t, y)
+                i = data[0]
+                raise _Stop(Status.CONTACT, f"persistent contact on constraint {i} "
+                            f"({self.cons[i].name!r}) from t={t:.17g}: the motion stays on the "
+                            "surface after the last impact (contact=ContactHandling.STOP).")
+            self.pending = (t, y)
+            self._impact(t, y, data, [ac.index for ac in self.mode])
+            self.pending = None
+        else:
+            self._record(t, y)
+            reason, k = data
+            ac = self.mode[k]
+            released = {ac.index} if reason == "lift" else set()
+            self._select(t, y, [a.index for a in self.mode]
+                         + self._touching(t, y[:self.n], {a.index for a in self.mode}),
+                         entered_by=ContactStart.DIRECT, released=released)
+        return self.rec_t[-1], self.rec_y[-1], self._first_step(last_step)
+
+    def _first_step(self, last_step):
+        """Restart step: the last step, but short enough to resolve an impending flight."""
+        if last_step is None or not self.impacts:
+            return last_step
+        t, y = self.rec_t[-1], self.rec_y[-1]
+        n = self.n
+        q, v = y[:n], y[n:]
+        h = last_step
+        if self.mode:
+            return h
+        acc = self.system.acceleration(t, q, v)
+        for imp in self.impacts[-len(self.cons):]:
+            if imp.t != t:
+                continue
+            c = self.cons[imp.constraint]
+            u = c.normal_speed(t, q, v)
+            a_n = float(c.gradient_value(t, q) @ acc) + c.gamma_value(t, q, v, self.time_scale)
+            if u > 0.0 and a_n < 0.0:
+                h = min(h, 0.25 * u / -a_n)  # an eighth of the predicted flight 2u/|a_n|
+        return h
+
+    def _impact(self, t, y, hit, touching):
+        """Resolve an impact at (t, y₋); record both sides; then select the next mode."""
+        n = self.n
+        q, v_minus = y[:n], y[n:].copy()
+        q, v, new = resolve(self.system, self.opt, t, q, v_minus, hit, touching)
+        self._record(t, np.concatenate((q, v_minus)))
+        self._record(t, np.concatenate((q, v)))
+        self.impacts.extend(new)
+        group = sorted(set(hit) | set(touching))
+        zeno_at = None
+        for imp in new:
+            if imp.kind is ImpactKind.GRAZING:
+                continue
+            self.n_impacts += 1
+            c = self.cons[imp.constraint]
+            if imp.kind is not ImpactKind.CAPTURE:
+                speed = c.normal_speed(t, q, imp.v_plus)
+                t_acc = self.zeno[imp.constraint].update(t, speed)
+                if t_acc is not None and zeno_at is None:
+                    zeno_at = (imp.constraint, t_acc)
+            self._impact_events(t, q, imp)
+        if zeno_at is not None:
+            i, t_acc = zeno_at
+            c = self.cons[i]
+            if self.opt.contact is ContactHandling.STOP:
+                raise _Stop(Status.ZENO, f"Zeno: impacts on constraint {i} ({c.name!r}) "
+                            f"accumulate towards t≈{t_acc:.12g} (chattering; stopped at "
+                            f"t={t:.17g}).")
+            v = self._complete_zeno(t, q, v, i)
+            self.rec_y[-1] = np.concatenate((q, v))
+            self.zeno[i].reset()
+            self._select(t, self.rec_y[-1], group, entered_by=ContactStart.ZENO,
+                         zeno=(i, t_acc))
+        else:
+            self._select(t, self.rec_y[-1], group, entered_by=ContactStart.IMPACT,
+                         ended_by=ContactEnd.IMPACT)
+        if self.max_impacts is not None and self.n_impacts >= self.max_impacts:
+            raise _Stop(Status.MAX_IMPACTS,
+                        f"stopped after max_impacts={self.max_impacts} impacts.")
+
+    def _complete_zeno(self, t, q, v, i):
+        """Set the relative normal velocity of constraint i to zero (the sequence's limit)."""
+        frame = frame_of(self.system, i, t, q)
+        w = self.cons[i].surface_velocity(t, q)
+        return v - frame.normal_speed(v - w) / frame.norm2 * frame.N
+
+    def _impact_events(self, t, q, imp):
+        for k, ev in enumerate(self.user_events):
+            if isinstance(ev, ImpactEvent) and ev.constraint == imp.constraint:
+                self.events.append(EventRecord(t, q.copy(), imp.v_plus.copy(), k, ev.name))
+                self.event_counts[k] += 1
+                if ev.terminal is not None and self.event_counts[k] >= ev.terminal:
+                    raise _Stop(Status.EVENT, f"event {k} ({ev.name!r}): {ev.terminal} "
+                                f"impact(s) on constraint {ev.constraint}.")
+
+    def _select(self, t, y, candidates, *, entered_by, ended_by=ContactEnd.LIFT_OFF,
+                released=(), zeno=None):
+        """Choose the mode at (t, y) among `candidates` and update the contact records."""
+        n = self.n
+        q, v = y[:n], y[n:]
+        if self.opt.contact is ContactHandling.STOP:
+            cands = []
+        else:
+            cands = [i for i in candidates if self._resting(i, t, q, v)]
+        previous = {ac.index: ac for ac in self.mode}
+        try:
+            mode = select_mode(self.system, t, q, v, cands, previous, self.time_scale,
+                               vtol=1e-7 * (float(np.linalg.norm(v)) + _EPS), released=released)
+        except ModeError as err:
+            raise SimulationError(str(err), self._trajectory(Status.FAILED, str(err))) from None
+        new = {ac.index: ac for ac in mode}
+        for i in list(self.open):
+            if i not in new:
+                self.contacts.append(self._contact_record(i, t, ended_by if i not in released
+                                                          else ContactEnd.LIFT_OFF))
+                del self.open[i]
+        for i, ac in new.items():
+            rec = self.open.get(i)
+            if rec is None:
+                t_start = zeno[1] if zeno is not None and zeno[0] == i else t
+                self.open[i] = {"t_start": t_start, "entered_by": (
+                    ContactStart.ZENO if zeno is not None and zeno[0] == i else entered_by),
+                    "slip": [], "state": ac.state, "slip_t0": t}
+            elif rec["state"] is not ac.state:
+                if t > rec["slip_t0"]:
+                    rec["slip"].append(SlipInterval(rec["slip_t0"], t, rec["state"]))
+                rec["state"], rec["slip_t0"] = ac.state, t
+        self.mode = mode
+        if mode:
+            y_proj = ContactDynamics(self.system, mode, self.time_scale).project(t, y)
+            self.rec_y[-1] = y_proj
+        for i in candidates:
+            if i not in new:
+                self.armed[i] = False
+                self.floors[i] = self._floor(i, t, q)
+        for i in new:
+            self.armed[i] = False
+            self.zeno[i].reset()
+
+    def _resting(self, i, t, q, v) -> bool:
+        """Constraint i is at f = 0 with |ḟ| below the contact tolerance."""
+        c = self.cons[i]
+        frame = frame_of(self.system, i, t, q)
+        w = c.surface_velocity(t, q)
+        v_rel = v - w
+        fdot = frame.normal_speed(v_rel)
+        scale = math.sqrt(frame.norm2) * (math.sqrt(max(frame.dot(v_rel, v_rel), 0.0))
+                                          + math.sqrt(max(frame.dot(w, w), 0.0)))
+        return abs(fdot) <= self.opt.contact_vtol * scale
+
+    # ------------------------------------------------------------------ events
+    def _user_events(self, nodes, Y, sol, t_end):
+        """Record the flow events of one piece up to `t_end`; return a terminal stop time."""
+        n = self.n
+        found = []
+        for k, ev in enumerate(self.user_events):
+            if isinstance(ev, Event):
+                found.extend((t, k) for t in ev.crossings(nodes, Y, sol, n) if t <= t_end)
+        for t, k in sorted(found):
+            ev = self.user_events[k]
+            y = np.asarray(sol(t))
+            self.events.append(EventRecord(t, y[:n].copy(), y[n:].copy(), k, ev.name))
+            self.event_counts[k] += 1
+            if ev.terminal is not None and self.event_counts[k] >= ev.terminal:
+                self.stop_message = f"event {k} ({ev.name!r}) reached {ev.terminal} crossing(s)."
+                return t
+        return None

@@ -160,3 +160,48 @@ def test_neimark_sacker_test_function_changes_sign_when_a_complex_pair_crosses_t
     # a period doubling (real μ through −1) or a fold does not trip it
     for m in (-0.99, -1.01, 0.99, 1.01):
         assert _psi_ns(np.array([m, 0.5])) < 0
+
+
+# ------------------------------------------------------------- Neimark–Sacker and neutral saddles
+def _antidamped_table(r, gamma):
+    """The table with a linear force −c v in flight: det J = r² e^(−c T) at a period-1 orbit
+    (Liouville over one period T = 1, the impact contributes r²), so det J = 1 at c = 2 ln r."""
+    table = vibrating_table(r, gamma).constraints
+
+    def make(c):
+        system = MechanicalSystem(np.eye(1), lambda t, q, v: np.array([-G - c * v[0]]), table,
+                                  period=1.0)
+        return PoincareMap(system, ImpactSection(0))
+    return make
+
+
+def _table_orbit_at_phase(make, r, gamma, sign):
+    """The period-1 orbit at c = 0 with impact phase ±arccos(Γ₁/Γ) (+: stable, −: saddle)."""
+    phi = sign * np.arccos(np.pi * (1 - r) / ((1 + r) * gamma))
+    a = gamma * G / OMEGA**2
+    return find_periodic_orbit(make(0.0), (phi / OMEGA) % 1.0, [a * np.sin(phi)],
+                               [np.pi * G / OMEGA])
+
+
+def test_neimark_sacker_of_the_antidamped_table_at_det_one():
+    """Complex multipliers (stable branch) reach |μ| = 1 when det J = r² e^(−c) = 1."""
+    r, gamma = 0.9, 0.5
+    make = _antidamped_table(r, gamma)
+    orb = _table_orbit_at_phase(make, r, gamma, +1)
+    branch = continue_orbit(make, (0.0, -0.4), orb)
+    kinds = [b.kind for b in branch.bifurcations]
+    assert kinds == [BifurcationKind.NEIMARK_SACKER]
+    assert branch.bifurcations[0].parameter == pytest.approx(2 * np.log(r), abs=1e-8)
+
+
+def test_neutral_saddle_is_not_a_neimark_sacker_point():
+    """On the saddle branch the multipliers stay real (μ₁ > 1 > μ₂); μ₁μ₂ − 1 = det J − 1
+    changes sign at c = 2 ln r all the same, and must not be reported."""
+    r, gamma = 0.9, 0.5
+    make = _antidamped_table(r, gamma)
+    orb = _table_orbit_at_phase(make, r, gamma, -1)
+    branch = continue_orbit(make, (0.0, -0.4), orb)
+    det = np.prod(branch.multipliers, axis=1).real
+    assert det[0] < 1.0 < det[-1]
+    assert np.all(np.abs(branch.multipliers.imag) == 0.0)
+    assert branch.bifurcations == []

@@ -370,3 +370,220 @@ def test_bad_arguments_are_named(call, match):
 
 def test_engine_options_accept_numpy_integers():
     assert EngineOptions(zeno_impacts=np.int64(5)).zeno_impacts == 5
+
+
+# ------------------------------------------------------------------ Zeno accumulation
+def _zeno_time(traj):
+    """The accumulation time a Zeno run reports (the one place that reads it)."""
+    assert traj.status is Status.ZENO, traj.message
+    return float(traj.message.split("towards t≈")[1].split(" ")[0])
+
+
+def _floor_accumulation_time(h, e, g=G):
+    """t∞ = t₁ + 2e v₁ / (g (1 − e)) for a drop from rest at height h, t₁ = √(2h/g), v₁ = g t₁."""
+    t1 = np.sqrt(2 * h / g)
+    return t1 + 2 * e * g * t1 / (g * (1 - e))
+
+
+@pytest.mark.parametrize("e", [0.5, 0.7, 0.9])
+@pytest.mark.parametrize("h", [1.0, 0.3])
+def test_zeno_accumulation_time_of_a_dropped_ball_matches_closed_form(e, h):
+    """Flight times shrink by exactly e on a fixed floor, so the geometric-series estimate
+    is exact up to the impact-time errors (~1e-12) and the 12 digits of the message."""
+    traj = simulate(bb.fixed_floor(e, G), [h], [0.0], (0.0, 100.0))
+    assert _zeno_time(traj) == pytest.approx(_floor_accumulation_time(h, e), rel=1e-11)
+
+
+@pytest.mark.parametrize("e, ratio", [(0.5, 1e-3), (0.8, 1e-3), (0.9, 1e-3), (0.8, 1e-2),
+                                      (0.8, 1e-5), (0.9, 0.3)])
+def test_zeno_is_declared_once_the_separation_speed_has_fallen_by_the_ratio(e, ratio):
+    """The run of shrinking intervals starts at impact 2 (speed s₂); impact k is the
+    (k − 2)-th shrinking one with speed e^(k−2) s₂: Zeno at the first k with k − 2 ≥
+    zeno_impacts and e^(k−2) ≤ zeno_speed_ratio."""
+    options = EngineOptions() if ratio == 1e-3 else EngineOptions(zeno_speed_ratio=ratio)
+    traj = simulate(bb.fixed_floor(e, G), [1.0], [0.0], (0.0, 1e3), options=options)
+    assert traj.status is Status.ZENO
+    k = 2 + max(options.zeno_impacts, int(np.ceil(np.log(ratio) / np.log(e))))
+    assert len(traj.impacts) == k
+
+
+@pytest.mark.parametrize("count", [3, 20])
+def test_zeno_needs_zeno_impacts_shrinking_intervals(count):
+    """zeno_speed_ratio = 0.9 > e: passed at the first shrinking interval, so the count
+    alone decides."""
+    traj = simulate(bb.fixed_floor(0.5, G), [1.0], [0.0], (0.0, 10.0),
+                    options=EngineOptions(zeno_impacts=count, zeno_speed_ratio=0.9))
+    assert traj.status is Status.ZENO
+    assert len(traj.impacts) == count + 2
+
+
+# ------------------------------------------------------------------ guard sampling in time
+def _piston(c, w, H, period):
+    """A particle at rest at q = 1 above a piston that rises once, s(t) = H (1 − x²)⁴ for
+    |x| = |t − c|/w < 1 (zero elsewhere): no force, so the solver takes huge steps and only
+    the guard samples can see the bump."""
+    def s(t):
+        x = (t - c) / w
+        return H * np.where(np.abs(x) < 1, (1 - x * x) ** 4, 0.0)
+
+    def ds(t):
+        x = (t - c) / w
+        return H * np.where(np.abs(x) < 1, -8 * x * (1 - x * x) ** 3 / w, 0.0)
+
+    con = Constraint(lambda t, q: q[0] - s(t), lambda t, q: np.ones(1),
+                     velocity=lambda t, q: np.full(1, ds(t)), law=Newton(0.5), name="piston")
+    return MechanicalSystem(np.eye(1), lambda t, q, v: np.zeros(1), [con], period=period)
+
+
+_BUMP_W, _BUMP_H = 0.12, 4.0
+
+
+def _piston_hit_time(c):
+    """s(t) = 1 first at t = c − w √(1 − (1/H)^(1/4))."""
+    return c - _BUMP_W * np.sqrt(1 - (1 / _BUMP_H) ** 0.25)
+
+
+@pytest.mark.parametrize("flow", [None, ParabolicFlow()], ids=["DOP853", "parabolic"])
+@pytest.mark.parametrize("c", np.round(np.arange(4.6, 5.45, 0.1), 2))
+def test_forced_system_guard_samples_resolve_a_fraction_of_the_period(flow, c):
+    """The bump (support 0.24, above q = 1 for 0.13) is shorter than period/2 = 0.5 but
+    longer than the default sample spacing for a forced system (period/8): it must be hit,
+    on a step spanning the whole run."""
+    kwargs = {} if flow is None else {"flow": flow}
+    traj = simulate(_piston(c, _BUMP_W, _BUMP_H, 1.0), [1.0], [0.0], (0.0, 10.0),
+                    max_impacts=1, **kwargs)
+    assert len(traj.impacts) == 1
+    assert traj.impacts[0].t == pytest.approx(_piston_hit_time(c), abs=1e-12)
+
+
+@pytest.mark.parametrize("flow", [None, ParabolicFlow()], ids=["DOP853", "parabolic"])
+@pytest.mark.parametrize("c", [4.8, 5.0, 5.2])
+def test_sample_spacing_resolves_a_moving_surface_of_an_unforced_system(flow, c):
+    """Without a period only the solver's own samples are taken (the bump can be missed);
+    `sample_spacing` = 1/8 resolves it."""
+    kwargs = {} if flow is None else {"flow": flow}
+    traj = simulate(_piston(c, _BUMP_W, _BUMP_H, None), [1.0], [0.0], (0.0, 10.0),
+                    max_impacts=1, options=EngineOptions(sample_spacing=0.125), **kwargs)
+    assert len(traj.impacts) == 1
+    assert traj.impacts[0].t == pytest.approx(_piston_hit_time(c), abs=1e-12)
+
+
+# ------------------------------------------------------------------ projection on f = 0
+def _disc_billiard(e=1.0):
+    """A particle under gravity inside the unit circle |q| ≤ 1: a curved constraint."""
+    circle = Constraint(lambda t, q: 1.0 - np.hypot(q[0], q[1]),
+                        lambda t, q: -q / np.hypot(q[0], q[1]), law=Newton(e), name="circle")
+    return MechanicalSystem(np.eye(2), lambda t, q, v: np.array([0.0, -G]), [circle])
+
+
+def test_impact_configurations_lie_on_a_curved_surface_to_round_off():
+    """Located to ~2 ulp of t, the crossing is off the circle by |ḟ| δt ~ 1e-14 after 50 time
+    units; the Newton step along N puts every impact point on |q| = 1 to 2 eps."""
+    traj = simulate(_disc_billiard(), [0.1, 0.2], [3.0, 1.0], (0.0, 50.0))
+    assert len(traj.impacts) > 100
+    off = [abs(1.0 - np.hypot(*imp.q)) for imp in traj.impacts]
+    assert max(off) <= 2 * np.finfo(float).eps
+
+
+# ------------------------------------------------------------------ simultaneous impacts
+def _wedge(phi, e=1.0):
+    """The wedge 0 ≤ θ ≤ φ at the origin: walls y ≥ 0 (index 0) and sin φ x − cos φ y ≥ 0."""
+    n1 = np.array([np.sin(phi), -np.cos(phi)])
+    cons = [Constraint(lambda t, q: q[1], lambda t, q: np.array([0.0, 1.0]), law=Newton(e),
+                       name="floor"),
+            Constraint(lambda t, q: n1 @ q, lambda t, q: n1, law=Newton(e), name="roof")]
+    return MechanicalSystem(np.eye(2), lambda t, q, v: np.zeros(2), cons)
+
+
+def test_particle_into_an_acute_corner_is_swept_until_it_leaves_both_walls():
+    """Wedge of angle π/5, incidence along the bisector θ = π/10, elastic. A reflection in the
+    wall at angle α maps the direction ψ to 2α − ψ; from ψ = 1.1π the sweep in constraint order
+    reflects in the walls 0, 1, 0, 1, 0 (ψ = 0.9π, 1.5π, 0.5π, 1.9π, 0.1π), after which neither
+    approaches: the particle leaves back along the bisector, v₊ = −v₋."""
+    phi, theta = np.pi / 5, np.pi / 10
+    d = np.array([np.cos(theta), np.sin(theta)])
+    traj = simulate(_wedge(phi), d, -d, (0.0, 1.5))
+    assert [imp.constraint for imp in traj.impacts] == [0, 1, 0, 1, 0]
+    assert all(imp.kind is ImpactKind.SIMULTANEOUS for imp in traj.impacts)
+    psi = np.array([0.9, 1.5, 0.5, 1.9, 0.1]) * np.pi
+    np.testing.assert_allclose([imp.v_plus for imp in traj.impacts],
+                               np.column_stack((np.cos(psi), np.sin(psi))), atol=1e-14)
+
+
+def test_velocity_after_a_corner_sweep_leaves_both_walls():
+    phi = np.pi / 5
+    d = np.array([np.cos(0.07), np.sin(0.07)])
+    system = _wedge(phi, e=0.8)
+    traj = simulate(system, d, -d, (0.0, 1.5))
+    v = traj.impacts[-1].v_plus
+    assert all(c.gradient(0.0, traj.impacts[-1].q) @ v >= 0.0 for c in system.constraints)
+    assert traj.status is Status.COMPLETED
+    q_end, _ = traj(1.5)
+    assert min(c.gap(1.5, q_end) for c in system.constraints) > 0.0
+
+
+def _corner(delta):
+    """Walls x ≥ 0 and y ≥ 0; the particle reaches x = 0 at t = 1 and y = 0 at t = 1 + δ."""
+    cons = [Constraint(lambda t, q: q[0], lambda t, q: np.array([1.0, 0.0]), name="x"),
+            Constraint(lambda t, q: q[1], lambda t, q: np.array([0.0, 1.0]), name="y")]
+    system = MechanicalSystem(np.eye(2), lambda t, q, v: np.zeros(2), cons)
+    return system, [1.0, 1.0 + delta], [-1.0, -1.0]
+
+
+@pytest.mark.parametrize("delta, rtol, kind", [
+    (4e-13, None, ImpactKind.SIMULTANEOUS),
+    (4e-12, None, ImpactKind.IMPACT),
+    (4e-12, 1e-11, ImpactKind.SIMULTANEOUS),
+    (4e-13, 1e-13, ImpactKind.IMPACT),
+])
+def test_crossings_within_simultaneity_rtol_are_one_simultaneous_impact(delta, rtol, kind):
+    system, q0, v0 = _corner(delta)
+    options = None if rtol is None else EngineOptions(simultaneity_rtol=rtol)
+    traj = simulate(system, q0, v0, (0.0, 2.0), options=options)
+    assert [imp.kind for imp in traj.impacts] == [kind, kind]
+    assert [imp.constraint for imp in traj.impacts] == [0, 1]
+
+
+# ------------------------------------------------------------------ grazing threshold
+@pytest.mark.parametrize("angle, rtol, kind", [
+    (3e-9, None, ImpactKind.GRAZING),
+    (3e-8, None, ImpactKind.IMPACT),
+    (3e-7, 1e-6, ImpactKind.GRAZING),
+    (3e-6, 1e-6, ImpactKind.IMPACT),
+])
+def test_incidence_below_grazing_rtol_is_grazing(angle, rtol, kind):
+    """A free particle reaching the floor y ≥ 0 at t = 1 at the incidence angle `angle`
+    (|v| = 1, unit mass: the angle in the metric is ḟ₋ / |v|)."""
+    floor = Constraint(lambda t, q: q[1], lambda t, q: np.array([0.0, 1.0]), law=Newton(0.5),
+                       name="floor")
+    system = MechanicalSystem(np.eye(2), lambda t, q, v: np.zeros(2), [floor])
+    v0 = np.array([np.cos(angle), -np.sin(angle)])
+    options = None if rtol is None else EngineOptions(grazing_rtol=rtol)
+    traj = simulate(system, [0.0, np.sin(angle)], v0, (0.0, 1.5), options=options)
+    assert [imp.kind for imp in traj.impacts] == [kind]
+
+
+# ------------------------------------------------------------------ implicit methods
+def test_bdf_run_matches_the_closed_form_floor_impacts():
+    r, h0 = 0.9, 1.0
+    expected = bb.floor_impact_times(h0, r, 10, G)
+    traj = simulate(bb.fixed_floor(r, G), [h0], [0.0], (0.0, expected[-1] + 1e-3),
+                    method="BDF")
+    np.testing.assert_allclose(traj.impact_times, expected, rtol=1e-9)
+
+
+@pytest.mark.parametrize("method", ["DOP853", "RK45", "RK23", "Radau", "BDF", "LSODA"])
+def test_stored_dense_output_is_the_solvers_own(method):
+    """README: dense output is stored exactly for scipy's methods. Without impacts the engine
+    drives the solver through the same steps as solve_ivp, so traj(t) must equal
+    solve_ivp's dense output (a storage of too low a degree would be off by ~1e-6)."""
+    from scipy.integrate import solve_ivp
+
+    far = Constraint(lambda t, q: q[0] + 10.0, lambda t, q: np.array([1.0]), name="far")
+    system = MechanicalSystem(np.eye(1), lambda t, q, v: -q, [far])
+    traj = simulate(system, [1.0], [0.0], (0.0, 10.0), method=method)
+    ref = solve_ivp(system.vector_field, (0.0, 10.0), [1.0, 0.0], method=method, rtol=1e-10,
+                    atol=1e-12, dense_output=True)
+    t = np.linspace(0.0, 10.0, 1001)
+    q, v = traj(t)
+    np.testing.assert_allclose(np.column_stack((q, v)), ref.sol(t).T, rtol=0, atol=1e-13)

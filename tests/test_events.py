@@ -154,3 +154,31 @@ def test_gap_returning_an_array_is_named():
     system = MechanicalSystem(np.eye(2), lambda t, q, v: np.array([0.0, -G]), [floor])
     with pytest.raises(ValueError, match=r"`gap` of constraint 'floor' must return a scalar"):
         simulate(system, [1.0, 1.0], [0.0, 0.0], (0.0, 1.0))
+
+
+def _height_crossings(r, level, t_end):
+    """Exact times at which a ball dropped from rest at 1 crosses `level`, rising and falling."""
+    t_imp = bb.floor_impact_times(1.0, r, 40)
+    w = r * G * np.sqrt(2 / G) * r ** np.arange(40)  # rebound speeds after each impact
+    rising, falling = [], [np.sqrt(2 * (1 - level) / G)]
+    for tk, wk in zip(t_imp, w):
+        disc = wk * wk - 2 * G * level
+        if disc <= 0:
+            break
+        rising.append(tk + (wk - np.sqrt(disc)) / G)
+        falling.append(tk + (wk + np.sqrt(disc)) / G)
+    return (np.array([t for t in rising if t < t_end]),
+            np.array([t for t in falling if t < t_end]))
+
+
+@pytest.mark.parametrize("direction", list(Direction))
+def test_event_direction_selects_rising_falling_or_both_crossings(direction):
+    """s = q − 0.2 along a bouncing ball: RISING counts the way up, FALLING the way down."""
+    r, level, t_end = 0.9, 0.2, 4.0
+    rising, falling = _height_crossings(r, level, t_end)
+    expected = {Direction.RISING: rising, Direction.FALLING: falling,
+                Direction.EITHER: np.sort(np.concatenate((rising, falling)))}[direction]
+    ev = Event(lambda t, q, v: q[0] - level, direction)
+    traj = simulate(bb.fixed_floor(r, G), [1.0], [0.0], (0.0, t_end), events=[ev])
+    assert len(expected) >= 4
+    np.testing.assert_allclose([e.t for e in traj.events], expected, rtol=1e-10)

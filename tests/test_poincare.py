@@ -10,7 +10,12 @@ import pytest
 
 import hybrid
 from hybrid import Direction, ImpactSection, PoincareMap, Section, StroboscopicSection
-from systems.bouncing_ball import exact_table_impacts, period_m_orbit, vibrating_table
+from systems.bouncing_ball import (
+    exact_table_impacts,
+    fixed_floor,
+    period_m_orbit,
+    vibrating_table,
+)
 from systems.pendulum import pendulum_wall
 
 G, OMEGA = 9.81, 2 * np.pi
@@ -226,3 +231,21 @@ def test_a_poincare_map_is_immutable():
     with pytest.raises(TypeError):
         pm.simulate_options["rtol"] = 1e-3
     assert pm.with_iterates(2).iterates == 2 and pm.with_iterates(2).rtol == 1e-9
+
+
+
+def _floor_map(max_time):
+    return hybrid.PoincareMap(fixed_floor(1.0), hybrid.ImpactSection(0), max_time=max_time)
+
+
+def test_max_time_short_of_the_next_impact_is_no_return():
+    """On a fixed floor the next impact after a rebound at speed w comes 2w/g later."""
+    w = 3.0
+    with pytest.raises(hybrid.NoReturnError, match="status COMPLETED"):
+        _floor_map(0.99 * 2 * w / 9.81)(0.0, [0.0], [w])
+
+
+def test_max_time_just_beyond_the_next_impact_returns_it():
+    w = 3.0
+    assert _floor_map(1.01 * 2 * w / 9.81)(0.0, [0.0], [w]).t == pytest.approx(2 * w / 9.81,
+                                                                               rel=1e-12)

@@ -21,11 +21,41 @@ def test_period_m_orbit_closes_on_itself():
         assert np.sin(orb.phase) > 0
 
 
-def test_stability_interval_closed_form():
-    gm, gpd = bb.period_m_stability_interval(0.5, 1)
-    assert gm == pytest.approx(np.pi / 3)
-    assert gpd == pytest.approx(np.hypot(np.pi / 3, 2 * 1.25 / 2.25))
-    assert bb.period_m_orbit(0.5, 1.3).stable and not bb.period_m_orbit(0.5, 2.0).stable
+def _exact_map_multipliers(r, gamma, g=9.81, omega=2 * np.pi):
+    """Multipliers of the period-1 orbit from central differences of the exact impact map
+    (t, w₊) ↦ (t′, w₊′) of `exact_table_impacts` (root finding on the parabola)."""
+    orb = bb.period_m_orbit(r, gamma)
+    a = gamma * g / omega**2
+
+    def impact_map(x):
+        t, _, w_plus = bb.exact_table_impacts(r, gamma, x[0], a * np.sin(omega * x[0]), x[1], 1)
+        return np.array([t[0], w_plus[0]])
+
+    x0, h = np.array([orb.t, orb.v_plus]), np.array([1e-6, 1e-5])
+    J = np.column_stack([(impact_map(x0 + h[j] * np.eye(2)[j])
+                          - impact_map(x0 - h[j] * np.eye(2)[j])) / (2 * h[j]) for j in range(2)])
+    return np.linalg.eigvals(J)
+
+
+@pytest.mark.parametrize("r", [0.5, 0.8])
+def test_period_doubling_threshold_has_a_multiplier_minus_one(r):
+    _, gpd = bb.period_m_stability_interval(r, 1)
+    mu = np.sort(np.real(_exact_map_multipliers(r, gpd)))
+    np.testing.assert_allclose(mu, [-1.0, -r * r], atol=1e-8)
+
+
+@pytest.mark.parametrize("r", [0.5, 0.8])
+def test_existence_threshold_has_a_multiplier_one(r):
+    """Just above Γ_m the impact phase φ* → 0 and a multiplier → 1 like √(2(Γ − Γ_m)/Γ_m)."""
+    gm, _ = bb.period_m_stability_interval(r, 1)
+    mu = np.sort(np.real(_exact_map_multipliers(r, gm * (1 + 1e-10))))
+    np.testing.assert_allclose(mu, [r * r, 1.0], atol=1e-4)
+
+
+@pytest.mark.parametrize("r, gamma", [(0.5, 1.3), (0.5, 2.0), (0.8, 0.5), (0.8, 1.2)])
+def test_stable_flag_agrees_with_the_exact_map_multipliers(r, gamma):
+    stable = bool(np.all(np.abs(_exact_map_multipliers(r, gamma)) < 1.0))
+    assert bb.period_m_orbit(r, gamma).stable is stable
 
 
 def test_exact_reference_on_fixed_table_matches_floor_closed_form():

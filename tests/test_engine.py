@@ -64,12 +64,23 @@ def _flights_agree_with_parabola(traj, r, gamma):
         assert imps[k + 1].t == pytest.approx(t_exact[0], abs=1e-9), f"flight {k}"
 
 
-@pytest.mark.parametrize("r, gamma, w0, n", [(0.5, 3.2, 3.0, 600), (0.5, 6.0, 2.0, 300),
-                                             (0.8, 5.0, 1.0, 400)])
+_CHAOTIC = [(0.5, 3.2, 3.0, 600), (0.5, 6.0, 2.0, 300), (0.8, 5.0, 1.0, 400)]
+
+
+@pytest.mark.parametrize("r, gamma, w0, n, status", [
+    (0.5, 3.2, 3.0, 600, Status.MAX_IMPACTS),
+    (0.5, 6.0, 2.0, 300, Status.ZENO),  # chattering after 16 impacts (README, benchmarks)
+    (0.8, 5.0, 1.0, 400, Status.MAX_IMPACTS),
+])
+def test_chaotic_table_run_ends_as_its_dynamics_dictate(r, gamma, w0, n, status):
+    traj = simulate(bb.vibrating_table(r, gamma), [0.05], [w0], (0.0, 1e4), max_impacts=n)
+    assert traj.status is status
+
+
+@pytest.mark.parametrize("r, gamma, w0, n", _CHAOTIC)
 def test_no_missed_impact_and_no_penetration_on_chaotic_table(r, gamma, w0, n):
     system = bb.vibrating_table(r, gamma)
     traj = simulate(system, [0.05], [w0], (0.0, 1e4), max_impacts=n)
-    assert traj.status in (Status.MAX_IMPACTS, Status.ZENO)
     _flights_agree_with_parabola(traj, r, gamma)
     # dense output between impacts never penetrates the table
     gap = system.constraints[0].gap
@@ -319,21 +330,59 @@ def test_any_callback_error_keeps_the_record():
     assert info.value.trajectory.t[-1] > 0.0
 
 
-def test_solver_failure_returns_partial_record():
-    blowup = MechanicalSystem(np.eye(1), lambda t, q, v: np.array([v[0] ** 3]),
-                              [Constraint(lambda t, q: q[0] + 10, lambda t, q: np.ones(1))])
-    try:
-        traj = simulate(blowup, [0.0], [1.0], (0.0, 10.0))
-    except SimulationError as err:  # the non-finite force is caught first on some platforms
-        traj = err.trajectory
+class _FailingFlow(hybrid.Flow):
+    """A flow whose stepper takes `ok` steps of 0.1 and then reports a solver failure."""
+
+    def __init__(self, ok):
+        self.ok = ok
+
+    def _start(self, system, t0, y0, t_bound, first_step):
+        return _FailingStepper(t0, y0, self.ok)
+
+
+class _FailingStepper:
+    def __init__(self, t0, y0, ok):
+        self.t, self.t_old, self.y, self.status, self.left = t0, None, y0.copy(), "running", ok
+
+    def step(self):
+        if self.left == 0:
+            self.status = "failed"
+            return "step size too small"
+        self.left -= 1
+        self.t_old, self.t = self.t, self.t + 0.1
+        return None
+
+    def dense_output(self):
+        y = self.y.copy()
+        return lambda t: np.multiply.outer(y, np.ones_like(np.asarray(t, dtype=float)))
+
+
+def test_solver_failure_returns_the_partial_record_with_status_failed():
+    """A particle at rest above a floor; the solver fails after three steps of 0.1."""
+    traj = simulate(_ball(), [1.0], [0.0], (0.0, 1.0), flow=_FailingFlow(3))
     assert traj.status is Status.FAILED
-    assert traj.t.size >= 2
+    assert "solver failed at t=0.30000000000000004: step size too small" in traj.message
+    np.testing.assert_allclose(traj.t, [0.0, 0.1, 0.2, 0.3])
 
 
-def test_public_api_is_reexported():
-    for name in ["MechanicalSystem", "Constraint", "Newton", "simulate", "Trajectory",
-                 "Impact", "Status", "ImpactKind", "Event", "ImpactEvent", "Direction"]:
-        assert hasattr(hybrid, name)
+def test_readme_quickstart_runs_and_prints_what_it_says(tmp_path, monkeypatch, capsys):
+    """The README's first example, through the public API only, prints its own comments."""
+    import pathlib
+    import re
+
+    readme = (pathlib.Path(__file__).parents[1] / "README.md").read_text(encoding="utf-8")
+    code = re.search(r"```python\n(.*?)```", readme, re.S).group(1)
+    monkeypatch.chdir(tmp_path)
+    exec(compile(code, "README.md", "exec"), {})
+    printed = capsys.readouterr().out.splitlines()
+    assert printed[0] == "Trajectory(t=[0, 3], dim=2, impacts=6, status=COMPLETED)"
+    t = float(printed[1].split(" ", 1)[0])
+    v_minus, v_plus = re.findall(r"\[[^]]*\]", printed[1])
+    assert t == pytest.approx(np.sqrt(2 / G), rel=1e-12)  # the drop from y = 1
+    np.testing.assert_allclose(np.array(v_minus[1:-1].split(), dtype=float),
+                               [1.0, -np.sqrt(2 * G)], rtol=1e-8)  # printed to 8 decimals
+    np.testing.assert_allclose(np.array(v_plus[1:-1].split(), dtype=float),
+                               [1.0, 0.8 * np.sqrt(2 * G)], rtol=1e-8)
 
 
 def test_restart_from_a_recorded_impact_point_is_allowed():

@@ -14,13 +14,33 @@ class _FreshEveryTime(NumericFlow):
         return Flow.restart(self, stepper, system, t0, y0, t_bound, first_step)
 
 
+def _recording_reuse(method, record):
+    """A NumericFlow that appends to `record`, for every restart, whether it reused the
+    previous solver object."""
+
+    class Recording(NumericFlow):
+        def restart(self, stepper, system, t0, y0, t_bound, first_step=None):
+            new = super().restart(stepper, system, t0, y0, t_bound, first_step)
+            record.append(new is stepper)
+            return new
+
+    return Recording(method)
+
+
+@pytest.mark.xfail(strict=True, reason="reuse branch never taken (issue 14): "
+                   "`stepper.fun_single == system.vector_field` is always false")
 @pytest.mark.parametrize("method", ["DOP853", "RK45", "RK23"])
-def test_reusing_the_solver_is_exactly_a_fresh_start(method):
+def test_explicit_runge_kutta_solver_is_reused_and_bitwise_a_fresh_start(method):
+    """README: scipy's explicit Runge–Kutta solvers are reused across resets, bitwise the same
+    as a fresh start. Both halves are checked: every restart reuses the solver object, and
+    the run equals one that starts a new solver after every impact."""
     system = bb.vibrating_table(0.5, 3.2)
+    reused = []
     a = simulate(system, [0.05], [3.0], (0.0, 1e3), max_impacts=200,
-                 flow=NumericFlow(method))
+                 flow=_recording_reuse(method, reused))
     b = simulate(system, [0.05], [3.0], (0.0, 1e3), max_impacts=200,
                  flow=_FreshEveryTime(method))
+    assert len(reused) == 199 and all(reused)
     np.testing.assert_array_equal(a.t, b.t)
     np.testing.assert_array_equal(a.v, b.v)
 

@@ -12,13 +12,35 @@ from hybrid.laws.kelvin_voigt import kelvin_voigt_damping
 from hybrid.relief import Profile, Sawtooth
 
 
-def test_restitution_closed_form_and_inverse():
-    assert kelvin_voigt_restitution(0.0) == 1.0
+def _oscillator_rebound(k, M=3.0):
+    """Integrate f̈ = −(M² f + 2kM ḟ) from f = 0, ḟ = −1 until f returns to 0 (an independent
+    solve_ivp run, not the law's): returns (ḟ₊, duration)."""
+    from scipy.integrate import solve_ivp
+
+    def back(t, y):
+        return y[0]
+    back.terminal, back.direction = True, 1
+    sol = solve_ivp(lambda t, y: [y[1], -(M * M * y[0] + 2 * k * M * y[1])], (0.0, 100.0),
+                    [0.0, -1.0], method="DOP853", rtol=1e-13, atol=1e-15, events=back,
+                    first_step=1e-6)
+    return sol.y_events[0][0][1], sol.t_events[0][0]
+
+
+@pytest.mark.parametrize("k", [0.0, 0.05, 0.3, 0.9])
+def test_restitution_is_the_rebound_of_the_damped_oscillator(k):
+    assert kelvin_voigt_restitution(k) == pytest.approx(_oscillator_rebound(k)[0], rel=1e-10,
+                                                        abs=1e-15)
+
+
+@pytest.mark.parametrize("e", [0.02, 0.4, 0.95])
+def test_damping_gives_back_the_requested_rebound(e):
+    assert _oscillator_rebound(kelvin_voigt_damping(e))[0] == pytest.approx(e, rel=1e-10)
+
+
+def test_critical_damping_never_returns():
+    """k = 1: f̈ + 2Mḟ + M²f = 0 from (0, −1) is −t e^(−Mt) < 0 for all t > 0."""
     assert kelvin_voigt_restitution(1.0) == 0.0
-    for k in (0.05, 0.3, 0.9):
-        e = kelvin_voigt_restitution(k)
-        assert e == pytest.approx(math.exp(-k * math.pi / math.sqrt(1 - k * k)), rel=1e-15)
-        assert kelvin_voigt_damping(e) == pytest.approx(k, rel=1e-13)
+    assert kelvin_voigt_damping(0.0) == 1.0
 
 
 @pytest.mark.parametrize("M", [10.0, 1e3, 1e5])

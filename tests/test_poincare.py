@@ -204,12 +204,20 @@ def test_bad_arguments_are_named():
         PoincareMap(sysm, ImpactSection(0), events=())
 
 
-def test_no_return_raises_with_the_trajectory():
-    sysm = vibrating_table(0.5, 0.2)  # below Γ = 1 the ball settles (Zeno) on the table
-    pm = PoincareMap(sysm, ImpactSection(0), iterates=500)
-    with pytest.raises(hybrid.NoReturnError) as info:
-        pm(0.0, [0.1], [0.0])
-    assert info.value.trajectory.status in (hybrid.Status.ZENO, hybrid.Status.CONTACT)
+def test_chattering_before_the_last_return_is_no_return_with_the_zeno_trajectory():
+    """Dropped from rest at 1 on a floor with e = 0.5, the ball chatters to rest by
+    t∞ = 3√(2/g) after 12 impacts: a 500-th return never comes."""
+    pm = PoincareMap(fixed_floor(0.5), ImpactSection(0), iterates=500)
+    with pytest.raises(hybrid.NoReturnError, match="status ZENO") as info:
+        pm(0.0, [1.0], [0.0])
+    assert info.value.trajectory.status is hybrid.Status.ZENO
+
+
+def test_plastic_impact_is_no_return_with_the_contact_trajectory():
+    pm = PoincareMap(fixed_floor(0.0), ImpactSection(0), iterates=2)
+    with pytest.raises(hybrid.NoReturnError, match="status CONTACT") as info:
+        pm(0.0, [1.0], [0.0])
+    assert info.value.trajectory.status is hybrid.Status.CONTACT
 
 
 def test_wrong_shape_of_the_point_is_named():

@@ -6,6 +6,7 @@ import math
 
 import numpy as np
 import pytest
+from independent import azimuth_mean_cos2, tilt_mean
 from scipy import integrate
 
 from hybrid.relief import (
@@ -171,22 +172,46 @@ def test_constant_slope_hidden_azimuths_against_adaptive_quadrature(dim):
     np.testing.assert_allclose([jn, jl], -S1 / S0, rtol=1e-12)
 
 
-def test_moments_of_fixed_tilt():
-    ta = 0.75
-    ca = math.cos(math.atan(ta))
-    sa = math.sin(math.atan(ta))
-    for dim in (2, 3, 5):
-        m = ConstantSlope(ta).moments(dim)
-        assert (m.cos, m.cos3, m.sin2cos) == pytest.approx((ca, ca ** 3, sa * sa * ca), rel=1e-15)
-        assert m.sin2cos_l == pytest.approx(sa * sa * ca / (dim - 1), rel=1e-15)
-        assert Sawtooth(ta).moments(dim).sin2cos_l == pytest.approx(sa * sa * ca, rel=1e-15)
+@pytest.mark.parametrize("relief", [ConstantSlope(0.75), SlopeDistribution.beckmann(0.4),
+                                    SlopeDistribution.ggx(0.3)],
+                         ids=["constant-slope", "beckmann", "ggx"])
+@pytest.mark.parametrize("dim", [3, 4, 6])
+def test_isotropic_tangential_moment_is_the_azimuth_average(relief, dim):
+    """∫(a, l)² sin²α cos α dP with l uniform on the sphere of the tangent space: the azimuth
+    average E[(a, l)²] by quadrature over the density sin^(n−3) φ (= 1/(n − 1))."""
+    s2c = tilt_mean(relief, lambda a: math.sin(a) ** 2 * math.cos(a), dim)
+    assert relief.moments(dim).sin2cos_l == pytest.approx(s2c * azimuth_mean_cos2(dim),
+                                                          rel=1e-12)
 
 
-def test_tilt_expectation():
-    rel = SlopeDistribution.beckmann(0.3)
-    m = rel.moments(3)
-    assert rel.tilt_expectation(np.cos, 3) == pytest.approx(m.cos, rel=1e-14)
-    assert rel.tilt_expectation(lambda a: np.ones_like(a), 3) == pytest.approx(1.0, rel=1e-13)
+@pytest.mark.parametrize("relief", [Sawtooth(0.75), Profile.sinusoid(1.3)],
+                         ids=["sawtooth", "sinusoid"])
+@pytest.mark.parametrize("dim", [2, 3, 5])
+def test_ridged_relief_tilts_only_along_the_motion(relief, dim):
+    """A ridged relief tilts along v_l: (a, l)² = 1 for a = û, in any dimension."""
+    s2c = tilt_mean(relief, lambda a: math.sin(a) ** 2 * math.cos(a), dim)
+    assert relief.moments(dim).sin2cos_l == pytest.approx(s2c, rel=1e-12)
+
+
+_KINK = pytest.mark.xfail(strict=True, reason=(
+    "Profile's tilt quadrature has no panel ends where g' = 0, where func(arctan|g'|) has a "
+    "kink for a func odd in α: error ~1e-5 (README claims ~1e-12)"))
+_EXPECTATION_CASES = [
+    pytest.param(relief, func, id=f"{rid}-{fid}",
+                 marks=[_KINK] if (rid == "sinusoid" and fid == "sin") else [])
+    for rid, relief in [("beckmann", SlopeDistribution.beckmann(0.3)),
+                        ("ggx", SlopeDistribution.ggx(0.5)), ("sinusoid", Profile.sinusoid(0.9)),
+                        ("sawtooth-profile", Profile.sawtooth(0.6))]
+    for fid, func in [("sin", np.sin), ("alpha^2", lambda a: a * a),
+                      ("cos^5", lambda a: np.cos(a) ** 5)]
+]
+
+
+@pytest.mark.parametrize("relief, func", _EXPECTATION_CASES)
+@pytest.mark.parametrize("dim", [2, 3])
+def test_tilt_expectation_matches_adaptive_quadrature_of_the_definition(relief, func, dim):
+    assert relief.tilt_expectation(func, dim) == pytest.approx(tilt_mean(relief, func, dim),
+                                                               rel=1e-12)
 
 
 # -- explicit profiles -----------------------------------------------------------------------

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import math
 
+import independent
 import numpy as np
 import pytest
 from hypothesis import HealthCheck, given, settings
@@ -243,8 +244,7 @@ def test_smooth_through_normal_incidence(relief):
                                        atol=1e-8 * eps + 1e-15)
             np.testing.assert_allclose(law.jacobian(A, grad, v), J0, atol=10 * eps + 1e-9)
     # the tangential block at v_l = 0 is −λ of (4.1): Δv_l = −λ v_l
-    m = relief.moments(3)
-    lam = 2 * 1.5 * m.sin2cos_l / m.cos
+    lam = independent.lambda_kappa(relief, 0.5, 3)[0]
     np.testing.assert_allclose(J0[:2, :2], (1 - lam) * np.eye(2), atol=1e-10)
 
 

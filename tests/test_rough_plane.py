@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import math
 
+import independent
 import numpy as np
 import pytest
 
@@ -58,13 +59,14 @@ RELIEFS = [Sawtooth(0.8), ConstantSlope(0.8), SlopeDistribution.beckmann(0.5),
 
 @pytest.mark.parametrize("relief", RELIEFS, ids=lambda r: type(r).__name__)
 def test_direct_impact_kappa_is_newtonian(relief):
-    """3°: for v_l = 0, κ does not depend on |v_n| and equals (1+e)∫cos³α/∫cos α − 1 (4.2)."""
+    """3°: for v_l = 0, κ does not depend on |v_n| and equals (1+e)∫cos³α/∫cos α − 1 (4.2),
+    the moments by adaptive quadrature of the relief's definition."""
     law = RoughImpact(relief, 0.7)
-    m = relief.moments(3)
+    kappa = independent.lambda_kappa(relief, 0.7, 3)[1]
     for vn in (1e-3, 1.0, 250.0):
         v = np.array([0.0, 0.0, -vn])
         vp = law(np.eye(3), [0, 0, 1], v)
-        assert -vp[2] / v[2] == pytest.approx(1.7 * m.cos3 / m.cos - 1, rel=1e-12)
+        assert -vp[2] / v[2] == pytest.approx(kappa, rel=1e-12)
         assert np.all(vp[:2] == 0)
 
 

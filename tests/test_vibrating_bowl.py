@@ -19,6 +19,7 @@ Independent references used here (none computed by the code under test):
 
 import math
 
+import independent
 import numpy as np
 import pytest
 
@@ -125,9 +126,27 @@ def test_impact_parameters_are_the_linearized_rough_law(name, dim, e):
     lam_fd, kappa_fd = fd_lambda_kappa(relief, e, dim)
     assert kappa == pytest.approx(kappa_fd, rel=1e-10, abs=1e-12)
     assert lam == pytest.approx(lam_fd, rel=1e-6)
-    # the law's own Jacobian at v_l = 0 (what the saltation matrices use) agrees
-    lam_j, kappa_j = law_parameters(RoughImpact(relief, e), dim)
-    assert (lam_j, kappa_j) == pytest.approx((lam, kappa), rel=1e-7)
+
+
+
+@pytest.mark.parametrize("name", list(RELIEFS))
+@pytest.mark.parametrize("dim", [2, 3])
+@pytest.mark.parametrize("e", [0.5, 0.9])
+def test_impact_parameters_match_the_moments_by_adaptive_quadrature(name, dim, e):
+    """(4.1)–(4.2) from moments integrated independently of the relief's own quadrature."""
+    relief = RELIEFS[name]()
+    assert impact_parameters(relief, e, dim) == pytest.approx(
+        independent.lambda_kappa(relief, e, dim), rel=1e-12)
+
+
+@pytest.mark.parametrize("name", list(RELIEFS))
+@pytest.mark.parametrize("dim", [2, 3])
+def test_law_jacobian_at_normal_incidence_gives_lambda_kappa(name, dim):
+    """The law's own Jacobian at v_l = 0 (what the saltation matrices use)."""
+    relief = RELIEFS[name]()
+    lam, kappa = independent.lambda_kappa(relief, 0.9, dim)
+    assert law_parameters(RoughImpact(relief, 0.9), dim) == pytest.approx((lam, kappa),
+                                                                          rel=1e-7)
 
 
 @pytest.mark.parametrize("tan_alpha", [0.2, 0.5, 0.8])

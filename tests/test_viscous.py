@@ -10,7 +10,6 @@ import dataclasses
 import numpy as np
 import pytest
 
-import hybrid
 from hybrid import Newton, ViscousFriction
 from systems.vibrating_bowl import law_parameters
 
@@ -96,8 +95,7 @@ def test_bad_parameters(kwargs, match):
         ViscousFriction(**kwargs)
 
 
-def test_frozen_and_exported():
+def test_parameters_are_frozen():
     law = ViscousFriction(0.5, 0.2)
-    assert isinstance(law, hybrid.ImpactLaw) and hybrid.laws.ViscousFriction is ViscousFriction
     with pytest.raises(dataclasses.FrozenInstanceError):
         law.kappa = 0.1

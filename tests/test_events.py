@@ -2,6 +2,7 @@
 
 import numpy as np
 import pytest
+from scipy.optimize import brentq
 
 from hybrid import (
     Constraint,
@@ -131,11 +132,15 @@ def test_unresolved_fine_relief_is_refined_not_tunnelled(flow, A, k, y0, vx):
     system = _corrugated(A, k)
     kwargs = {} if flow is None else {"flow": flow}
     traj = simulate(system, [0.0, y0], [vx, 0.0], (0.0, 5.0), max_impacts=1, **kwargs)
-    # independent reference: the first root of y(t) − A sin(k x(t)) on a fine grid
+    # independent reference: the first sign change of y(t) − A sin(k x(t)) on a fine grid,
+    # polished by Brent on the exact gap (measured: within 7 ulp, 1.6e-15)
+    def h(t):
+        return y0 - 0.5 * G * t**2 - A * np.sin(k * vx * t)
+
     t = np.linspace(0.0, 5.0, 2_000_001)
-    h = y0 - 0.5 * G * t**2 - A * np.sin(k * vx * t)
-    j = np.flatnonzero(h <= 0)[0]
-    assert traj.impacts[0].t == pytest.approx(t[j], abs=2.6e-6)
+    j = np.flatnonzero(h(t) <= 0)[0]
+    t_hit = brentq(h, t[j - 1], t[j], xtol=1e-16, rtol=8.9e-16)
+    assert traj.impacts[0].t == pytest.approx(t_hit, abs=1e-14)
 
 
 @pytest.mark.filterwarnings("ignore:invalid value encountered in sqrt")

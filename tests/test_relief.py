@@ -352,8 +352,10 @@ def test_shaded_random_profile_matches_ray_marching(tan_beta):
     p = Profile.gaussian(1.0)
     jn, jl = p.mean_jump(tan_beta)
     rn, rl = _ray_marched_jump(p, tan_beta)
-    assert float(jn) == pytest.approx(rn, abs=2e-3)
-    assert float(jl) == pytest.approx(rl, abs=2e-3)
+    # the tolerance is the reference's: 400 rays marched in 3000 steps agree to 2.2e-4 here,
+    # and 1600 rays move the reference by as much (2.5e-4), not towards a tighter value
+    assert float(jn) == pytest.approx(rn, abs=5e-4)
+    assert float(jl) == pytest.approx(rl, abs=5e-4)
 
 
 @pytest.mark.parametrize("profile", [Profile.sinusoid(10.0), Profile.gaussian(1.0)],

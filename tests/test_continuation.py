@@ -11,6 +11,7 @@ import pytest
 from hybrid import (
     BifurcationKind,
     Constraint,
+    ContinuationError,
     ImpactSection,
     MechanicalSystem,
     Newton,
@@ -18,6 +19,7 @@ from hybrid import (
     StroboscopicSection,
     continue_orbit,
     find_periodic_orbit,
+    switch_period_doubling,
 )
 from systems.bouncing_ball import vibrating_table
 
@@ -207,3 +209,56 @@ def test_neutral_saddle_is_not_a_neimark_sacker_point():
     assert det[0] < 1.0 < det[-1]
     assert np.all(np.abs(branch.multipliers.imag) == 0.0)
     assert branch.bifurcations == []
+
+
+# ------------------------------------------------------------- branch switching, failures
+def _table_maps(r):
+    return lambda g: PoincareMap(vibrating_table(r, g), ImpactSection(0))
+
+
+@pytest.fixture(scope="module")
+def doubled(pd_branch):
+    r, branch = pd_branch
+    pd = branch.bifurcations[0]
+    return r, pd, switch_period_doubling(_table_maps(r), pd, (1.3, 1.7), max_points=4)
+
+
+def test_switching_at_a_period_doubling_starts_orbits_of_the_doubled_map(doubled):
+    """The first orbit of the switched branch is a fixed point of P² (checked with two map
+    evaluations) that is not a fixed point of P, beyond Γ_pd (supercritical)."""
+    r, pd, child = doubled
+    assert child.iterates == 2
+    orb, p = child.orbits[0], child.parameters[0]
+    pm = _table_maps(r)(p)
+    first = pm(orb.t, orb.q, orb.v)
+    assert abs(first.t - orb.t) > 1e-4
+    assert pm(*first).t == pytest.approx(orb.t, abs=1e-10)
+    assert p > pd.parameter
+
+
+def test_doubled_map_contracts_volume_by_r_to_the_fourth(doubled):
+    """Two impacts per period: det DP² = r⁴ at each of its fixed points (Liouville, r² each)."""
+    r, _, child = doubled
+    np.testing.assert_allclose(np.prod(child.multipliers, axis=1).real, r**4, rtol=1e-8)
+
+
+def test_switching_needs_a_period_doubling():
+    r = 0.5
+    fold = continue_orbit(_table_maps(r), (1.2, 1.0), table_orbit(r, 1.2),
+                          detect=[BifurcationKind.FOLD]).bifurcations[0]
+    with pytest.raises(ValueError, match="`bifurcation` must be a period doubling; got "
+                                         "BifurcationKind.FOLD"):
+        switch_period_doubling(_table_maps(r), fold, (1.0, 1.2))
+
+
+def test_no_step_at_all_is_a_continuation_error():
+    """Away from p = 1.3 the map gets max_time = 0.5 < the return time 1: every corrector
+    fails, and min_step = half the first step stops the halving at once."""
+    r = 0.5
+
+    def make(g):
+        return PoincareMap(vibrating_table(r, g), ImpactSection(0),
+                           max_time=1.5 if abs(g - 1.3) < 1e-5 else 0.5)
+    with pytest.raises(ContinuationError, match=r"no continuation step succeeded from "
+                                                r"p=1\.3: the step fell below min_step"):
+        continue_orbit(make, (1.3, 1.7), table_orbit(r, 1.3), step=0.01, min_step=0.005)

@@ -150,3 +150,45 @@ def test_heavily_damped_contact_ends_at_its_closed_form_duration(k):
     res = KelvinVoigt(k, M).contact(np.eye(2), [0.0, 1.0], np.array([0.3, -1.0]))
     assert res.duration == pytest.approx(math.pi / (M * math.sqrt(1 - k * k)), rel=1e-8)
     assert res.v_plus[1] == pytest.approx(kelvin_voigt_restitution(k), rel=1e-6)
+
+
+# ---------------------------------------------------------------------- inside the engine
+def test_compliant_floor_in_simulate_bounces_like_newton_with_e_of_k():
+    """A ball dropped on a Kelvin–Voigt floor: impact times of Newton with e(k) (closed form)."""
+    from hybrid import Constraint, MechanicalSystem, simulate
+    from systems.bouncing_ball import floor_impact_times
+
+    k = 0.3
+    floor = Constraint(lambda t, q: q[0], lambda t, q: np.ones(1), law=KelvinVoigt(k, 500.0),
+                       name="floor")
+    ball = MechanicalSystem(np.eye(1), lambda t, q, v: np.array([-9.81]), [floor])
+    e = kelvin_voigt_restitution(k)
+    expected = floor_impact_times(1.0, e, 8)
+    traj = simulate(ball, [1.0], [0.0], (0.0, 5.0), max_impacts=8)
+    np.testing.assert_allclose(traj.impact_times, expected, rtol=1e-9)
+
+
+def _compliant_table_orbit(e=0.5, gamma=1.3, M=200.0):
+    from hybrid import ImpactSection, PoincareMap, find_periodic_orbit
+    from hybrid.laws.kelvin_voigt import kelvin_voigt_damping
+    from systems.bouncing_ball import period_m_orbit, vibrating_table
+
+    law = KelvinVoigt(kelvin_voigt_damping(e), M)
+    pm = PoincareMap(vibrating_table(e, gamma, law=law), ImpactSection(0))
+    o = period_m_orbit(e, gamma)
+    return pm, find_periodic_orbit(pm, o.t, [o.height], [o.v_plus])
+
+
+def test_compliant_table_monodromy_has_det_e_squared():
+    """Through the saltation matrix with the law's (finite-difference) Jacobian: det J = e²
+    at a fixed point of the table (free flight conserves volume, the reset scales it by e²)."""
+    pm, orb = _compliant_table_orbit()
+    J = pm.jacobian(orb.t, orb.q, orb.v, method="variational")
+    assert np.linalg.det(J) == pytest.approx(0.25, rel=1e-8)
+
+
+def test_compliant_table_variational_jacobian_matches_finite_differences():
+    pm, orb = _compliant_table_orbit()
+    Jv = pm.jacobian(orb.t, orb.q, orb.v, method="variational")
+    Jf = pm.jacobian(orb.t, orb.q, orb.v, method="fd")
+    np.testing.assert_allclose(Jv, Jf, rtol=0, atol=5e-8 * np.abs(Jf).max())  # measured 7e-9

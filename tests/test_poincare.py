@@ -257,3 +257,19 @@ def test_max_time_just_beyond_the_next_impact_returns_it():
     w = 3.0
     assert _floor_map(1.01 * 2 * w / 9.81)(0.0, [0.0], [w]).t == pytest.approx(2 * w / 9.81,
                                                                                rel=1e-12)
+
+
+def test_jacobian_through_a_grazing_contact_warns():
+    """From the floor, the apex touches the ceiling y ≤ 1 at an angle 6e-5 < grazing_rtol:
+    the map is not differentiable there and the Jacobian says so."""
+    g, h = 9.81, 1.0
+    floor = hybrid.Constraint(lambda t, q: q[1], lambda t, q: np.array([0.0, 1.0]),
+                              law=hybrid.Newton(1.0), name="floor")
+    ceiling = hybrid.Constraint(lambda t, q: h - q[1], lambda t, q: np.array([0.0, -1.0]),
+                                law=hybrid.Newton(0.5), name="ceiling")
+    system = hybrid.MechanicalSystem(np.eye(2), lambda t, q, v: np.array([0.0, -g]),
+                                     [floor, ceiling])
+    pm = PoincareMap(system, ImpactSection(0), options=hybrid.EngineOptions(grazing_rtol=1e-3))
+    w = np.sqrt(2 * g * h * (1 + 2e-10))
+    with pytest.warns(RuntimeWarning, match=r"grazing contact at t=0\.45151\d* on the orbit"):
+        pm.jacobian(0.0, [0.0, 0.0], [1.0, w])

@@ -636,3 +636,98 @@ def test_stored_dense_output_is_the_solvers_own(method):
     t = np.linspace(0.0, 10.0, 1001)
     q, v = traj(t)
     np.testing.assert_allclose(np.column_stack((q, v)), ref.sol(t).T, rtol=0, atol=1e-13)
+
+
+# ------------------------------------------------------------------ records and counters
+@pytest.mark.parametrize("kwargs, match", [
+    ({"sample_spacing": 0.0}, r"`sample_spacing` must be positive or None; got 0\.0\."),
+    ({"grazing_rtol": 1.0}, r"`grazing_rtol` must lie in \[0, 1\); got 1\.0\."),
+    ({"simultaneity_rtol": 1.5}, r"`simultaneity_rtol` must lie in \[0, 1\); got 1\.5\."),
+    ({"zeno_speed_ratio": np.inf}, r"`zeno_speed_ratio` must lie in \[0, 1\); got inf\."),
+    ({"zeno_speed_ratio": -0.1}, r"`zeno_speed_ratio` must lie in \[0, 1\); got -0\.1\."),
+])
+def test_bad_engine_options_are_named(kwargs, match):
+    with pytest.raises(ValueError, match=match):
+        EngineOptions(**kwargs)
+
+
+@pytest.mark.parametrize("name", ["grazing_rtol", "simultaneity_rtol", "zeno_speed_ratio"])
+def test_zero_tolerances_are_allowed(name):
+    assert getattr(EngineOptions(**{name: 0.0}), name) == 0.0
+
+
+def test_max_impacts_stops_after_exactly_that_many():
+    traj = simulate(bb.fixed_floor(0.9, G), [1.0], [0.0], (0.0, 10.0), max_impacts=5)
+    assert traj.status is Status.MAX_IMPACTS
+    assert traj.message == "stopped after max_impacts=5 impacts."
+    np.testing.assert_allclose(traj.impact_times, bb.floor_impact_times(1.0, 0.9, 5, G),
+                               rtol=1e-10)
+
+
+def test_both_sides_of_each_impact_are_in_the_record():
+    """README: traj.t holds each impact time twice, with v₋ then v₊ at the same q."""
+    traj = simulate(bb.fixed_floor(0.5, G), [1.0], [0.0], (0.0, 1.0))
+    assert len(traj.impacts) == 2
+    for imp in traj.impacts:
+        k = np.flatnonzero(traj.t == imp.t)
+        assert k.size == 2 and k[1] == k[0] + 1
+        np.testing.assert_array_equal(traj.q[k[0]], imp.q)
+        np.testing.assert_array_equal(traj.q[k[1]], imp.q)
+        np.testing.assert_array_equal(traj.v[k[0]], imp.v_minus)
+        np.testing.assert_array_equal(traj.v[k[1]], imp.v_plus)
+
+
+def test_impact_event_records_the_impact_and_names_itself():
+    traj = simulate(bb.fixed_floor(0.9, G), [1.0], [0.0], (0.0, 10.0),
+                    events=[hybrid.ImpactEvent(0, 3, name="hits")])
+    assert traj.message == "event 0 ('hits'): 3 impact(s) on constraint 0."
+    last = traj.events[-1]
+    assert (last.name, last.event, last.t) == ("hits", 0, traj.impacts[-1].t)
+    np.testing.assert_array_equal(last.q, traj.impacts[-1].q)
+
+
+def test_receding_wall_of_a_simultaneous_set_is_not_recorded():
+    """Obtuse wedge φ = 2π/3, incidence θ = 0.4π into the corner: the reflection in the floor
+    (ψ = 1.4π → 0.6π) already leaves the roof (sin(φ − ψ) > 0): one impact, nothing else."""
+    phi, theta = 2 * np.pi / 3, 0.4 * np.pi
+    d = np.array([np.cos(theta), np.sin(theta)])
+    traj = simulate(_wedge(phi), d, -d, (0.0, 1.5))
+    assert [(imp.constraint, imp.name, imp.kind) for imp in traj.impacts] == [
+        (0, "floor", ImpactKind.SIMULTANEOUS)]
+    np.testing.assert_allclose(traj.impacts[0].v_plus, [np.cos(0.6 * np.pi),
+                                                        np.sin(0.6 * np.pi)], atol=1e-14)
+
+
+def _grazed_corner():
+    """Walls x ≥ 0 (0) and y ≥ 0 (1), both reached at t = 1: x at the angle 1e-9 (grazing),
+    y head-on."""
+    system, _, _ = _corner(0.0)
+    return system, [1e-9, 1.0], [-1e-9, -1.0]
+
+
+def test_grazing_partner_of_a_simultaneous_impact_is_recorded_with_its_constraint():
+    system, q0, v0 = _grazed_corner()
+    traj = simulate(system, q0, v0, (0.0, 1.5))
+    graze, hit = traj.impacts
+    assert (graze.kind, graze.constraint, graze.name) == (ImpactKind.GRAZING, 0, "x")
+    assert (hit.kind, hit.constraint, hit.name) == (ImpactKind.SIMULTANEOUS, 1, "y")
+    np.testing.assert_array_equal(graze.q, hit.q)
+    np.testing.assert_allclose(hit.v_plus, [-1e-9, 1.0], rtol=1e-12)
+
+
+def test_grazing_partner_does_not_hide_the_impact_from_the_event_counters():
+    system, q0, v0 = _grazed_corner()
+    traj = simulate(system, q0, v0, (0.0, 1.5), events=[hybrid.ImpactEvent(1)])
+    assert traj.status is Status.EVENT
+
+
+@pytest.mark.xfail(strict=True, reason="the sweep stops after 10·len(hit) passes without "
+                   "error, leaving a velocity that still approaches (the run then ends as "
+                   "CONTACT)")
+def test_sweep_in_a_narrow_wedge_runs_until_the_particle_leaves():
+    """Wedge π/41 along its bisector, elastic: 41 reflections and v₊ = −v₋."""
+    phi = np.pi / 41
+    d = np.array([np.cos(phi / 2), np.sin(phi / 2)])
+    traj = simulate(_wedge(phi), d, -d, (0.0, 1.5))
+    assert len(traj.impacts) == 41
+    np.testing.assert_allclose(traj.impacts[-1].v_plus, d, atol=1e-12)

@@ -187,3 +187,78 @@ def test_event_direction_selects_rising_falling_or_both_crossings(direction):
     traj = simulate(bb.fixed_floor(r, G), [1.0], [0.0], (0.0, t_end), events=[ev])
     assert len(expected) >= 4
     np.testing.assert_allclose([e.t for e in traj.events], expected, rtol=1e-10)
+
+
+def test_whole_flight_between_restart_and_first_sample_is_found():
+    """Disarmed at t = 0: q = t (0.005 − t) rises and is back below 0 before the first sample
+    (0.0126): only ḟ changing sign from > 0 to < 0 with a positive maximum reveals it."""
+    scan = _scan(lambda t: t * (0.005 - t), armed=False)
+    assert scan.contact is None
+    assert len(scan.crossings) == 1
+    assert scan.crossings[0][0] == pytest.approx(0.005, abs=1e-15)
+    assert scan.armed_at[0] == pytest.approx(0.0025, abs=1e-9)
+
+
+def test_emerging_without_having_separated_is_not_contact():
+    """Disarmed below the surface but moving out (ḟ = 0.5 > 0): no contact, re-armed once
+    f > 0 (at the first sample after t = 0.02)."""
+    scan = _scan(lambda t: -1e-2 + 0.5 * t, armed=False)
+    assert scan.contact is None and scan.crossings == []
+    nodes = lobatto_nodes(15)
+    assert scan.armed_at[0] == nodes[np.flatnonzero(nodes > 0.02)[0]]
+
+
+def test_event_crossing_is_located_to_round_off_on_an_exact_flight():
+    """On the parabola (exact dense output) the height 0.5 is crossed at t = √(2·0.5/g)."""
+    ev = Event(lambda t, q, v: q[0] - 0.5, Direction.FALLING)
+    traj = simulate(bb.fixed_floor(0.5), [1.0], [0.0], (0.0, 0.4), events=[ev],
+                    flow=ParabolicFlow())
+    assert traj.events[0].t == pytest.approx(np.sqrt(1.0 / G), abs=4e-16)
+
+
+def test_time_dependent_event_in_the_first_sample_interval_is_found():
+    """A clock s = t − 0.005 inside the first interval of a single parabolic step."""
+    ev = Event(lambda t, q, v: t - 0.005, Direction.RISING, name="clock")
+    traj = simulate(bb.fixed_floor(0.5), [10.0], [0.0], (0.0, 1.0), events=[ev],
+                    flow=ParabolicFlow())
+    assert [e.t for e in traj.events] == [pytest.approx(0.005, abs=1e-17)]
+
+
+def test_event_record_holds_the_state_at_the_crossing_and_the_stop_message():
+    """Ball dropped from 1 (e = 1): q = 0.5 rising at t = (2√2 − 1)/√g with v = +√g."""
+    up = Event(lambda t, q, v: q[0] - 0.5, Direction.RISING, terminal=1, name="up")
+    traj = simulate(bb.fixed_floor(1.0), [1.0], [0.0], (0.0, 10.0), events=[up])
+    rec = traj.events[0]
+    assert traj.message == "event 0 ('up') reached 1 crossing(s)."
+    assert (rec.event, rec.name) == (0, "up")
+    assert rec.t == pytest.approx((2 * np.sqrt(2) - 1) / np.sqrt(G), rel=1e-11)
+    np.testing.assert_allclose([rec.q[0], rec.v[0]], [0.5, np.sqrt(G)], rtol=1e-10)
+
+
+@pytest.mark.parametrize("kwargs, match", [
+    ({"constraint": -1}, r"`constraint` must be a non-negative int; got -1\."),
+    ({"constraint": 1.0}, r"`constraint` must be a non-negative int; got 1\.0\."),
+    ({"constraint": 0, "terminal": 0}, r"`terminal` must be a positive int or None; got 0\."),
+])
+def test_bad_impact_event_is_named(kwargs, match):
+    with pytest.raises(ValueError, match=match):
+        ImpactEvent(**kwargs)
+
+
+def test_non_callable_event_function_is_named_with_its_type():
+    with pytest.raises(ValueError, match=r"`function` must be callable as function\(t, q, v\); "
+                                         r"got float\."):
+        Event(3.0)
+
+
+def test_whole_flight_between_two_samples_is_found_in_several_dimensions():
+    """The same hop as above for the second coordinate of a planar point, f = (0, 1)·q."""
+    c = Constraint(lambda t, q: np.array([0.0, 1.0]) @ q, lambda t, q: np.array([0.0, 1.0]))
+
+    def sol(t):
+        t = np.asarray(t, dtype=float)
+        return np.array([0 * t, t * (0.005 - t), 0 * t + 1.0, 0.005 - 2 * t])
+
+    nodes = lobatto_nodes(15).copy()
+    scan = scan_guards([c], [False], nodes, sol(nodes).T, sol, 2)
+    assert scan.crossings == [(pytest.approx(0.005, abs=1e-15), 0)]

@@ -11,6 +11,7 @@ import pytest
 from hybrid import (
     BifurcationKind,
     Constraint,
+    ContinuationError,
     ImpactSection,
     MechanicalSystem,
     Newton,
@@ -18,6 +19,7 @@ from hybrid import (
     StroboscopicSection,
     continue_orbit,
     find_periodic_orbit,
+    switch_period_doubling,
 )
 from systems.bouncing_ball import vibrating_table
 
@@ -46,8 +48,9 @@ def test_period_doubling_threshold_matches_closed_form(pd_branch):
     gpd = np.hypot(gm, 2 * (1 + r * r) / (1 + r) ** 2)
     pds = [b for b in branch.bifurcations if b.kind is BifurcationKind.PERIOD_DOUBLING]
     assert len(pds) == 1
-    assert pds[0].parameter == pytest.approx(gpd, abs=1e-6)
-    assert np.min(np.abs(pds[0].orbit.multipliers + 1)) < 1e-6
+    # README: "to 2e-11" (measured 2.03e-11; 3.0e-11 for r = 0.8)
+    assert pds[0].parameter == pytest.approx(gpd, abs=5e-11)
+    assert np.min(np.abs(pds[0].orbit.multipliers + 1)) < 1e-10  # measured 1.0e-12
     # stability flips there: stable before, unstable after
     P = branch.parameters
     assert np.all(branch.stable[P < gpd - 1e-6]) and not np.any(branch.stable[P > gpd + 1e-6])
@@ -82,7 +85,8 @@ def test_fold_at_the_existence_threshold():
                             (1.2, 1.0), orb, detect=[BifurcationKind.FOLD])
     folds = [b for b in branch.bifurcations if b.kind is BifurcationKind.FOLD]
     assert len(folds) == 1
-    assert folds[0].parameter == pytest.approx(np.pi * (1 - r) / (1 + r), abs=1e-6)
+    # README: "the fold with Γ₁ to 2e-10" (measured 1.26e-10)
+    assert folds[0].parameter == pytest.approx(np.pi * (1 - r) / (1 + r), abs=2e-10)
     # beyond the fold the branch returns along the sin φ < 0 orbits, which are unstable
     assert branch.points[-1, 0] < 0 and not branch.stable[-1]
 
@@ -160,3 +164,101 @@ def test_neimark_sacker_test_function_changes_sign_when_a_complex_pair_crosses_t
     # a period doubling (real μ through −1) or a fold does not trip it
     for m in (-0.99, -1.01, 0.99, 1.01):
         assert _psi_ns(np.array([m, 0.5])) < 0
+
+
+# ------------------------------------------------------------- Neimark–Sacker and neutral saddles
+def _antidamped_table(r, gamma):
+    """The table with a linear force −c v in flight: det J = r² e^(−c T) at a period-1 orbit
+    (Liouville over one period T = 1, the impact contributes r²), so det J = 1 at c = 2 ln r."""
+    table = vibrating_table(r, gamma).constraints
+
+    def make(c):
+        system = MechanicalSystem(np.eye(1), lambda t, q, v: np.array([-G - c * v[0]]), table,
+                                  period=1.0)
+        return PoincareMap(system, ImpactSection(0))
+    return make
+
+
+def _table_orbit_at_phase(make, r, gamma, sign):
+    """The period-1 orbit at c = 0 with impact phase ±arccos(Γ₁/Γ) (+: stable, −: saddle)."""
+    phi = sign * np.arccos(np.pi * (1 - r) / ((1 + r) * gamma))
+    a = gamma * G / OMEGA**2
+    return find_periodic_orbit(make(0.0), (phi / OMEGA) % 1.0, [a * np.sin(phi)],
+                               [np.pi * G / OMEGA])
+
+
+def test_neimark_sacker_of_the_antidamped_table_at_det_one():
+    """Complex multipliers (stable branch) reach |μ| = 1 when det J = r² e^(−c) = 1."""
+    r, gamma = 0.9, 0.5
+    make = _antidamped_table(r, gamma)
+    orb = _table_orbit_at_phase(make, r, gamma, +1)
+    branch = continue_orbit(make, (0.0, -0.4), orb)
+    kinds = [b.kind for b in branch.bifurcations]
+    assert kinds == [BifurcationKind.NEIMARK_SACKER]
+    assert branch.bifurcations[0].parameter == pytest.approx(2 * np.log(r), abs=1e-8)
+
+
+def test_neutral_saddle_is_not_a_neimark_sacker_point():
+    """On the saddle branch the multipliers stay real (μ₁ > 1 > μ₂); μ₁μ₂ − 1 = det J − 1
+    changes sign at c = 2 ln r all the same, and must not be reported."""
+    r, gamma = 0.9, 0.5
+    make = _antidamped_table(r, gamma)
+    orb = _table_orbit_at_phase(make, r, gamma, -1)
+    branch = continue_orbit(make, (0.0, -0.4), orb)
+    det = np.prod(branch.multipliers, axis=1).real
+    assert det[0] < 1.0 < det[-1]
+    assert np.all(np.abs(branch.multipliers.imag) == 0.0)
+    assert branch.bifurcations == []
+
+
+# ------------------------------------------------------------- branch switching, failures
+def _table_maps(r):
+    return lambda g: PoincareMap(vibrating_table(r, g), ImpactSection(0))
+
+
+@pytest.fixture(scope="module")
+def doubled(pd_branch):
+    r, branch = pd_branch
+    pd = branch.bifurcations[0]
+    return r, pd, switch_period_doubling(_table_maps(r), pd, (1.3, 1.7), max_points=4)
+
+
+def test_switching_at_a_period_doubling_starts_orbits_of_the_doubled_map(doubled):
+    """The first orbit of the switched branch is a fixed point of P² (checked with two map
+    evaluations) that is not a fixed point of P, beyond Γ_pd (supercritical)."""
+    r, pd, child = doubled
+    assert child.iterates == 2
+    orb, p = child.orbits[0], child.parameters[0]
+    pm = _table_maps(r)(p)
+    first = pm(orb.t, orb.q, orb.v)
+    assert abs(first.t - orb.t) > 1e-4
+    assert pm(*first).t == pytest.approx(orb.t, abs=1e-10)
+    assert p > pd.parameter
+
+
+def test_doubled_map_contracts_volume_by_r_to_the_fourth(doubled):
+    """Two impacts per period: det DP² = r⁴ at each of its fixed points (Liouville, r² each)."""
+    r, _, child = doubled
+    np.testing.assert_allclose(np.prod(child.multipliers, axis=1).real, r**4, rtol=1e-8)
+
+
+def test_switching_needs_a_period_doubling():
+    r = 0.5
+    fold = continue_orbit(_table_maps(r), (1.2, 1.0), table_orbit(r, 1.2),
+                          detect=[BifurcationKind.FOLD]).bifurcations[0]
+    with pytest.raises(ValueError, match="`bifurcation` must be a period doubling; got "
+                                         "BifurcationKind.FOLD"):
+        switch_period_doubling(_table_maps(r), fold, (1.0, 1.2))
+
+
+def test_no_step_at_all_is_a_continuation_error():
+    """Away from p = 1.3 the map gets max_time = 0.5 < the return time 1: every corrector
+    fails, and min_step = half the first step stops the halving at once."""
+    r = 0.5
+
+    def make(g):
+        return PoincareMap(vibrating_table(r, g), ImpactSection(0),
+                           max_time=1.5 if abs(g - 1.3) < 1e-5 else 0.5)
+    with pytest.raises(ContinuationError, match=r"no continuation step succeeded from "
+                                                r"p=1\.3: the step fell below min_step"):
+        continue_orbit(make, (1.3, 1.7), table_orbit(r, 1.3), step=0.01, min_step=0.005)

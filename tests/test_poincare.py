@@ -10,7 +10,12 @@ import pytest
 
 import hybrid
 from hybrid import Direction, ImpactSection, PoincareMap, Section, StroboscopicSection
-from systems.bouncing_ball import exact_table_impacts, period_m_orbit, vibrating_table
+from systems.bouncing_ball import (
+    exact_table_impacts,
+    fixed_floor,
+    period_m_orbit,
+    vibrating_table,
+)
 from systems.pendulum import pendulum_wall
 
 G, OMEGA = 9.81, 2 * np.pi
@@ -199,12 +204,20 @@ def test_bad_arguments_are_named():
         PoincareMap(sysm, ImpactSection(0), events=())
 
 
-def test_no_return_raises_with_the_trajectory():
-    sysm = vibrating_table(0.5, 0.2)  # below Γ = 1 the ball settles (Zeno) on the table
-    pm = PoincareMap(sysm, ImpactSection(0), iterates=500)
-    with pytest.raises(hybrid.NoReturnError) as info:
-        pm(0.0, [0.1], [0.0])
-    assert info.value.trajectory.status in (hybrid.Status.ZENO, hybrid.Status.CONTACT)
+def test_chattering_before_the_last_return_is_no_return_with_the_zeno_trajectory():
+    """Dropped from rest at 1 on a floor with e = 0.5, the ball chatters to rest by
+    t∞ = 3√(2/g) after 12 impacts: a 500-th return never comes."""
+    pm = PoincareMap(fixed_floor(0.5), ImpactSection(0), iterates=500)
+    with pytest.raises(hybrid.NoReturnError, match="status ZENO") as info:
+        pm(0.0, [1.0], [0.0])
+    assert info.value.trajectory.status is hybrid.Status.ZENO
+
+
+def test_plastic_impact_is_no_return_with_the_contact_trajectory():
+    pm = PoincareMap(fixed_floor(0.0), ImpactSection(0), iterates=2)
+    with pytest.raises(hybrid.NoReturnError, match="status CONTACT") as info:
+        pm(0.0, [1.0], [0.0])
+    assert info.value.trajectory.status is hybrid.Status.CONTACT
 
 
 def test_wrong_shape_of_the_point_is_named():
@@ -226,3 +239,37 @@ def test_a_poincare_map_is_immutable():
     with pytest.raises(TypeError):
         pm.simulate_options["rtol"] = 1e-3
     assert pm.with_iterates(2).iterates == 2 and pm.with_iterates(2).rtol == 1e-9
+
+
+
+def _floor_map(max_time):
+    return hybrid.PoincareMap(fixed_floor(1.0), hybrid.ImpactSection(0), max_time=max_time)
+
+
+def test_max_time_short_of_the_next_impact_is_no_return():
+    """On a fixed floor the next impact after a rebound at speed w comes 2w/g later."""
+    w = 3.0
+    with pytest.raises(hybrid.NoReturnError, match="status COMPLETED"):
+        _floor_map(0.99 * 2 * w / 9.81)(0.0, [0.0], [w])
+
+
+def test_max_time_just_beyond_the_next_impact_returns_it():
+    w = 3.0
+    assert _floor_map(1.01 * 2 * w / 9.81)(0.0, [0.0], [w]).t == pytest.approx(2 * w / 9.81,
+                                                                               rel=1e-12)
+
+
+def test_jacobian_through_a_grazing_contact_warns():
+    """From the floor, the apex touches the ceiling y ≤ 1 at an angle 6e-5 < grazing_rtol:
+    the map is not differentiable there and the Jacobian says so."""
+    g, h = 9.81, 1.0
+    floor = hybrid.Constraint(lambda t, q: q[1], lambda t, q: np.array([0.0, 1.0]),
+                              law=hybrid.Newton(1.0), name="floor")
+    ceiling = hybrid.Constraint(lambda t, q: h - q[1], lambda t, q: np.array([0.0, -1.0]),
+                                law=hybrid.Newton(0.5), name="ceiling")
+    system = hybrid.MechanicalSystem(np.eye(2), lambda t, q, v: np.array([0.0, -g]),
+                                     [floor, ceiling])
+    pm = PoincareMap(system, ImpactSection(0), options=hybrid.EngineOptions(grazing_rtol=1e-3))
+    w = np.sqrt(2 * g * h * (1 + 2e-10))
+    with pytest.warns(RuntimeWarning, match=r"grazing contact at t=0\.45151\d* on the orbit"):
+        pm.jacobian(0.0, [0.0, 0.0], [1.0, w])

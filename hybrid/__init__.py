@@ -34,22 +34,18 @@ from ._flow import NumericFlow as NumericFlow
 from ._flow import ParabolicFlow as ParabolicFlow
 from ._trajectory import Impact as Impact
 from ._trajectory import ImpactKind as ImpactKind
-from ._trajectory import SimulationError as SimulationError
 from ._trajectory import Status as Status
 from ._trajectory import Trajectory as Trajectory
 
 # --- return maps, orbits, continuation ---
 from ._continuation import Bifurcation as Bifurcation
 from ._continuation import BifurcationKind as BifurcationKind
-from ._continuation import ContinuationError as ContinuationError
 from ._continuation import Branch as Branch
 from ._continuation import continue_orbit as continue_orbit
 from ._continuation import switch_period_doubling as switch_period_doubling
-from ._orbits import ConvergenceError as ConvergenceError
 from ._orbits import PeriodicOrbit as PeriodicOrbit
 from ._orbits import find_periodic_orbit as find_periodic_orbit
 from ._poincare import JacobianMethod as JacobianMethod
-from ._poincare import NoReturnError as NoReturnError
 from ._poincare import PoincareMap as PoincareMap
 from ._sections import ImpactSection as ImpactSection
 from ._sections import PoincareSection as PoincareSection
@@ -57,5 +53,12 @@ from ._sections import Section as Section
 from ._sections import SectionChart as SectionChart
 from ._sections import SectionPoint as SectionPoint
 from ._sections import StroboscopicSection as StroboscopicSection
+
+# --- errors of a computation that failed (bad input raises ValueError) ---
+from ._errors import ContinuationError as ContinuationError
+from ._errors import ConvergenceError as ConvergenceError
+from ._errors import HybridError as HybridError
+from ._errors import NoReturnError as NoReturnError
+from ._errors import SimulationError as SimulationError
 
 __version__ = "0.1.0"

@@ -26,14 +26,17 @@ from the bifurcation point plus ε times the eigenvector of −1.
 
 from __future__ import annotations
 
+import dataclasses
 import enum
+from contextlib import contextmanager
 from dataclasses import dataclass, field
 
 import numpy as np
 from scipy.optimize import minimize_scalar
 
+from ._errors import ContinuationError, ConvergenceError, NoReturnError
 from ._orbits import PeriodicOrbit, orbit_from_linearization
-from ._poincare import NoReturnError, PoincareMap, _method
+from ._poincare import JacobianMethod, PoincareMap, _method
 from ._sections import SectionChart
 from ._trajectory import ImpactKind
 
@@ -43,6 +46,10 @@ __all__ = ["Bifurcation", "BifurcationKind", "Branch", "ContinuationError", "con
 
 #: a located grazing must bring the relative flight gap below this
 _GRAZE_TOL = 1e-6
+_GRAZED = "stopped at a grazing: beyond it the orbit has other impacts."
+#: what a trial point may fail with: it is recorded on the branch and the step is retried
+#: (smaller); any other error stops the continuation with a chained ContinuationError
+_STEP_FAILURES = (ConvergenceError, NoReturnError, np.linalg.LinAlgError)
 
 
 class BifurcationKind(enum.Enum):
@@ -56,10 +63,6 @@ class BifurcationKind(enum.Enum):
     NEIMARK_SACKER = "neimark_sacker"
     #: the orbit touches a constraint with zero normal velocity
     GRAZING = "grazing"
-
-
-class ContinuationError(RuntimeError):
-    """The continuation could not take a single step."""
 
 
 @dataclass(frozen=True)
@@ -110,6 +113,13 @@ class Branch:
         Why the continuation stopped.
     children : list of Branch
         Branches started by branch switching (period-doubled orbits).
+    failures : tuple of (float, Exception)
+        Every trial point where the corrector failed, in order: the parameter of the trial
+        point and the exception (:class:`ConvergenceError`, :class:`NoReturnError` or
+        :class:`numpy.linalg.LinAlgError`), including the trial points of bifurcation
+        location and a branch switch that could not start (at the bifurcation's parameter,
+        the exception then possibly a :class:`ContinuationError`). After a failure the step
+        is halved and retried.
     """
 
     parameters: np.ndarray
@@ -122,6 +132,7 @@ class Branch:
     iterates: int
     message: str
     children: list = field(default_factory=list)
+    failures: tuple = ()
 
     def __len__(self) -> int:
         return self.parameters.shape[0]
@@ -194,9 +205,13 @@ class _Continuer:
         self.tol = tol
         self.method = method
         self.hp = fd_parameter_step
-        self.cache = {}
+        #: (parameter, exception) of each trial point where the corrector failed
+        self.failures: list[tuple[float, Exception]] = []
+        #: the parameter of the last call of `make_map` (where an error surfaced)
+        self.last_parameter: float | None = None
 
     def map_at(self, p) -> PoincareMap:
+        self.last_parameter = float(p)
         pm = self.make_map(float(p))
         if not isinstance(pm, PoincareMap):
             raise ValueError(f"`make_map` must return a hybrid.PoincareMap; got "
@@ -250,7 +265,8 @@ class _Continuer:
             c = float(np.dot(tau / w, (Z - Zp) / w))
             res = max(float(np.max(np.abs(g) / scale)), abs(c))
             if it >= 3 and res > last:
-                raise RuntimeError("corrector diverging")
+                raise ConvergenceError(f"the corrector diverged (scaled residual {res:.3g} > "
+                                       f"{last:.3g}) at p={Z[d]:.12g}.", None, res, it)
             last = res
             if res <= self.tol and it > 0:
                 return Z, lin, pm, chart, it
@@ -264,7 +280,8 @@ class _Continuer:
             if np.max(np.abs(dZ) / w) <= self.tol:
                 g, lin, pm, chart = self.residual(Z[:d], Z[d])
                 return Z, lin, pm, chart, it + 1
-        raise RuntimeError("corrector did not converge")
+        raise ConvergenceError(f"the corrector did not converge in {maxiter} iterations (scaled "
+                               f"residual {last:.3g}) at p={Z[d]:.12g}.", None, last, maxiter)
 
     def orbit(self, Z, lin, pm, chart):
         d = Z.shape[0] - 1
@@ -297,11 +314,103 @@ def _check_range(parameter_range):
     return p0, p1
 
 
+def _check_kinds(detect) -> frozenset:
+    kinds = set()
+    for k in detect:
+        try:
+            kinds.add(BifurcationKind(k))
+        except ValueError:
+            raise ValueError(f"`detect` must hold BifurcationKind members (or their values "
+                             f"{[b.value for b in BifurcationKind]}); got {k!r}.") from None
+    return frozenset(kinds)
+
+
+def _check_positive(value, name):
+    if not (np.isfinite(value) and value > 0):
+        raise ValueError(f"`{name}` must be positive; got {value!r}.")
+    return float(value)
+
+
+@dataclass(frozen=True)
+class _Settings:
+    """The validated options of one continuation (see :func:`continue_orbit`)."""
+
+    p0: float
+    p1: float
+    step: float
+    max_step: float
+    min_step: float
+    max_points: int
+    tol: float
+    locate_tol: float
+    kinds: frozenset
+    switch_branches: bool
+    method: JacobianMethod
+    fd_parameter_step: float
+    direction: float | None
+
+    @classmethod
+    def check(cls, parameter_range, *, step=None, max_step=None, min_step=None, max_points=200,
+              tol=1e-10, locate_tol=1e-8, detect=tuple(BifurcationKind), switch_branches=False,
+              method="variational", fd_parameter_step=1e-6, direction=None) -> _Settings:
+        """The options of :func:`continue_orbit`, validated (a ValueError naming the bad one)."""
+        p0, p1 = _check_range(parameter_range)
+        method = _method(method)
+        fd_parameter_step = _check_positive(fd_parameter_step, "fd_parameter_step")
+        if direction is not None and direction not in (-1, 1):
+            raise ValueError(f"`direction` must be +1, -1 or None; got {direction!r}.")
+        tol = _check_positive(tol, "tol")
+        locate_tol = _check_positive(locate_tol, "locate_tol")
+        if not (isinstance(max_points, (int, np.integer)) and max_points >= 2):
+            raise ValueError(f"`max_points` must be an int >= 2; got {max_points!r}.")
+        kinds = _check_kinds(detect)
+        span = abs(p1 - p0) / _parameter_scale(p0, p1)
+        step = 0.01 * span if step is None else float(step)
+        max_step = 10 * step if max_step is None else float(max_step)
+        min_step = 1e-4 * step if min_step is None else float(min_step)
+        if not (step > 0 and max_step >= step >= min_step > 0):
+            raise ValueError(f"steps must satisfy max_step >= step >= min_step > 0; got "
+                             f"{max_step!r}, {step!r}, {min_step!r}.")
+        return cls(p0, p1, step, max_step, min_step, int(max_points), tol, locate_tol, kinds,
+                   bool(switch_branches), method, fd_parameter_step,
+                   None if direction is None else float(direction))
+
+    @property
+    def bounds(self) -> tuple[float, float]:
+        """(lowest, highest) parameter of the range."""
+        return min(self.p0, self.p1), max(self.p0, self.p1)
+
+    def weights(self, chart: SectionChart) -> np.ndarray:
+        """W: the scale of each coordinate of Z = (z, p), shape (d + 1,)."""
+        return np.concatenate((chart.scales(), [_parameter_scale(self.p0, self.p1)]))
+
+    def continuer(self, make_map, chart: SectionChart, iterates: int) -> _Continuer:
+        """A corrector for the orbits of ``make_map`` with `iterates` returns per period."""
+        return _Continuer(make_map, chart, iterates, self.tol, self.method,
+                          self.fd_parameter_step)
+
+
+def _parameter_scale(p0: float, p1: float) -> float:
+    return max(abs(p0), abs(p1), abs(p1 - p0))
+
+
+@contextmanager
+def _surfacing(cont: _Continuer):
+    """Re-raise any error that is not a continuation failure as a ContinuationError (chained)."""
+    try:
+        yield
+    except ContinuationError:
+        raise
+    except Exception as err:
+        where = "" if cont.last_parameter is None else f" at p={cont.last_parameter:.12g}"
+        raise ContinuationError(f"the continuation stopped{where}: {type(err).__name__}: "
+                                f"{err}", tuple(cont.failures)) from err
+
+
 def continue_orbit(make_map, parameter_range, orbit: PeriodicOrbit, *, step=None,
                    max_step=None, min_step=None, max_points=200, tol=1e-10, locate_tol=1e-8,
                    detect=tuple(BifurcationKind), switch_branches=False, method="variational",
-                   fd_parameter_step=1e-6, direction=None, parameter=None,
-                   _tangent=None) -> Branch:
+                   fd_parameter_step=1e-6, direction=None, parameter=None) -> Branch:
     """Continue a periodic orbit in one parameter by pseudo-arclength continuation.
 
     Parameters
@@ -341,136 +450,174 @@ def continue_orbit(make_map, parameter_range, orbit: PeriodicOrbit, *, step=None
     Returns
     -------
     Branch
+        Its ``failures`` records the trial points where the corrector failed.
 
     Raises
     ------
+    ValueError
+        Bad arguments.
     ContinuationError
-        When not even one step can be taken.
+        When not even one step can be taken, or when the computation raises an error that is
+        not a step failure (:class:`ConvergenceError` of the corrector,
+        :class:`NoReturnError`, :class:`numpy.linalg.LinAlgError`): e.g. `make_map` raising,
+        or a :class:`SimulationError` of the model. That error is chained as ``__cause__``.
     """
-    p0, p1 = _check_range(parameter_range)
+    s = _Settings.check(parameter_range, step=step, max_step=max_step, min_step=min_step,
+                        max_points=max_points, tol=tol, locate_tol=locate_tol, detect=detect,
+                        switch_branches=switch_branches, method=method,
+                        fd_parameter_step=fd_parameter_step, direction=direction)
     if not callable(make_map):
         raise ValueError(f"`make_map` must be callable as make_map(p) -> PoincareMap; "
                          f"got {type(make_map).__name__}.")
-    method = _method(method)
-    if not (np.isfinite(fd_parameter_step) and fd_parameter_step > 0):
-        raise ValueError(f"`fd_parameter_step` must be positive; got {fd_parameter_step!r}.")
-    if direction is not None and direction not in (-1, 1):
-        raise ValueError(f"`direction` must be +1, -1 or None; got {direction!r}.")
     if not isinstance(orbit, PeriodicOrbit):
         raise ValueError(f"`orbit` must be a hybrid.PeriodicOrbit; got {type(orbit).__name__}.")
-    if not (np.isfinite(tol) and tol > 0):
-        raise ValueError(f"`tol` must be positive; got {tol!r}.")
-    if not (np.isfinite(locate_tol) and locate_tol > 0):
-        raise ValueError(f"`locate_tol` must be positive; got {locate_tol!r}.")
-    if not (isinstance(max_points, (int, np.integer)) and max_points >= 2):
-        raise ValueError(f"`max_points` must be an int >= 2; got {max_points!r}.")
-    kinds = set()
-    for k in detect:
-        try:
-            kinds.add(BifurcationKind(k))
-        except ValueError:
-            raise ValueError(f"`detect` must hold BifurcationKind members (or their values "
-                             f"{[b.value for b in BifurcationKind]}); got {k!r}.") from None
-    chart = orbit.chart
-    cont = _Continuer(make_map, chart, orbit.map.iterates, tol, method, fd_parameter_step)
-    d = chart.dim
-    w = np.concatenate((chart.scales(), [max(abs(p0), abs(p1), abs(p1 - p0))]))
-    lo, hi = min(p0, p1), max(p0, p1)
-    if direction is not None and direction == 0:
-        raise ValueError(f"`direction` must be nonzero; got {direction!r}.")
-    span = abs(p1 - p0) / w[d]
-    step = 0.01 * span if step is None else float(step)
-    max_step = 10 * step if max_step is None else float(max_step)
-    min_step = 1e-4 * step if min_step is None else float(min_step)
-    if not (step > 0 and max_step >= step >= min_step > 0):
-        raise ValueError(f"steps must satisfy max_step >= step >= min_step > 0; got "
-                         f"{max_step!r}, {step!r}, {min_step!r}.")
-
-    pstart = p0 if parameter is None else float(parameter)
+    lo, hi = s.bounds
+    pstart = s.p0 if parameter is None else float(parameter)
     if not lo <= pstart <= hi:
         raise ValueError(f"`parameter` must lie in `parameter_range`; got {parameter!r}.")
+    cont = s.continuer(make_map, orbit.chart, orbit.map.iterates)
+    with _surfacing(cont):
+        return _continue(cont, s, orbit, pstart)
+
+
+def _continue(cont: _Continuer, s: _Settings, orbit: PeriodicOrbit, pstart: float,
+              tau: np.ndarray | None = None) -> Branch:
+    """The branch through `orbit` at `pstart` (initial tangent `tau`, default the null vector
+    of [J − I, ∂G/∂p] oriented by `s.direction`). Errors other than step failures propagate."""
+    chart = orbit.chart
+    w = s.weights(chart)
+    d = chart.dim
     Z = np.concatenate((orbit.z, [pstart]))
-    sgn = np.sign(p1 - pstart) if direction is None else np.sign(direction)
-    tau = cont.tangent(Z[:d], pstart, orbit.jacobian, w=w) if _tangent is None else _tangent
-    if _tangent is None and tau[d] * sgn < 0:
-        tau = -tau
-    orbits = [orbit]
-    Zs = [Z]
-    tests = [_tests(orbit, kinds)]
-    counts = [_n_impacts(orbit)]
-    bifs: list[Bifurcation] = []
-    message = "reached max_points."
-    ds = step
-    tried_graze = False
-    while len(orbits) < max_points:
+    if tau is None:
+        sgn = np.sign(s.p1 - pstart) if s.direction is None else np.sign(s.direction)
+        tau = cont.tangent(Z[:d], pstart, orbit.jacobian, w=w)
+        if tau[d] * sgn < 0:
+            tau = -tau
+    tracer = _Tracer(cont, s, orbit, Z, tau, w)
+    tracer.run()
+    if len(tracer.orbits) < 2:
+        cause = cont.failures[-1][1] if cont.failures else None
+        raise ContinuationError(f"no continuation step succeeded from p={pstart!r}: "
+                                f"{tracer.message}", tuple(cont.failures)) from cause
+    branch = tracer.branch()
+    if s.switch_branches:
+        for b in tracer.bifs:
+            if b.kind is BifurcationKind.PERIOD_DOUBLING:
+                _switch_onto(branch, cont, s, b)
+    branch.failures = tuple(cont.failures)
+    return branch
+
+
+def _switch_onto(branch: Branch, cont: _Continuer, s: _Settings, b: Bifurcation) -> None:
+    """Append the doubled branch born at `b` to ``branch.children``, or record its failure."""
+    child = dataclasses.replace(s, switch_branches=False)
+    doubled = child.continuer(cont.make_map, b.orbit.chart, 2 * b.orbit.map.iterates)
+    try:
+        branch.children.append(_switch(doubled, b, child, 1e-3))
+    except (ContinuationError, *_STEP_FAILURES) as err:  # ContinuationError: no step taken
+        cont.failures.append((b.parameter, err))
+
+
+class _Tracer:
+    """One branch being traced: the accepted points, their test values, the bifurcations."""
+
+    def __init__(self, cont: _Continuer, s: _Settings, orbit: PeriodicOrbit, Z, tau, w):
+        self.cont, self.s, self.w = cont, s, w
+        self.d = Z.shape[0] - 1
+        self.orbits = [orbit]
+        self.Zs = [Z]
+        self.tests = [_tests(orbit, s.kinds)]
+        self.counts = [_n_impacts(orbit)]
+        self.bifs: list[Bifurcation] = []
+        self.message = "reached max_points."
+        self.Z, self.tau = Z, tau
+        self.ds = s.step
+        self.tried_graze = False
+
+    def run(self) -> None:
+        """Step until the range is left, a grazing is met, the step underflows or the points
+        run out (``message`` says which)."""
+        while len(self.orbits) < self.s.max_points and self.step():
+            pass
+
+    def step(self) -> bool:
+        """One predictor–corrector step; False when the branch ends here."""
+        pred = self.Z + self.ds * self.tau
         try:
-            Zn, lin, pm, ch, its = cont.correct(Z + ds * tau, tau, w)
-        except (RuntimeError, NoReturnError, ValueError, np.linalg.LinAlgError):
-            gz = tests[-1].get(BifurcationKind.GRAZING, np.inf)
-            if not tried_graze and np.isfinite(gz) and gz > 0:
-                # past a grazing the map is another (nonsmooth) one and the corrector fails:
-                # bisect between the last point and the failed prediction
-                tried_graze = True
-                b = _locate(cont, BifurcationKind.GRAZING, Z, Z + ds * tau, gz, -1.0, w,
-                            locate_tol, len(orbits) - 1, counts[-1])
-                if b is not None and b.test_value < _GRAZE_TOL:
-                    bifs.append(b)
-                    message = "stopped at a grazing: beyond it the orbit has other impacts."
-                    break
-            ds *= 0.5
-            if ds < min_step:
-                message = f"the step fell below min_step={min_step:.3g} at p={Z[d]:.12g}."
-                break
-            continue
-        tried_graze = False
-        new = cont.orbit(Zn, lin, pm, ch)
-        tau_n = cont.tangent(Zn[:d], Zn[d], lin.jacobian, prev=tau, w=w)
-        k = len(orbits) - 1
-        tn = _tests(new, kinds)
+            Zn, lin, pm, ch, its = self.cont.correct(pred, self.tau, self.w)
+        except _STEP_FAILURES as err:
+            self.cont.failures.append((float(pred[self.d]), err))
+            return self._after_failure(pred)
+        self.tried_graze = False
+        return self._accept(Zn, lin, pm, ch, its)
+
+    def _after_failure(self, pred) -> bool:
+        gz = self.tests[-1].get(BifurcationKind.GRAZING, np.inf)
+        if not self.tried_graze and np.isfinite(gz) and gz > 0:
+            # past a grazing the map is another (nonsmooth) one and the corrector fails:
+            # bisect between the last point and the failed prediction
+            self.tried_graze = True
+            b = _locate(self.cont, BifurcationKind.GRAZING, self.Z, pred, gz, -1.0, self.w,
+                        self.s.locate_tol, len(self.orbits) - 1, self.counts[-1])
+            if b is not None and b.test_value < _GRAZE_TOL:
+                self.bifs.append(b)
+                self.message = _GRAZED
+                return False
+        self.ds *= 0.5
+        if self.ds < self.s.min_step:
+            self.message = (f"the step fell below min_step={self.s.min_step:.3g} at "
+                            f"p={self.Z[self.d]:.12g}.")
+            return False
+        return True
+
+    def _accept(self, Zn, lin, pm, ch, its) -> bool:
+        d = self.d
+        new = self.cont.orbit(Zn, lin, pm, ch)
+        tau_n = self.cont.tangent(Zn[:d], Zn[d], lin.jacobian, prev=self.tau, w=self.w)
+        tn = _tests(new, self.s.kinds)
+        if self._detect(Zn, new, tn):
+            self.message = _GRAZED
+            return False
+        self.orbits.append(new)
+        self.Zs.append(Zn)
+        self.tests.append(tn)
+        self.counts.append(_n_impacts(new))
+        self.Z, self.tau = Zn, tau_n
+        self.ds = min(self.s.max_step, self.ds * 1.5) if its <= 3 else self.ds
+        lo, hi = self.s.bounds
+        if not lo <= Zn[d] <= hi:
+            self.message = "left the parameter range."
+            return False
+        return True
+
+    def _detect(self, Zn, new: PeriodicOrbit, tn: dict) -> bool:
+        """Locate the zeros of the test functions between the last point and `Zn`; True when
+        the orbit grazed (the branch ends there)."""
+        k = len(self.orbits) - 1
         grazed = False
         for kind, val in tn.items():
-            old = tests[-1][kind]
+            old = self.tests[-1][kind]
             if kind is BifurcationKind.GRAZING:
-                grazed = _n_impacts(new) != counts[-1] or (
+                grazed = _n_impacts(new) != self.counts[-1] or (
                     np.isfinite(old) and np.isfinite(val) and old * val < 0)
                 crossed = grazed
             else:
                 crossed = old * val < 0
             if crossed:
-                b = _locate(cont, kind, Z, Zn, old, val, w, locate_tol, k, counts[-1])
+                b = _locate(self.cont, kind, self.Z, Zn, old, val, self.w, self.s.locate_tol,
+                            k, self.counts[-1])
                 if b is not None:
-                    bifs.append(b)
-        if grazed:
-            message = "stopped at a grazing: beyond it the orbit has other impacts."
-            break
-        orbits.append(new)
-        Zs.append(Zn)
-        tests.append(tn)
-        counts.append(_n_impacts(new))
-        Z, tau = Zn, tau_n
-        ds = min(max_step, ds * 1.5) if its <= 3 else ds
-        if not lo <= Z[d] <= hi:
-            message = "left the parameter range."
-            break
-    if len(orbits) < 2:
-        raise ContinuationError(f"no continuation step succeeded from p={p0!r}: {message}")
-    P = np.array([z[d] for z in Zs])
-    branch = Branch(P, np.array([z[:d] for z in Zs]),
-                    np.array([o.multipliers for o in orbits]),
-                    np.array([o.stable for o in orbits]), orbits, bifs, chart,
-                    cont.iterates, message)
-    if switch_branches:
-        for b in bifs:
-            if b.kind is BifurcationKind.PERIOD_DOUBLING:
-                try:
-                    branch.children.append(switch_period_doubling(
-                        make_map, b, (p0, p1), step=step, max_step=max_step,
-                        min_step=min_step, max_points=max_points, tol=tol,
-                        locate_tol=locate_tol, detect=detect, method=method,
-                        fd_parameter_step=fd_parameter_step))
-                except (ContinuationError, RuntimeError):
-                    pass
-    return branch
+                    self.bifs.append(b)
+        return grazed
+
+    def branch(self) -> Branch:
+        """The traced points as a :class:`Branch` (no children, no failures yet)."""
+        d = self.d
+        orbits = self.orbits
+        return Branch(np.array([z[d] for z in self.Zs]), np.array([z[:d] for z in self.Zs]),
+                      np.array([o.multipliers for o in orbits]),
+                      np.array([o.stable for o in orbits]), orbits, self.bifs,
+                      self.cont.chart0, self.cont.iterates, self.message)
 
 
 def _locate(cont, kind, Za, Zb, fa, fb, w, locate_tol, index, count_a):
@@ -490,7 +637,8 @@ def _locate(cont, kind, Za, Zb, fa, fb, w, locate_tol, index, count_a):
     def at(s):
         try:
             Z, lin, pm, ch, _ = cont.correct(Za + s * u, u, w)
-        except (RuntimeError, NoReturnError, ValueError, np.linalg.LinAlgError):
+        except _STEP_FAILURES as err:
+            cont.failures.append((float((Za + s * u)[d]), err))
             return None, None, None
         orb = cont.orbit(Z, lin, pm, ch)
         if grazing:
@@ -570,22 +718,35 @@ def switch_period_doubling(make_map, bifurcation: Bifurcation, parameter_range, 
     Branch
         With ``iterates`` twice the parent's.
     """
+    if not isinstance(bifurcation, Bifurcation):
+        raise ValueError(f"`bifurcation` must be a hybrid.Bifurcation; got "
+                         f"{type(bifurcation).__name__}.")
     if bifurcation.kind is not BifurcationKind.PERIOD_DOUBLING:
         raise ValueError(f"`bifurcation` must be a period doubling; got {bifurcation.kind}.")
+    if not callable(make_map):
+        raise ValueError(f"`make_map` must be callable as make_map(p) -> PoincareMap; "
+                         f"got {type(make_map).__name__}.")
+    amplitude = _check_positive(amplitude, "amplitude")
+    s = _Settings.check(parameter_range, **kwargs)
+    orb = bifurcation.orbit
+    cont = s.continuer(make_map, orb.chart, 2 * orb.map.iterates)
+    with _surfacing(cont):
+        return _switch(cont, bifurcation, s, amplitude)
+
+
+def _switch(cont: _Continuer, bifurcation: Bifurcation, s: _Settings,
+            amplitude: float) -> Branch:
+    """:func:`switch_period_doubling` with validated settings and a corrector for the doubled
+    map (``cont``); errors other than step failures propagate."""
     orb = bifurcation.orbit
     k = int(np.argmin(np.abs(orb.multipliers + 1.0)))
     e = np.real(orb.eigenvectors[:, k])
     chart = orb.chart
     d = chart.dim
-    p_star = bifurcation.parameter
-    p0, p1 = _check_range(parameter_range)
-    w = np.concatenate((chart.scales(), [max(abs(p0), abs(p1), abs(p1 - p0))]))
-    tol = kwargs.get("tol", 1e-10)
-    cont = _Continuer(make_map, chart, 2 * orb.map.iterates, tol,
-                      kwargs.get("method", "variational"), kwargs.get("fd_parameter_step", 1e-6))
+    w = s.weights(chart)
     u = np.concatenate((e, [0.0]))
     u /= np.linalg.norm(u / w)
-    Z0 = np.concatenate((orb.z, [p_star]))
+    Z0 = np.concatenate((orb.z, [bifurcation.parameter]))
     Z, lin, pm, ch, _ = cont.correct(Z0 + amplitude * u, u, w)
     start = cont.orbit(Z, lin, pm, ch)
     # orient the new branch's tangent along increasing amplitude (the secant from the
@@ -593,5 +754,5 @@ def switch_period_doubling(make_map, bifurcation: Bifurcation, parameter_range, 
     tau = Z - Z0
     tau /= np.linalg.norm(tau / w)
     tau_p = cont.tangent(Z[:d], Z[d], lin.jacobian, prev=tau, w=w)
-    return continue_orbit(make_map, (p0, p1), start, parameter=Z[d], _tangent=tau_p,
-                          **{k_: v for k_, v in kwargs.items() if k_ != "switch_branches"})
+    cont.chart0 = start.chart  # the doubled branch's reduced coordinates
+    return _continue(cont, s, start, float(Z[d]), tau_p)

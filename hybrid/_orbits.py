@@ -12,31 +12,17 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ._poincare import NoReturnError, PoincareMap
+from ._errors import ConvergenceError, NoReturnError
+from ._poincare import PoincareMap
 from ._sections import SectionChart, SectionPoint
 from ._trajectory import Impact, Trajectory
 
 __all__ = ["ConvergenceError", "PeriodicOrbit", "find_periodic_orbit", "newton_fixed_point",
            "orbit_from_linearization"]
 
-
-class ConvergenceError(RuntimeError):
-    """Newton's method did not converge.
-
-    Attributes
-    ----------
-    best : SectionPoint
-        The iterate with the smallest scaled residual.
-    residual : float
-        Its scaled residual max |G(z)ᵢ| / scaleᵢ.
-    iterations : int
-    """
-
-    def __init__(self, message: str, best: SectionPoint, residual: float, iterations: int):
-        super().__init__(message)
-        self.best = best
-        self.residual = residual
-        self.iterations = iterations
+#: what a trial point of the line search may fail with (it is then rejected and the step
+#: halved); any other error (a user's model raising, a SimulationError) propagates
+_TRIAL_FAILURES = (NoReturnError, ConvergenceError, np.linalg.LinAlgError)
 
 
 @dataclass(frozen=True)
@@ -183,7 +169,7 @@ def newton_fixed_point(pm: PoincareMap, z0, chart: SectionChart, *, tol=1e-10, m
             z = z + dz
             try:
                 p, lin, g = evaluate(z)
-            except NoReturnError:
+            except _TRIAL_FAILURES:
                 break
             return z, lin, float(np.max(np.abs(g) / scale)), it + 1
         lam = 1.0
@@ -192,7 +178,7 @@ def newton_fixed_point(pm: PoincareMap, z0, chart: SectionChart, *, tol=1e-10, m
             zt = z + lam * dz
             try:
                 _, lint, gt = evaluate(zt)
-            except (NoReturnError, ValueError):
+            except _TRIAL_FAILURES:
                 lam *= 0.5
                 continue
             rt = float(np.max(np.abs(gt) / scale))

@@ -26,6 +26,7 @@ from types import MappingProxyType
 import numpy as np
 
 from ._engine import simulate
+from ._errors import NoReturnError
 from ._metric import check_vector
 from ._saltation import extended_field, flow_jacobian, saltation_matrix, section_projection
 from ._sections import PoincareSection, SectionChart, SectionPoint
@@ -51,20 +52,6 @@ def _method(method) -> JacobianMethod:
         return JacobianMethod(method)
     except ValueError:
         raise ValueError(f"`method` must be 'variational' or 'fd'; got {method!r}.") from None
-
-
-class NoReturnError(RuntimeError):
-    """The run did not reach the section (Zeno, persistent contact, solver failure, timeout).
-
-    Attributes
-    ----------
-    trajectory : Trajectory
-        The run up to where it stopped.
-    """
-
-    def __init__(self, message: str, trajectory: Trajectory):
-        super().__init__(message)
-        self.trajectory = trajectory
 
 
 @dataclass(frozen=True)

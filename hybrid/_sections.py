@@ -28,6 +28,7 @@ from typing import NamedTuple
 
 import numpy as np
 
+from ._errors import ConvergenceError
 from ._events import Direction, Event, ImpactEvent
 from ._trajectory import Status
 
@@ -145,8 +146,10 @@ class SectionChart:
         Raises
         ------
         ValueError
-            If `z` does not have shape (d,), if the section is tangent to the eliminated
-            coordinate (∂s/∂x_k = 0), or if Newton's method does not converge in 50 steps.
+            If `z` does not have shape (d,), or if the section is tangent to the eliminated
+            coordinate (∂s/∂x_k = 0).
+        ConvergenceError
+            If Newton's method does not converge in 50 steps.
         """
         z = np.asarray(z, dtype=float)
         if z.shape != (self.dim,):
@@ -167,7 +170,8 @@ class SectionChart:
                 if abs(step) <= 4 * np.finfo(float).eps * scale:
                     break
             else:
-                raise ValueError("lifting `z` onto the section did not converge.")
+                raise ConvergenceError("lifting `z` onto the section did not converge in 50 "
+                                       f"Newton steps (last step {step:.3g}).", iterations=50)
         return SectionPoint(*_split(x))
 
     def tangent(self, t, q, v) -> np.ndarray:

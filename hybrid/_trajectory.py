@@ -9,6 +9,7 @@ from pathlib import Path
 import numpy as np
 
 from ._dense import PiecewiseChebyshev
+from ._errors import SimulationError
 from ._events import EventRecord
 
 __all__ = ["Impact", "ImpactKind", "SimulationError", "Status", "Trajectory"]
@@ -200,17 +201,3 @@ class Trajectory:
                                                  d["dense_c"])
             return cls(d["t"], d["q"], d["v"], impacts, Status(str(d["status"])),
                        str(d["message"]), dense, events=events)
-
-
-class SimulationError(ValueError):
-    """A model error in mid-run (e.g. A(q) not positive definite, F not finite).
-
-    Attributes
-    ----------
-    trajectory : Trajectory
-        Everything computed up to the failure (status FAILED).
-    """
-
-    def __init__(self, message: str, trajectory: Trajectory):
-        super().__init__(message)
-        self.trajectory = trajectory

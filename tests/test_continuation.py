@@ -160,3 +160,37 @@ def test_neimark_sacker_test_function_changes_sign_when_a_complex_pair_crosses_t
     # a period doubling (real μ through −1) or a fold does not trip it
     for m in (-0.99, -1.01, 0.99, 1.01):
         assert _psi_ns(np.array([m, 0.5])) < 0
+
+
+def test_a_users_error_in_make_map_reaches_the_user_chained():
+    """Only the corrector's own failures are retried: a bug in `make_map` stops the run."""
+    import hybrid
+
+    bug = ValueError("user bug")
+
+    def make(g):
+        if g > 1.32:
+            raise bug
+        return PoincareMap(vibrating_table(0.5, g), ImpactSection(0))
+
+    with pytest.raises(hybrid.ContinuationError, match=r"p=1\.32.*ValueError: user bug") as info:
+        continue_orbit(make, (1.3, 1.4), table_orbit(0.5, 1.3))
+    assert info.value.__cause__ is bug
+
+
+def test_no_return_beyond_a_parameter_is_recorded_on_the_branch():
+    """Beyond Γ = 1.32 the map gives up before the first return (max_time): each failed trial
+    point is a NoReturnError on `branch.failures`, and the branch ends before 1.32 (trial
+    points just below it fail through the central difference in p, step 1e-6·p)."""
+    import hybrid
+
+    def make(g):
+        short = {"max_time": 1e-3} if g > 1.32 else {}
+        return PoincareMap(vibrating_table(0.5, g), ImpactSection(0), **short)
+
+    branch = continue_orbit(make, (1.3, 1.4), table_orbit(0.5, 1.3), max_points=50)
+    assert "min_step" in branch.message
+    assert branch.parameters.max() <= 1.32
+    assert branch.failures
+    assert all(isinstance(err, hybrid.NoReturnError) for _, err in branch.failures)
+    assert all(p > 1.32 - 2e-6 for p, _ in branch.failures)

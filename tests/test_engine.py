@@ -278,7 +278,17 @@ def test_mid_run_model_failure_keeps_the_record():
     traj = info.value.trajectory
     assert traj.status is Status.FAILED
     assert traj.t[-1] > 0.0 and np.all(traj.q[:, 1] > 0.5)
-    assert isinstance(info.value, ValueError)
+
+
+def test_mid_run_model_failure_is_not_a_bad_input_error():
+    """A model failing in mid-run is a HybridError (not a ValueError), the check chained."""
+    floor = Constraint(lambda t, q: q[1], lambda t, q: np.array([0.0, 1.0]))
+    system = MechanicalSystem(lambda t, q: np.diag([1.0, q[1] - 0.5]),
+                              lambda t, q, v: np.array([0.0, -(q[1] - 0.5)]), [floor])
+    with pytest.raises(hybrid.HybridError, match="positive definite") as info:
+        simulate(system, [0.0, 2.0], [0.0, -3.0], (0.0, 5.0))
+    assert not isinstance(info.value, ValueError)
+    assert isinstance(info.value.__cause__, ValueError)
 
 
 def test_moving_surface_without_velocity_is_rejected():

@@ -57,8 +57,10 @@ def test_parabolic_flow_rejects_a_non_constant_acceleration():
     with pytest.raises(SimulationError, match="ParabolicFlow needs a constant acceleration"):
         simulate(spring, [1.0], [0.0], (0.0, 2.0), flow=ParabolicFlow())
     pend = MechanicalSystem(lambda t, q: np.eye(1), lambda t, q, v: np.array([-1.0]), [])
-    with pytest.raises(ValueError, match="ParabolicFlow needs a constant `mass`"):
+    # detected when the engine first starts the flow, so it surfaces from inside the run
+    with pytest.raises(SimulationError, match="ParabolicFlow needs a constant `mass`") as info:
         simulate(pend, [1.0], [0.0], (0.0, 2.0), flow=ParabolicFlow())
+    assert isinstance(info.value.__cause__, ValueError)
 
 
 class _CosineFlow(Flow):

@@ -68,7 +68,7 @@ def test_no_orbit_raises_convergence_error_with_best_iterate():
     with pytest.raises(hybrid.ConvergenceError) as info:
         find_periodic_orbit(pm, 0.02, [0.0], [np.pi * G / OMEGA], maxiter=15)
     err = info.value
-    assert isinstance(err, RuntimeError)
+    assert isinstance(err, hybrid.HybridError) and not isinstance(err, ValueError)
     assert err.residual > 1e-10 and len(err.best) == 3
 
 

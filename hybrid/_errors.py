@@ -1,0 +1,122 @@
+"""The errors of a computation that failed, all under :class:`HybridError`.
+
+Bad input (a wrong shape, a coefficient out of range, a start inside a constraint) raises a
+:class:`ValueError` naming the argument, before any work is done. The classes here report what
+went wrong *during* a computation that was set up correctly, so a caller can tell the two apart:
+
+* :class:`SimulationError` — the model or a user callback failed in mid-run (the original error
+  is chained as ``__cause__``; ``.trajectory`` holds the record so far);
+* :class:`NoReturnError` — a return map's run ended before reaching the section;
+* :class:`ConvergenceError` — Newton's method (fixed points, the continuation's corrector,
+  lifting a point onto a section) did not converge;
+* :class:`ContinuationError` — a continuation could not take a single step, or stopped on an
+  error that is not one of its own step failures (then chained as ``__cause__``).
+"""
+
+from __future__ import annotations
+
+import math
+from typing import TYPE_CHECKING
+
+if TYPE_CHECKING:  # pragma: no cover - annotations only
+    from ._sections import SectionPoint
+    from ._trajectory import Trajectory
+
+__all__ = ["ContinuationError", "ConvergenceError", "HybridError", "NoReturnError",
+           "SimulationError"]
+
+
+class HybridError(Exception):
+    """Base class of the errors raised when a correctly set-up computation fails."""
+
+
+class SimulationError(HybridError):
+    """A model error in mid-run (e.g. A(q) not positive definite, F not finite).
+
+    The original exception is chained as ``__cause__``.
+
+    Parameters
+    ----------
+    message : str
+    trajectory : Trajectory
+        Everything computed up to the failure (status FAILED).
+
+    Attributes
+    ----------
+    trajectory : Trajectory
+    """
+
+    def __init__(self, message: str, trajectory: Trajectory):
+        super().__init__(message)
+        self.trajectory = trajectory
+
+
+class NoReturnError(HybridError):
+    """The run did not reach the section (Zeno, persistent contact, solver failure, timeout).
+
+    Parameters
+    ----------
+    message : str
+    trajectory : Trajectory
+        The run up to where it stopped.
+
+    Attributes
+    ----------
+    trajectory : Trajectory
+    """
+
+    def __init__(self, message: str, trajectory: Trajectory):
+        super().__init__(message)
+        self.trajectory = trajectory
+
+
+class ConvergenceError(HybridError):
+    """Newton's method did not converge.
+
+    Parameters
+    ----------
+    message : str
+    best : SectionPoint or None
+        The iterate with the smallest scaled residual (None when the iteration does not run
+        on section points, e.g. the continuation's corrector in (z, p)).
+    residual : float
+        Its scaled residual max |G(z)ᵢ| / scaleᵢ (inf when unknown).
+    iterations : int
+        Iterations done.
+
+    Attributes
+    ----------
+    best : SectionPoint or None
+    residual : float
+    iterations : int
+    """
+
+    def __init__(self, message: str, best: SectionPoint | None = None,
+                 residual: float = math.inf, iterations: int = 0):
+        super().__init__(message)
+        self.best = best
+        self.residual = residual
+        self.iterations = iterations
+
+
+class ContinuationError(HybridError):
+    """A continuation failed.
+
+    Either not even one step succeeded (``failures`` says why), or the computation raised an
+    error that is not a step failure of the continuation (a user's ``make_map`` raising, a
+    :class:`SimulationError` of the model): that error is chained as ``__cause__``.
+
+    Parameters
+    ----------
+    message : str
+    failures : tuple of (float, Exception)
+        The step failures met: (parameter of the failed trial point, the exception).
+
+    Attributes
+    ----------
+    failures : tuple of (float, Exception)
+    """
+
+    def __init__(self, message: str, failures: tuple = ()):
+        super().__init__(message)
+        self.failures = tuple(failures)

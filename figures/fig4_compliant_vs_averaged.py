@@ -18,8 +18,7 @@ import numpy as np
 from matplotlib.colors import LogNorm
 
 from figures._style import figure, save
-from hybrid import KelvinVoigt, RoughImpact
-from hybrid.laws.kelvin_voigt import kelvin_voigt_damping
+from hybrid import KelvinVoigt, RoughImpact, kelvin_voigt_damping
 from hybrid.relief import Profile, Sawtooth
 
 TAN_BETAS = (0.0, 1.0)

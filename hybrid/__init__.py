@@ -5,6 +5,11 @@ Data flows one way: a system (:class:`MechanicalSystem`, :class:`Constraint`) â†
 orbits (:class:`PoincareMap`, :func:`find_periodic_orbit`, :func:`continue_orbit`). Impact laws
 (:class:`Newton`, :class:`RoughImpact`, :class:`KelvinVoigt`, ...) and micro-reliefs
 (:mod:`hybrid.relief`) are leaves that the engine calls.
+
+One layout convention: private modules for singletons (``_engine``, ``_orbits``, ...), private
+subpackages for families (``_laws``), and the public API re-exported explicitly here, grouped by
+layer; the reliefs are the public subpackage :mod:`hybrid.relief`, with the same convention
+inside.
 """
 # ruff: noqa: I001  (grouped by layer, not alphabetically)
 
@@ -15,12 +20,14 @@ from ._system import MechanicalSystem as MechanicalSystem
 
 # --- impact laws and reliefs (leaves) ---
 from . import relief as relief
-from .laws import ImpactLaw as ImpactLaw
-from .laws import KelvinVoigt as KelvinVoigt
-from .laws import Newton as Newton
-from .laws import RoughImpact as RoughImpact
-from .laws import ViscousFriction as ViscousFriction
-from .laws import kelvin_voigt_restitution as kelvin_voigt_restitution
+from ._laws import ContactResult as ContactResult
+from ._laws import ImpactLaw as ImpactLaw
+from ._laws import KelvinVoigt as KelvinVoigt
+from ._laws import Newton as Newton
+from ._laws import RoughImpact as RoughImpact
+from ._laws import ViscousFriction as ViscousFriction
+from ._laws import kelvin_voigt_damping as kelvin_voigt_damping
+from ._laws import kelvin_voigt_restitution as kelvin_voigt_restitution
 
 # --- the engine and what it records ---
 from ._engine import EngineOptions as EngineOptions
@@ -60,5 +67,15 @@ from ._errors import ConvergenceError as ConvergenceError
 from ._errors import HybridError as HybridError
 from ._errors import NoReturnError as NoReturnError
 from ._errors import SimulationError as SimulationError
+
+# --- argument checks, for users' own systems, laws and reliefs (a ValueError naming the
+# argument; the package's own checks) ---
+from ._laws import check_restitution as check_restitution
+from ._validate import check_int as check_int
+from ._validate import check_interval as check_interval
+from ._validate import check_nonnegative as check_nonnegative
+from ._validate import check_positive as check_positive
+from ._validate import check_real as check_real
+from ._validate import check_vector as check_vector
 
 __version__ = "0.1.0"

@@ -13,9 +13,9 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from ._laws import ImpactLaw, Newton
 from ._metric import check_mass_matrix
 from ._validate import check_positive, check_vector
-from .laws import ImpactLaw, Newton
 
 __all__ = ["Constraint", "MechanicalSystem"]
 

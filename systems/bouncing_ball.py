@@ -13,9 +13,15 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.optimize import brentq
 
-from hybrid import Constraint, MechanicalSystem, Newton
-from hybrid._validate import check_int, check_nonnegative, check_positive
-from hybrid.laws.newton import check_restitution
+from hybrid import (
+    Constraint,
+    MechanicalSystem,
+    Newton,
+    check_int,
+    check_nonnegative,
+    check_positive,
+    check_restitution,
+)
 
 __all__ = [
     "PeriodicOrbitData",

@@ -16,9 +16,14 @@ from __future__ import annotations
 
 import numpy as np
 
-from hybrid import Constraint, MechanicalSystem, Newton
-from hybrid._validate import check_positive, check_real
-from hybrid.laws.newton import check_restitution
+from hybrid import (
+    Constraint,
+    MechanicalSystem,
+    Newton,
+    check_positive,
+    check_real,
+    check_restitution,
+)
 
 __all__ = ["energy", "pendulum_wall", "tip_position"]
 

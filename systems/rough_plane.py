@@ -11,9 +11,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from hybrid._validate import check_int
-from hybrid.laws import ImpactLaw
-from hybrid.relief import _check_tan_beta
+from hybrid import ImpactLaw, check_int
+from hybrid.relief import check_tan_beta
 
 __all__ = ["impact_coefficients"]
 
@@ -23,7 +22,7 @@ def impact_coefficients(law: ImpactLaw, tan_beta, dim: int = 2):
 
     Parameters
     ----------
-    law : hybrid.laws.ImpactLaw
+    law : hybrid.ImpactLaw
         Any impact law (e.g. ``hybrid.RoughImpact(hybrid.relief.Sawtooth(1.0), e=0.5)``).
     tan_beta : float or array_like, shape (...)
         Tangent of the angle of attack β = arctan(|v_l| / |v_n|), finite.
@@ -39,7 +38,7 @@ def impact_coefficients(law: ImpactLaw, tan_beta, dim: int = 2):
     if not isinstance(law, ImpactLaw):
         raise ValueError(f"`law` must be an ImpactLaw; got {type(law).__name__}.")
     dim = check_int(dim, "dim", 2)
-    t = _check_tan_beta(tan_beta)
+    t = check_tan_beta(tan_beta)
     A = np.eye(dim)
     grad = np.zeros(dim)
     grad[-1] = 1.0

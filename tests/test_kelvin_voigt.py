@@ -7,8 +7,13 @@ import math
 import numpy as np
 import pytest
 
-from hybrid import KelvinVoigt, Newton, RoughImpact, kelvin_voigt_restitution
-from hybrid.laws.kelvin_voigt import kelvin_voigt_damping
+from hybrid import (
+    KelvinVoigt,
+    Newton,
+    RoughImpact,
+    kelvin_voigt_damping,
+    kelvin_voigt_restitution,
+)
 from hybrid.relief import Profile, Sawtooth
 
 

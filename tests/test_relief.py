@@ -362,3 +362,40 @@ def test_beckmann_normal_incidence_closed_form_at_any_roughness(r):
 def test_bad_quadrature_options_are_named(make, match):
     with pytest.raises(ValueError, match=match):
         make()
+
+
+# -- the public kernel of (2.8) ----------------------------------------------------------------
+
+@pytest.mark.parametrize("alpha, beta", [(0.3, 0.2), (0.6, 0.9), (0.6, 1.2), (1.0, 0.4)])
+def test_plane_jump_of_a_sawtooth_is_the_corrected_closed_form(alpha, beta):
+    """Corrected (2.12) for β < π/2 − α and (2.13) for β ≥ π/2 − α, at unit speed and
+    1 + e = 1: v = sin β û − cos β n°, jump = a n° + B sin β û."""
+    sa, ca, sb, cb = math.sin(alpha), math.cos(alpha), math.sin(beta), math.cos(beta)
+    if beta < math.pi / 2 - alpha:
+        a, b = sb * sb * sa * sa / cb + cb * ca * ca, -2 * sb * sa * sa
+    else:
+        k = sb * sa + cb * ca
+        a, b = k * ca, -k * sa
+    got_a, got_B = Sawtooth(math.tan(alpha)).plane_jump(cb, sb, 2)
+    assert got_a == pytest.approx(a, rel=1e-14)
+    assert got_B * sb == pytest.approx(b, rel=1e-14)
+
+
+@pytest.mark.parametrize("c, s", [(0.0, 1.0), (-0.6, 0.8), (0.6, -0.8), (0.6, 0.6), ("x", 1)])
+def test_plane_jump_rejects_a_non_direction(c, s):
+    with pytest.raises(ValueError, match="`cos_beta`, `sin_beta` must be"):
+        Sawtooth(1.0).plane_jump(c, s)
+    with pytest.raises(ValueError, match="`cos_beta`, `sin_beta` must be"):
+        Sawtooth(1.0).plane_jacobian(c, s)
+
+
+def test_profile_height_and_slope_of_the_mirror_image():
+    """The mirror image of g is x ↦ g(−x), with slope −g′(−x)."""
+    prof = Profile.sinusoid(0.7, period=2.0)
+    x = np.array([0.1, 0.4, 1.3])
+    k = math.pi  # 2π / L
+    g, gp = (0.7 / k) * np.sin(k * x), 0.7 * np.cos(k * x)
+    np.testing.assert_allclose(prof.height_at(x), g, rtol=1e-15)
+    np.testing.assert_allclose(prof.height_at(x, mirrored=True), -g, rtol=1e-15)
+    np.testing.assert_allclose(prof.slope_at(x), gp, rtol=1e-15)
+    np.testing.assert_allclose(prof.slope_at(x, mirrored=True), -gp, rtol=1e-15)

@@ -17,6 +17,7 @@ Independent references used here (none computed by the code under test):
 * A direct simulation of the perturbed motion (the engine only, no variational equations).
 """
 
+import dataclasses
 import math
 
 import numpy as np
@@ -362,7 +363,6 @@ def test_viscous_bowl_boundary():
     ({"e": 1.5}, "`e`"),
     ({"dim": 4}, "`dim`"),
     ({"relief": 0.3}, "`relief`"),
-    ({"shape": SphericalCap(3.0)}, "`shape`"),
     ({"shape": "sphere"}, "`shape`"),
     ({"g": 0.0}, "`g`"),
 ])
@@ -371,6 +371,26 @@ def test_bad_input(kwargs, match):
     args.update(kwargs)
     with pytest.raises(ValueError, match=match):
         RoughBowl(args.pop("rho"), args.pop("gamma"), args.pop("relief"), args.pop("e"), **args)
+
+
+def test_dataclasses_replace_rebuilds_the_bowl():
+    """replace() validates and rebuilds: the shape family follows the new ρ, the law (e)."""
+    bowl = RoughBowl(2.0, 1.5, Sawtooth(0.3), 0.8, dim=2, shape=SphericalCap)
+    wider = dataclasses.replace(bowl, rho=3.0)
+    assert wider == RoughBowl(3.0, 1.5, Sawtooth(0.3), 0.8, dim=2, shape=SphericalCap)
+    assert wider.shape == SphericalCap(3.0)
+    assert wider.system.constraints[0].gap(0.0, np.array([1.0, 0.0])) == pytest.approx(
+        -(3.0 - math.sqrt(8.0)), rel=1e-14)  # z − h(r) at r = 1 on the sphere of radius 3
+    assert dataclasses.replace(bowl, e=0.5).law == RoughImpact(Sawtooth(0.3), 0.5)
+    newton = VibratingBowl(2.0, 1.5, hybrid.Newton(0.5), dim=2)
+    assert dataclasses.replace(newton, rho=3.0).shape == Paraboloid(3.0)
+    with pytest.raises(ValueError, match="`rho` must be positive"):
+        dataclasses.replace(bowl, rho=-1.0)
+
+
+def test_a_shape_instance_takes_the_bowls_rho():
+    bowl = RoughBowl(2.0, 1.5, Sawtooth(0.3), 0.8, dim=2, shape=SphericalCap(3.0))
+    assert bowl.shape == SphericalCap(2.0)
 
 
 def test_no_axial_orbit_errors():

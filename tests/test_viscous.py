@@ -98,6 +98,6 @@ def test_bad_parameters(kwargs, match):
 
 def test_frozen_and_exported():
     law = ViscousFriction(0.5, 0.2)
-    assert isinstance(law, hybrid.ImpactLaw) and hybrid.laws.ViscousFriction is ViscousFriction
+    assert isinstance(law, hybrid.ImpactLaw) and hybrid.ViscousFriction is ViscousFriction
     with pytest.raises(dataclasses.FrozenInstanceError):
         law.kappa = 0.1

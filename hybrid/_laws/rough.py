@@ -100,7 +100,7 @@ class RoughImpact(ImpactLaw):
         n0, vn, vl, s, r, _ = self._plane(frame, v)
         if not vn < 0.0:
             return v.copy()
-        a, B = self.relief._plane_jump(-vn / r, s / r, v.shape[0])
+        a, B = self.relief.plane_jump(-vn / r, s / r, v.shape[0])
         return v + (1.0 + self.e) * (r * a * n0 + B * vl)
 
     def _jacobian(self, frame: ContactFrame, v: np.ndarray) -> np.ndarray:
@@ -108,7 +108,7 @@ class RoughImpact(ImpactLaw):
         n0, vn, vl, s, r, u = self._plane(frame, v)
         if not vn < 0.0:
             return np.eye(n)
-        Jin, B = self.relief._plane_jacobian(-vn / r, s / r, n)
+        Jin, B = self.relief.plane_jacobian(-vn / r, s / r, n)
         A = frame.A
         An, Au = A @ n0, A @ u
         dW = (np.outer(n0, Jin[0, 0] * An + Jin[0, 1] * Au)

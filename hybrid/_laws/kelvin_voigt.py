@@ -256,7 +256,7 @@ class KelvinVoigt(ImpactLaw):
 
     def _micro_sequence(self, x1: float, u: np.ndarray, mirrored: bool):
         prof = self.relief
-        pos = np.array([x1, float(prof._g(np.array([x1]), mirrored)[0])])
+        pos = np.array([x1, float(prof.height_at(np.array([x1]), mirrored)[0])])
         u = u.astype(float)
         T = 0.0
         speed0 = float(np.linalg.norm(u))
@@ -264,7 +264,7 @@ class KelvinVoigt(ImpactLaw):
             if math.isinf(self.stiffness):
                 # the facet under the point, on the side the particle moves to (kinks)
                 side = pos[0] + 1e-13 * prof.period * math.copysign(1.0, u[0])
-                gp = float(prof._gp(np.array([side]), mirrored)[0])
+                gp = float(prof.slope_at(np.array([side]), mirrored)[0])
                 N = np.array([-gp, 1.0]) / math.hypot(1.0, gp)
                 un = N @ u
                 if un < 0:
@@ -287,8 +287,8 @@ class KelvinVoigt(ImpactLaw):
 
         def geom(y):
             x = np.array([y[0]])
-            g = float(prof._g(x, mirrored)[0])
-            gp = float(prof._gp(x, mirrored)[0])
+            g = float(prof.height_at(x, mirrored)[0])
+            gp = float(prof.slope_at(x, mirrored)[0])
             r = math.hypot(1.0, gp)
             return (y[1] - g) / r, np.array([-gp / r, 1.0 / r])
 
@@ -318,7 +318,7 @@ class KelvinVoigt(ImpactLaw):
 
         def h(t):
             t = np.asarray(t, dtype=float)
-            return pos[1] + t * u[1] - prof._g(pos[0] + t * u[0], mirrored)
+            return pos[1] + t * u[1] - prof.height_at(pos[0] + t * u[0], mirrored)
 
         ax, az = abs(u[0]), abs(u[1])
         dt = min(L / (256.0 * ax) if ax > 0 else math.inf,

@@ -94,7 +94,7 @@ def _time(fun, *args, repeat=3):
 
 
 CASES = [
-    # (r, Γ, z0, w0, impacts): regimes chosen from NOTES.md
+    # (r, Γ, z0, w0, impacts): regimes chosen as in docs/vibrating-table.md
     (0.5, 3.2, 0.05, 3.0, 2000),   # period-5 window, where hand loops are known to miss impacts
     (0.5, 6.0, 0.05, 2.0, 300),    # strong forcing: chattering after a few impacts
     (0.8, 1.2, 0.05, 4.905, 500),  # stable period-1 orbit (tame reference)

@@ -6,8 +6,8 @@ up to where they stopped, transient excluded). On top: the period-1 branch conti
 :func:`hybrid.continue_orbit` in both directions from Γ = 0.6 (through the fold at Γ₁ onto the
 unstable sin φ < 0 branch) and the period-2 branch born at the period doubling (branch
 switching); stable solid, unstable dashed; fold, period doubling marked. Restitution r = 0.8:
-for r = 0.5 almost every brute-force run ends in chattering (NOTES.md), with r = 0.8 the
-attractors survive long enough to be seen.
+for r = 0.5 many brute-force runs end in chattering (docs/vibrating-table.md), with r = 0.8
+the attractors survive long enough to be seen.
 """
 
 from __future__ import annotations

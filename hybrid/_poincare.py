@@ -110,8 +110,10 @@ class PoincareMap:
     iterates : int
         Number of returns per map evaluation.
     max_time : float, optional
-        Longest run of one evaluation (default: exactly `iterates` periods for a stroboscopic
-        section, else 100·iterates periods, or 1000 time units for an autonomous system).
+        Longest run of one evaluation; a run that ends before the `iterates`-th return raises
+        :class:`NoReturnError`. Default (None): exactly `iterates` periods for a stroboscopic
+        section, else 100·iterates periods of the system, or 1000·iterates time units for an
+        autonomous system (:meth:`PoincareSection.span`).
     fd_step : float
         Relative step of ``method="fd"``.
     **simulate_options
@@ -144,8 +146,6 @@ class PoincareMap:
         self.system = system
         self.section = section
         self.iterates = int(iterates)
-        if max_time is None and system.period is None and not hasattr(section, "period"):
-            max_time = 1000.0
         self.max_time = max_time
         self.fd_step = float(fd_step)
         self.simulate_options = MappingProxyType(dict(simulate_options))

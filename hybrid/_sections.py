@@ -427,8 +427,8 @@ class PoincareSection(ABC):
         iterates : int
             Number of returns.
         max_time : float or None
-            Longest run; None: the section's default (100·iterates periods, with period 10
-            for an autonomous system).
+            Longest run; None: the section's default (100·iterates periods of the system, or
+            1000·iterates time units for an autonomous system).
 
         Returns
         -------

@@ -26,7 +26,8 @@ class Status(enum.Enum):
     MAX_IMPACTS = "max_impacts"
     #: impacts accumulate towards a finite time (chattering); see the message for the estimate
     ZENO = "zeno"
-    #: persistent contact began (the post-impact normal velocity vanished); not yet a mode
+    #: persistent contact: after an impact the motion went further into the constraint
+    #: (f < 0 with ḟ < 0) instead of separating from it; contact modes are not supported yet
     CONTACT = "contact"
     #: the solver failed (step size underflow, ...); the record up to the failure is kept
     FAILED = "failed"

@@ -240,7 +240,7 @@ class PeriodicOrbitData:
 def period_m_stability_interval(restitution, m):
     """(Γ_m, Γ_pd): the period-m orbit exists for Γ > Γ_m and is stable up to Γ_pd.
 
-    Γ_m = π m (1 − r)/(1 + r) and Γ_pd = √(Γ_m² + (2(1 + r²)/(1 + r)²)²) (NOTES.md).
+    Γ_m = π m (1 − r)/(1 + r) and Γ_pd = √(Γ_m² + (2(1 + r²)/(1 + r)²)²) (docs/vibrating-table.md).
 
     Parameters
     ----------

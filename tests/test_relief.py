@@ -194,7 +194,10 @@ def test_tilt_expectation():
 @pytest.mark.parametrize("ta", [0.4, 1.0, 3.0])
 @pytest.mark.parametrize("tb", [0.0, 0.3, 0.99, 1.0 / 0.4 + 0.1, 5.0, 50.0])
 def test_profile_sawtooth_ray_casting_equals_2_8(ta, tb):
-    """No facet of the sawtooth family hit is shaded in a way that changes (2.8) (NOTES.md)."""
+    """No facet of the sawtooth family hit is shaded in a way that changes (2.8).
+
+    See docs/rough-impact.md.
+    """
     a = np.array(Profile.sawtooth(ta, period=0.7).mean_jump(tb))
     b = np.array(Sawtooth(ta).mean_jump(tb))
     np.testing.assert_allclose(a, b, rtol=1e-12, atol=1e-13)

@@ -126,7 +126,10 @@ def test_jump_direction_independent_of_speed_and_in_plane_of_v_and_normal(relief
 @given(seed=st.integers(0, 2 ** 31 - 1), n=st.integers(2, 4),
        which=st.sampled_from(range(len(RELIEFS))), e=st.floats(0.0, 1.0))
 def test_kinetic_energy_never_increases(seed, n, which, e):
-    """Averaging smooth impacts with e ≤ 1 cannot raise T = ½ vᵀAv (NOTES.md, Jensen)."""
+    """Averaging smooth impacts with e ≤ 1 cannot raise T = ½ vᵀAv (Jensen).
+
+    See docs/rough-impact.md.
+    """
     rng = np.random.default_rng(seed)
     A, grad, v = random_contact(rng, n)
     vp = RoughImpact(RELIEFS[which], e)(A, grad, v)

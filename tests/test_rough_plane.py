@@ -13,7 +13,7 @@ from systems.rough_plane import impact_coefficients
 
 
 def mu_closed_form(ta, tb):
-    """(3.1) for the sawtooth, as printed (correct, NOTES.md)."""
+    """(3.1) for the sawtooth, as printed (correct, docs/rough-impact.md)."""
     tb = np.asarray(tb, dtype=float)
     return np.where(tb < 1 / ta, 2 * ta ** 2 * tb / (ta ** 2 * tb ** 2 + 1), ta)
 

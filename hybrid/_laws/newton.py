@@ -22,7 +22,8 @@ def check_restitution(e, name: str = "e") -> float:
 class Newton(ImpactLaw):
     """Newton's impact law in the metric of A.
 
-    Implements the smooth impact, eq. (2.8) with g ≡ 0 (paper property 5°, NOTES.md):
+    Implements the smooth impact, eq. (2.8) with g ≡ 0 (paper property 5°; derived in
+    docs/newton.md):
 
     .. math:: Δq̇ = -(1 + e)\\, ḟ_- \\, A^{-1}∇f / (∇f^T A^{-1} ∇f),
 

@@ -3,14 +3,14 @@
     Δq̇ = −(1 + e) ∫_{G*} (N, v)² N dP / ∫_{G*} (N, v) dP,   G* = {(N, v) < 0},
 
 with N = n° cos α + l sin α the unit normal of one facet of the micro-relief (l A-unit and
-A-orthogonal to n° = A⁻¹∇f / |A⁻¹∇f|), P the true-area distribution of facets (NOTES.md) and
-v the pre-impact relative velocity. It is the average over a uniform beam of trajectories of
-the smooth Newton impact −(1 + e)(N, v) N on the facet each one reaches, e = e(k) of the
-Kelvin–Voigt contact (2.3)–(2.5).
+A-orthogonal to n° = A⁻¹∇f / |A⁻¹∇f|), P the true-area distribution of facets and v the
+pre-impact relative velocity. It is the average over a uniform beam of trajectories of the
+smooth Newton impact −(1 + e)(N, v) N on the facet each one reaches, e = e(k) of the
+Kelvin–Voigt contact (2.3)–(2.5). Derivation: docs/rough-impact.md.
 
-Misprints of the printed special cases (NOTES.md; (2.8) rules): in (2.10)–(2.12) the n° term
-has the wrong sign (the jump is along +n°, e.g. (2.11) is Δq̇ = +(1 + e)|v_n| cos²α n°); the
-condition before (2.13) must read β ≥ π/2 − α, and (2.13) is
+Misprints of the printed special cases ((2.8) rules; derived in docs/rough-impact.md): in
+(2.10)–(2.12) the n° term has the wrong sign (the jump is along +n°, e.g. (2.11) is
+Δq̇ = +(1 + e)|v_n| cos²α n°); the condition before (2.13) must read β ≥ π/2 − α, and (2.13) is
 Δv = (1 + e)(|v_l| sin α + |v_n| cos α)(−sin α sgn v_l, cos α).
 """
 

@@ -2,9 +2,10 @@
 
 A relief is the statistics of the micro-relief g of eq. (2.2): a distribution of facet normals
 N = n° cos α + l sin α (l a unit vector of the tangent space, A-orthogonal to n°) weighted by
-true area (NOTES.md). The constructive impact law (2.8) averages the smooth impact on one facet,
+true area. The constructive impact law (2.8) averages the smooth impact on one facet,
 −(1 + e)(N, v) N, over the facets G* = {(N, v) < 0} that the incoming velocity v reaches, with
-the weight (N, v) dP of (2.7). :class:`hybrid.RoughImpact` turns a relief into an impact law.
+the weight (N, v) dP of (2.7) (derivation: docs/rough-impact.md). :class:`hybrid.RoughImpact`
+turns a relief into an impact law.
 
 Everything here is expressed in the plane Π(v) of n° and v (paper property 2°). Write
 v = |v| (sin β û − cos β n°), β the angle of attack, û = v_l / |v_l|. For each facet the

@@ -35,7 +35,7 @@ class SlopeDistribution(Relief):
       the slope along one direction has the same Student-t law with 2 degrees of freedom).
 
     r = `roughness` follows the microfacet convention (in 3-D, r² = E|s|² for Beckmann). P
-    weighs facets by true area: dP ∝ p(s) √(1 + |s|²) ds (NOTES.md), and tan α = |s|.
+    weighs facets by true area: dP ∝ p(s) √(1 + |s|²) ds (docs/rough-impact.md), and tan α = |s|.
 
     The average (2.8) is a double quadrature: Gauss–Legendre panels in α (breakpoints at
     tan α = r/2, r, 2r, 4r, 8r and at α₀ = π/2 − β where facets start to be hidden, with the

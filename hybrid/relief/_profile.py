@@ -41,7 +41,7 @@ class Profile(Relief):
     Gauss–Legendre (`nodes` per piece, pieces also split at `breakpoints`) over each piece in
     x with the weight dη ∝ (cos β + g′ sin β) dx. For an analytic profile the error is
     ~1e-12; features narrower than period/resolution may be missed. When nothing is shaded
-    this equals (2.8) with true-area weights (NOTES.md).
+    this equals (2.8) with true-area weights (docs/rough-impact.md).
 
     Parameters
     ----------

@@ -24,7 +24,7 @@ class Sawtooth(Relief):
     the motion), so the law is the planar one in the plane of v and n°. In n = 2 it coincides
     with :class:`ConstantSlope`.
 
-    Closed forms (NOTES.md; the printed (2.11)–(2.13) carry sign misprints):
+    Closed forms (derived in docs/rough-impact.md; the printed (2.11)–(2.13) carry misprints):
 
     - β < π/2 − α (all facets reached, corrected 2.12):
       Δv = (1 + e)[n° (v_l²/|v_n| sin²α + |v_n| cos²α) − 2 v_l sin²α];

@@ -13,7 +13,7 @@ normal of the macro-surface. The impact law is the rough law (2.8) ``RoughImpact
 
 Along the axis (x = y = 0) the impacts are direct, so the vertical motion is the bouncing ball on
 a vibrating table with the restitution κ of (4.2). Its period-m orbit (one impact every m periods
-of s) is, with U = π m g / ω (NOTES.md),
+of s) is, with U = π m g / ω (docs/vibrating-bowl.md),
 
     cos φ* = π m (1 − κ) / ((1 + κ) Γ),   v_z₊ = U,   v_z₋ = −U,   ṡ(φ*) = U (1 − κ)/(1 + κ),
 

@@ -1,31 +1,39 @@
 # Every target builds its own virtual environment from the project's files: nothing but
-# Python >= 3.10 is needed on the machine.
+# Python >= 3.10 is needed on the machine. `make test` and `make lint` install the dev extra
+# (which includes the figures extra), `make figures` the figures extra, `make bench` only the
+# core dependencies.
 PYTHON ?= python3
 VENV   ?= .venv
 BIN    := $(VENV)/bin
-STAMP  := $(VENV)/.installed
 
 .PHONY: install test figures bench lint clean
 
-$(STAMP): pyproject.toml
+$(BIN)/python:
 	$(PYTHON) -m venv $(VENV)
 	$(BIN)/python -m pip install --quiet --upgrade pip
-	$(BIN)/python -m pip install --quiet -e ".[dev]"
-	touch $(STAMP)
 
-install: $(STAMP)
+$(VENV)/.installed-core: pyproject.toml | $(BIN)/python
+	$(BIN)/python -m pip install --quiet -e .
+	touch $@
 
-test: $(STAMP)
+$(VENV)/.installed-dev $(VENV)/.installed-figures: $(VENV)/.installed-%: pyproject.toml | $(BIN)/python
+	$(BIN)/python -m pip install --quiet -e ".[$*]"
+	touch $@
+
+install: $(VENV)/.installed-dev
+
+test: $(VENV)/.installed-dev
 	MPLBACKEND=Agg $(BIN)/python -m pytest -q -n 2
 
-figures: $(STAMP)
+figures: $(VENV)/.installed-figures
 	MPLBACKEND=Agg $(BIN)/python -m figures
 
-bench: $(STAMP)
+bench: $(VENV)/.installed-core
 	$(BIN)/python -m benchmarks
 
-lint: $(STAMP)
+lint: $(VENV)/.installed-dev
 	$(BIN)/ruff check .
+	$(BIN)/mypy
 
 clean:
-	rm -rf $(VENV) build *.egg-info .pytest_cache
+	rm -rf $(VENV) build *.egg-info .pytest_cache .mypy_cache

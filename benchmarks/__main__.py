@@ -11,11 +11,15 @@ import importlib
 import pkgutil
 import platform
 import sys
+import tempfile
 import time
 from pathlib import Path
 
+from benchmarks import SMOKE
+
 
 def main(argv: list[str]) -> int:
+    """Run the benchmarks whose names contain one of `argv` (all by default); return 0."""
     here = Path(__file__).resolve().parent
     names = sorted(m.name for m in pkgutil.iter_modules([str(here)])
                    if m.name.startswith("bench_"))
@@ -30,9 +34,10 @@ def main(argv: list[str]) -> int:
         out += [f"## {name} ({time.perf_counter() - t0:.0f} s)", "",
                 (module.__doc__ or "").strip().splitlines()[0], "", table, ""]
         print("\n".join(out[-6:]), flush=True)
-    results = here / "results"
+    results = Path(tempfile.mkdtemp(prefix="hybrid-smoke-bench-")) if SMOKE else here / "results"
     results.mkdir(exist_ok=True)
     (results / "latest.md").write_text("\n".join(out))
+    print(f"written to {results / 'latest.md'}")
     return 0
 
 

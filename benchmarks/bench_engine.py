@@ -16,6 +16,7 @@ import numpy as np
 from scipy.integrate import solve_ivp
 
 import hybrid
+from benchmarks import SMOKE
 from systems.bouncing_ball import exact_table_impacts, vibrating_table
 
 G, OMEGA = 9.81, 2 * np.pi
@@ -51,6 +52,7 @@ def handwritten_loop(r, gamma, z0, w0, n_impacts, method, rtol, atol, t_max=1e4)
 
 
 def engine_run(r, gamma, z0, w0, n_impacts, method, rtol, atol, t_max=1e4):
+    """Impact times and post-impact velocities of :func:`hybrid.simulate` on the table."""
     system = vibrating_table(r, gamma, OMEGA, G)
     traj = hybrid.simulate(system, [z0], [w0], (0.0, t_max), max_impacts=n_impacts,
                            method=method, rtol=rtol, atol=atol)
@@ -61,9 +63,12 @@ def engine_run(r, gamma, z0, w0, n_impacts, method, rtol, atol, t_max=1e4):
 
 
 def flight_errors(r, gamma, ts, ws, tol=1e-7):
-    """(missed, spurious): flights whose exact next impact, computed from the recorded
+    """Count the missed and spurious impacts of a run against the exact flights.
+
+    Returns (missed, spurious): flights whose exact next impact, computed from the recorded
     post-impact state, comes earlier than the recorded one (an impact flown through) or later
-    (an impact that did not happen, e.g. a re-fire at the restart instant)."""
+    (an impact that did not happen, e.g. a re-fire at the restart instant).
+    """
     a = gamma * G / OMEGA**2
     missed = spurious = 0
     for k in range(len(ts) - 1):
@@ -83,7 +88,7 @@ def _comes_back(r, gamma, t, w):
     return bool(t_next.size)
 
 
-def _time(fun, *args, repeat=3):
+def _time(fun, *args, repeat=1 if SMOKE else 3):
     """Best CPU time (process time: robust to other load on the machine) of `repeat` runs."""
     best, out = np.inf, None
     for _ in range(repeat):
@@ -102,10 +107,12 @@ CASES = [
 
 
 def main() -> str:
+    """The markdown table of the engine against the hand-written loop."""
     rows = ["| r, Γ | method | impacts (engine / loop) | engine impacts/s | loop impacts/s "
             "| speed ratio | missed / spurious / zero-length flights: engine | ... loop |",
             "|---|---|---|---|---|---|---|---|"]
     for r, gamma, z0, w0, n in CASES:
+        n = min(n, 60) if SMOKE else n
         for method in ("DOP853", "RK45"):
             args = (r, gamma, z0, w0, n, method, 1e-10, 1e-12)
             te, (ts_e, ws_e) = _time(engine_run, *args)

@@ -12,6 +12,7 @@ import time
 import numpy as np
 
 import hybrid
+from benchmarks import SMOKE
 from systems.bouncing_ball import period_m_orbit, vibrating_table
 from systems.pendulum import pendulum_wall
 
@@ -35,7 +36,8 @@ def _cases():
                                                                           [2.0, 3.0]))
 
 
-def main(repeat: int = 3) -> str:
+def main(repeat: int = 1 if SMOKE else 3) -> str:
+    """The markdown table of the Jacobian costs (best of `repeat` runs each)."""
     rows = ["| system | pm(...) [ms] | variational [ms] | fd [ms] | variational / pm | "
             "variational / fd | max abs(J_var − J_fd) |",
             "|---|---|---|---|---|---|---|"]

@@ -13,6 +13,7 @@ from pathlib import Path
 
 
 def main(argv: list[str]) -> int:
+    """Make the figures whose names contain one of `argv` (all by default); return 0."""
     here = Path(__file__).resolve().parent
     names = sorted(m.name for m in pkgutil.iter_modules([str(here)]) if m.name.startswith("fig"))
     if argv:

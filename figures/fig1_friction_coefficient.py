@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from figures._style import COLORS, figure, save
+from figures._style import COLORS, figure, save, sized
 from hybrid import RoughImpact
 from hybrid.relief import Profile, Sawtooth
 from systems.rough_plane import impact_coefficients
@@ -19,19 +19,21 @@ E = 0.5  # μ does not depend on e: (1 + e) cancels in (3.1)
 
 
 def mu_sawtooth(ta, tb):
+    """μ of (3.1) for the sawtooth in closed form (both regimes, docs/rough-impact.md)."""
     return np.where(tb < 1 / ta, 2 * ta ** 2 * tb / (ta ** 2 * tb ** 2 + 1), ta)
 
 
 def main():
-    tb = np.linspace(0.0, 6.0, 601)
+    """Make the figure; return the paths of its PNG and PDF."""
+    tb = np.linspace(0.0, 6.0, sized(601, 61))
     fig, ax = figure()
     ax.plot(tb, mu_sawtooth(TAN_ALPHA, tb), color=COLORS["analytic"],
             label=f"sawtooth, tan α = {TAN_ALPHA:g}: closed form (3.1)")
-    tb_m = np.linspace(0.0, 6.0, 25)
+    tb_m = np.linspace(0.0, 6.0, sized(25, 7))
     mu_m, _ = impact_coefficients(RoughImpact(Sawtooth(TAN_ALPHA), E), tb_m)
     ax.plot(tb_m, mu_m, "o", ms=4.5, mfc="none", color=COLORS["numeric"],
             label=f"sawtooth: (2.8) evaluated numerically (e = {E:g})")
-    tb_s = np.linspace(0.0, 6.0, 241)
+    tb_s = np.linspace(0.0, 6.0, sized(241, 25))
     prof = Profile.sinusoid(TAN_ALPHA)
     mu_s, _ = impact_coefficients(RoughImpact(prof, E), tb_s)
     ax.plot(tb_s, mu_s, "--", color=COLORS["shaded"],

@@ -19,6 +19,7 @@ PERIODS = 3
 
 
 def main():
+    """Make the figure; return the paths of its PNG and PDF."""
     prof = Profile.sinusoid(MAX_SLOPE)
     L = prof.period
     x = np.linspace(0, PERIODS * L, 1200)

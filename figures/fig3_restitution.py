@@ -7,7 +7,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from figures._style import COLORS, figure, save
+from figures._style import COLORS, figure, save, sized
 from hybrid import RoughImpact
 from hybrid.relief import ConstantSlope, Profile, Sawtooth, SlopeDistribution
 from systems.rough_plane import impact_coefficients
@@ -16,7 +16,8 @@ E = 0.8
 
 
 def main():
-    tb = np.linspace(0.0, 6.0, 121)
+    """Make the figure; return the paths of its PNG and PDF."""
+    tb = np.linspace(0.0, 6.0, sized(121, 13))
     cases = [
         (Sawtooth(0.5), 2, "sawtooth, tan α = 0.5 (2-D)", COLORS["analytic"], "-"),
         (ConstantSlope(0.5), 3, "constant slope tan α = 0.5, isotropic 3-D", COLORS["stable"],

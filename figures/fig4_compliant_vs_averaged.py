@@ -17,16 +17,17 @@ import math
 import numpy as np
 from matplotlib.colors import LogNorm
 
-from figures._style import figure, save
+from figures._style import figure, save, sized
 from hybrid import KelvinVoigt, RoughImpact, kelvin_voigt_damping
 from hybrid.relief import Profile, Sawtooth
 
 TAN_BETAS = (0.0, 1.0)
-N_ALPHA, N_E = 28, 24
+N_ALPHA, N_E = sized((28, 24), (5, 4))
 FLOOR = 1e-4
 
 
 def compute(tan_beta):
+    """Relative difference compliant vs (2.8) and the multi-impact fraction on a (tan α, e) grid."""
     ta = np.linspace(0.05, 2.0, N_ALPHA)
     es = np.linspace(0.04, 1.0, N_E)
     rel = np.empty((N_E, N_ALPHA))
@@ -44,6 +45,7 @@ def compute(tan_beta):
 
 
 def main():
+    """Make the figure; return the paths of its PNG and PDF."""
     fig, axes = figure(1, len(TAN_BETAS), figsize=(10.0, 4.2), sharey=True)
     norm = LogNorm(FLOOR, 1.0)
     for ax, tb in zip(axes, TAN_BETAS, strict=True):

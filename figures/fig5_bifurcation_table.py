@@ -15,13 +15,14 @@ from __future__ import annotations
 import numpy as np
 
 import hybrid
-from figures._style import COLORS, figure, save
+from figures._style import COLORS, figure, save, sized
 from systems.bouncing_ball import period_m_stability_interval, vibrating_table
 
 R = 0.8
 OMEGA = 2 * np.pi
 G = 9.81
 GAMMAS = (0.3, 1.45)
+N_GAMMA = sized(90, 6)
 
 
 def _make(gamma):
@@ -32,7 +33,7 @@ def _wrap(phi):
     return (phi + np.pi) % (2 * np.pi) - np.pi
 
 
-def brute_force(n_gamma=90, n_impacts=160, transient=100):
+def brute_force(n_gamma=N_GAMMA, n_impacts=160, transient=100):
     """(Γ, phase) pairs of the impacts after the transient."""
     xs, ys = [], []
     for gamma in np.linspace(*GAMMAS, n_gamma):
@@ -51,15 +52,19 @@ def branches():
     phi = np.arccos(np.pi * (1 - R) / ((1 + R) * g0))
     a = g0 * G / OMEGA**2
     orb = hybrid.find_periodic_orbit(_make(g0), phi / OMEGA, [a * np.sin(phi)], [np.pi * G / OMEGA])
+    max_step = sized(0.02, 0.1)
     up = hybrid.continue_orbit(_make, (g0, GAMMAS[1]), orb, switch_branches=True,
-                               max_step=0.02)
-    down = hybrid.continue_orbit(_make, (g0, GAMMAS[0]), orb, max_step=0.02)
+                               max_step=max_step)
+    down = hybrid.continue_orbit(_make, (g0, GAMMAS[0]), orb, max_step=max_step)
     return [up, down] + up.children
 
 
 def _plot_branch(ax, br, label_done):
-    """Each impact of the period as a curve; bifurcation points are inserted into the branch
-    so the stable (solid) and unstable (dashed) pieces meet exactly there."""
+    """Each impact of the period as a curve.
+
+    Bifurcation points are inserted into the branch so the stable (solid) and unstable
+    (dashed) pieces meet exactly there.
+    """
     pts = [(p, o, bool(st)) for p, o, st in zip(br.parameters, br.orbits, br.stable)]
     for b in sorted(br.bifurcations, key=lambda b: b.index, reverse=True):
         pts.insert(b.index + 1, (b.parameter, b.orbit, None))
@@ -83,6 +88,7 @@ def _plot_branch(ax, br, label_done):
 
 
 def main():
+    """Make the figure; return the paths of its PNG and PDF."""
     gx, gy = brute_force()
     fig, ax = figure(figsize=(7.0, 4.4))
     ax.plot(gx, gy, ".", color=COLORS["grey"], ms=1.5, alpha=0.6, zorder=1)

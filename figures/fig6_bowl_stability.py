@@ -16,7 +16,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from figures._style import COLORS, figure, save
+from figures._style import COLORS, figure, save, sized
 from hybrid import ViscousFriction
 from hybrid.relief import ConstantSlope, Profile, Sawtooth, SlopeDistribution
 from systems.vibrating_bowl import (
@@ -115,26 +115,29 @@ def _panel(ax, make, s, s_points, dims, title, xlabel, colors, unstable_points=N
 
 
 def main():
+    """Make the figure; return the paths of its PNG and PDF."""
     fig, axes = figure(2, 2, figsize=(11.0, 8.2))
     colors = {2: COLORS["analytic"], 3: COLORS["stable"]}
 
     # (a) sawtooth, 2-D and ridged 3-D (same λ, κ); shaded region for tan α ∈ (1/√2, √0.9)
-    s = np.linspace(0.0, 1.0, 401)
-    _panel(axes[0, 0], Sawtooth, s, [0.1, 0.3, 0.5, 0.65], (2, 3),
+    s = np.linspace(0.0, 1.0, sized(401, 41))
+    _panel(axes[0, 0], Sawtooth, s, sized([0.1, 0.3, 0.5, 0.65], [0.3]), (2, 3),
            f"(a) sawtooth |g′| = tan α, e = {E:g} (2-D; ridged in 3-D: same λ, κ)",
-           "tan α", colors, _unstable_everywhere(Sawtooth, [0.78, 0.88], 2), same_curve=True)
+           "tan α", colors, _unstable_everywhere(Sawtooth, sized([0.78, 0.88], [0.88]), 2),
+           same_curve=True)
 
     # (b) isotropic constant tilt, 3-D
-    _panel(axes[0, 1], ConstantSlope, s, [0.1, 0.4, 0.7, 0.9], (3,),
+    _panel(axes[0, 1], ConstantSlope, s, sized([0.1, 0.4, 0.7, 0.9], [0.4]), (3,),
            f"(b) isotropic constant tilt, 3-D, e = {E:g}: λ < 1 + κ whenever κ > 0", "tan α",
            colors)
 
     # (c) beyond the paper: shaded C¹ sinusoid (2-D) and Beckmann slopes (3-D)
     ax = axes[1, 0]
-    s2 = np.linspace(0.02, 1.7, 120)
+    s2 = np.linspace(0.02, 1.7, sized(120, 12))
     for make, dim, pts, lab, col in (
-            (Profile.sinusoid, 2, [0.3, 0.7, 1.0], "sinusoid, max slope", COLORS["analytic"]),
-            (SlopeDistribution.beckmann, 3, [0.3, 0.6, 0.9], "Beckmann, roughness",
+            (Profile.sinusoid, 2, sized([0.3, 0.7, 1.0], [0.7]), "sinusoid, max slope",
+             COLORS["analytic"]),
+            (SlopeDistribution.beckmann, 3, sized([0.3, 0.6, 0.9], [0.6]), "Beckmann, roughness",
              COLORS["stable"])):
         for m in MS:
             B, no_reb, no_st = _bound_curve(make, s2, dim, m)
@@ -162,8 +165,8 @@ def main():
     # (d) viscous friction of /6/, κ = 0.5, λ given
     ax = axes[1, 1]
     kappa = 0.5
-    lam = np.linspace(0.0, 2.0, 401)
-    pts = [0.2, 0.6, 1.0, 1.3]
+    lam = np.linspace(0.0, 2.0, sized(401, 41))
+    pts = sized([0.2, 0.6, 1.0, 1.3], [0.6])
     for m in MS:
         B = np.array([stability_bound(x, kappa, m) if x < 1 + kappa else np.nan for x in lam])
         ax.plot(lam, B, M_STYLE[m], color=COLORS["analytic"], label=f"(4.3), m = {m}")

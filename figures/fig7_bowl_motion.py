@@ -43,6 +43,7 @@ def _run(frac, d, periods):
 
 
 def main():
+    """Make the figure; return the paths of its PNG and PDF."""
     fig, axes = figure(2, 2, figsize=(10.0, 7.0))
     for col, (frac, d, periods, name) in enumerate(((0.6, 1e-3, 20, "stable"),
                                                    (1.1, 1e-5, 14, "unstable"))):

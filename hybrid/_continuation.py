@@ -165,8 +165,10 @@ def _psi_ns(mu):
 
 
 def _flight_min_gap(orbit: PeriodicOrbit) -> float:
-    """Smallest interior local minimum of every constraint gap over the flights (inf if none),
-    normalized by the largest gap over the flights."""
+    """Smallest interior local minimum of every constraint gap over the flights.
+
+    Normalized by the largest gap over the flights; inf when there is no interior minimum.
+    """
     traj = orbit.trajectory
     sysm = orbit.map.system
     times = [traj.t[0]] + [i.t for i in traj.impacts] + [traj.t[-1]]
@@ -229,7 +231,7 @@ class _Continuer:
         pm = self.map_at(p)
         chart = self.chart_at(pm, z)
         pt = chart.lift(z)
-        lin = pm.linearize(*pt, self.method, chart=chart)
+        lin = pm.linearize(pt.t, pt.q, pt.v, self.method, chart=chart)
         g = chart.difference(chart.reduce(*lin.point), z)
         return g, lin, pm, chart
 
@@ -482,8 +484,11 @@ def continue_orbit(make_map, parameter_range, orbit: PeriodicOrbit, *, step=None
 
 def _continue(cont: _Continuer, s: _Settings, orbit: PeriodicOrbit, pstart: float,
               tau: np.ndarray | None = None) -> Branch:
-    """The branch through `orbit` at `pstart` (initial tangent `tau`, default the null vector
-    of [J − I, ∂G/∂p] oriented by `s.direction`). Errors other than step failures propagate."""
+    """The branch through `orbit` at `pstart`.
+
+    The initial tangent is `tau`, by default the null vector of [J − I, ∂G/∂p] oriented by
+    `s.direction`. Errors other than step failures propagate.
+    """
     chart = orbit.chart
     w = s.weights(chart)
     d = chart.dim
@@ -535,8 +540,11 @@ class _Tracer:
         self.tried_graze = False
 
     def run(self) -> None:
-        """Step until the range is left, a grazing is met, the step underflows or the points
-        run out (``message`` says which)."""
+        """Step until the branch ends (``message`` says why).
+
+        It ends when the range is left, a grazing is met, the step underflows or the points
+        run out.
+        """
         while len(self.orbits) < self.s.max_points and self.step():
             pass
 
@@ -591,8 +599,10 @@ class _Tracer:
         return True
 
     def _detect(self, Zn, new: PeriodicOrbit, tn: dict) -> bool:
-        """Locate the zeros of the test functions between the last point and `Zn`; True when
-        the orbit grazed (the branch ends there)."""
+        """Locate the zeros of the test functions between the last point and `Zn`.
+
+        Returns True when the orbit grazed (the branch ends there).
+        """
         k = len(self.orbits) - 1
         grazed = False
         for kind, val in tn.items():
@@ -628,61 +638,8 @@ def _locate(cont, kind, Za, Zb, fa, fb, w, locate_tol, index, count_a):
     on the smooth test function. Grazing: bisection on "the orbit still clears the constraint
     with the same impacts" (past the grazing the map is a different one).
     """
-    d = Za.shape[0] - 1
-    chord = Zb - Za
-    L = np.linalg.norm(chord / w)
-    u = chord / L
-    grazing = kind is BifurcationKind.GRAZING
-
-    def at(s):
-        try:
-            Z, lin, pm, ch, _ = cont.correct(Za + s * u, u, w)
-        except _STEP_FAILURES as err:
-            cont.failures.append((float((Za + s * u)[d]), err))
-            return None, None, None
-        orb = cont.orbit(Z, lin, pm, ch)
-        if grazing:
-            val = _flight_min_gap(orb)
-            if _n_impacts(orb) != count_a or not np.isfinite(val) or val <= 0:
-                return Z, orb, -1.0
-            return Z, orb, val
-        return Z, orb, _tests(orb, {kind})[kind]
-
-    sa, sb = 0.0, L
-    side = 0
-    best = None
-    for _ in range(100):
-        if grazing:
-            s = 0.5 * (sa + sb)
-        else:
-            s = sb - fb * (sb - sa) / (fb - fa) if fb != fa else 0.5 * (sa + sb)
-            if not sa < s < sb:
-                s = 0.5 * (sa + sb)
-        Z, orb, val = at(s)
-        if Z is None:
-            if grazing:
-                sb = s
-                continue
-            s = 0.5 * (sa + sb)
-            Z, orb, val = at(s)
-            if Z is None:
-                return None
-        if val * fa > 0:
-            sa, fa = s, val
-            if grazing:
-                best = (Z, orb, val)
-            elif side == -1:
-                fb *= 0.5
-            side = -1
-        else:
-            sb, fb = s, val
-            if not grazing and side == 1:
-                fa *= 0.5
-            side = 1
-        if not grazing:
-            best = (Z, orb, val)
-        if abs(sb - sa) * abs(u[d]) * w[d] <= locate_tol or val == 0.0:
-            break
+    chord = _Chord(cont, kind, Za, Zb, w, locate_tol, count_a)
+    best = chord.bisect_grazing(fa) if chord.grazing else chord.illinois(fa, fb)
     if best is None:
         return None
     Z, orb, val = best
@@ -690,7 +647,86 @@ def _locate(cont, kind, Za, Zb, fa, fb, w, locate_tol, index, count_a):
         mu = orb.multipliers
         if not np.any((np.abs(mu.imag) > 1e-8) & (np.abs(np.abs(mu) - 1) < 1e-4)):
             return None  # a neutral saddle (two real μ with μᵢμⱼ = 1)
-    return Bifurcation(kind, float(Z[d]), orb, float(val), index)
+    return Bifurcation(kind, float(Z[-1]), orb, float(val), index)
+
+
+class _Chord:
+    """Trial points of :func:`_locate` on the chord from Za to Zb, by arclength s ∈ [0, L]."""
+
+    def __init__(self, cont, kind, Za, Zb, w, locate_tol, count_a):
+        self.cont, self.kind, self.Za, self.w = cont, kind, Za, w
+        self.locate_tol, self.count_a = locate_tol, count_a
+        chord = Zb - Za
+        self.L = float(np.linalg.norm(chord / w))
+        self.u = chord / self.L
+        self.grazing = kind is BifurcationKind.GRAZING
+
+    def at(self, s):
+        """(Z, orbit, test value) of the branch point on the hyperplane at s, or None."""
+        Zs = self.Za + s * self.u
+        try:
+            Z, lin, pm, ch, _ = self.cont.correct(Zs, self.u, self.w)
+        except _STEP_FAILURES as err:
+            self.cont.failures.append((float(Zs[-1]), err))
+            return None
+        orb = self.cont.orbit(Z, lin, pm, ch)
+        if not self.grazing:
+            return Z, orb, _tests(orb, {self.kind})[self.kind]
+        val = _flight_min_gap(orb)
+        if _n_impacts(orb) != self.count_a or not np.isfinite(val) or val <= 0:
+            return Z, orb, -1.0
+        return Z, orb, val
+
+    def narrow(self, sa, sb) -> bool:
+        """The bracket [sa, sb] is below `locate_tol` in the parameter."""
+        return abs(sb - sa) * abs(self.u[-1]) * self.w[-1] <= self.locate_tol
+
+    def bisect_grazing(self, fa):
+        """The last trial point that still clears the constraint, by bisection."""
+        sa, sb, best = 0.0, self.L, None
+        for _ in range(100):
+            s = 0.5 * (sa + sb)
+            trial = self.at(s)
+            if trial is None:
+                sb = s
+                continue
+            val = trial[2]
+            if val * fa > 0:
+                sa, fa, best = s, val, trial
+            else:
+                sb = s
+            if self.narrow(sa, sb) or val == 0.0:
+                break
+        return best
+
+    def illinois(self, fa, fb):
+        """The zero of the smooth test function, by the Illinois method."""
+        sa, sb, side, best = 0.0, self.L, 0, None
+        for _ in range(100):
+            s = sb - fb * (sb - sa) / (fb - fa) if fb != fa else 0.5 * (sa + sb)
+            if not sa < s < sb:
+                s = 0.5 * (sa + sb)
+            trial = self.at(s)
+            if trial is None:
+                s = 0.5 * (sa + sb)
+                trial = self.at(s)
+                if trial is None:
+                    return None
+            val = trial[2]
+            if val * fa > 0:
+                sa, fa = s, val
+                if side == -1:
+                    fb *= 0.5
+                side = -1
+            else:
+                sb, fb = s, val
+                if side == 1:
+                    fa *= 0.5
+                side = 1
+            best = trial
+            if self.narrow(sa, sb) or val == 0.0:
+                break
+        return best
 
 
 def switch_period_doubling(make_map, bifurcation: Bifurcation, parameter_range, *,
@@ -736,8 +772,10 @@ def switch_period_doubling(make_map, bifurcation: Bifurcation, parameter_range, 
 
 def _switch(cont: _Continuer, bifurcation: Bifurcation, s: _Settings,
             amplitude: float) -> Branch:
-    """:func:`switch_period_doubling` with validated settings and a corrector for the doubled
-    map (``cont``); errors other than step failures propagate."""
+    """:func:`switch_period_doubling` with validated settings.
+
+    ``cont`` is a corrector for the doubled map; errors other than step failures propagate.
+    """
     orb = bifurcation.orbit
     k = int(np.argmin(np.abs(orb.multipliers + 1.0)))
     e = np.real(orb.eigenvectors[:, k])

@@ -61,7 +61,8 @@ class PiecewiseChebyshev:
         self._b: list[float] = []
         self._end: list[float] = []
         self._c: list[np.ndarray] = []
-        self._frozen = None
+        #: (a, b, end, coefficients) as arrays, built on first evaluation after an append
+        self._frozen: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray] | None = None
 
     def __len__(self) -> int:
         return len(self._a)

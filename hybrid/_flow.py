@@ -14,8 +14,7 @@ from abc import ABC, abstractmethod
 from dataclasses import dataclass, field
 
 import numpy as np
-from scipy.integrate import DOP853, RK23, RK45, OdeSolver
-from scipy.integrate._ivp.ivp import METHODS
+from scipy.integrate import BDF, DOP853, LSODA, RK23, RK45, OdeSolver, Radau
 
 __all__ = ["Flow", "NumericFlow", "ParabolicFlow"]
 
@@ -23,6 +22,9 @@ __all__ = ["Flow", "NumericFlow", "ParabolicFlow"]
 # engine's piecewise Chebyshev storage with degree + 1 samples).
 _DENSE_DEGREE = {"RK23": 3, "RK45": 4, "DOP853": 7, "Radau": 3, "BDF": 5, "LSODA": 12}
 _MIN_SAMPLES = 8
+#: the solve_ivp methods by name (scipy's public solver classes)
+METHODS: dict[str, type[OdeSolver]] = {"RK23": RK23, "RK45": RK45, "DOP853": DOP853,
+                                       "Radau": Radau, "BDF": BDF, "LSODA": LSODA}
 
 
 class Flow(ABC):

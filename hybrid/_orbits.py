@@ -153,7 +153,6 @@ def newton_fixed_point(pm: PoincareMap, z0, chart: SectionChart, *, tol=1e-10, m
         raise ConvergenceError(f"the start point does not return to the section: {err}",
                                chart.lift(z), np.inf, 0) from err
     res = float(np.max(np.abs(g) / scale))
-    d = z.shape[0]
     for it in range(maxiter + 1):
         if res < best[0]:
             best = (res, z.copy())
@@ -161,10 +160,7 @@ def newton_fixed_point(pm: PoincareMap, z0, chart: SectionChart, *, tol=1e-10, m
             return z, lin, res, it
         if it == maxiter:
             break
-        try:
-            dz = np.linalg.solve(lin.jacobian - np.eye(d), -g)
-        except np.linalg.LinAlgError:
-            dz = np.linalg.lstsq(lin.jacobian - np.eye(d), -g, rcond=None)[0]
+        dz = _newton_step(lin.jacobian, g)
         if np.max(np.abs(dz) / scale) <= tol:
             z = z + dz
             try:
@@ -172,29 +168,46 @@ def newton_fixed_point(pm: PoincareMap, z0, chart: SectionChart, *, tol=1e-10, m
             except _TRIAL_FAILURES:
                 break
             return z, lin, float(np.max(np.abs(g) / scale)), it + 1
-        lam = 1.0
-        accepted = False
-        for _ in range(10):
-            zt = z + lam * dz
-            try:
-                _, lint, gt = evaluate(zt)
-            except _TRIAL_FAILURES:
-                lam *= 0.5
-                continue
-            rt = float(np.max(np.abs(gt) / scale))
-            if rt < (1 - 1e-4 * lam) * res:
-                accepted = True
-                break
-            lam *= 0.5
-        if not accepted:
+        step = _line_search(evaluate, z, dz, res, scale)
+        if step is None:
             if res <= 10 * tol:  # stagnation at the integration noise, just above tol
                 return z, lin, res, it
             break
-        z, lin, g, res = zt, lint, gt, rt
+        z, lin, g, res = step
     raise ConvergenceError(
         f"Newton's method did not converge in {maxiter} iterations: best scaled residual "
         f"{best[0]:.3g} > tol={tol:.3g} (the best iterate is attached as `.best`).",
         chart.lift(best[1]), best[0], maxiter)
+
+
+def _newton_step(J, g) -> np.ndarray:
+    """The Newton step dz of (J − I) dz = −g (least squares when J − I is singular)."""
+    A = J - np.eye(g.shape[0])
+    try:
+        return np.linalg.solve(A, -g)
+    except np.linalg.LinAlgError:
+        return np.linalg.lstsq(A, -g, rcond=None)[0]
+
+
+def _line_search(evaluate, z, dz, res, scale):
+    """Backtrack along `dz` until the scaled residual decreases (Armijo, 10 halvings).
+
+    Returns (z, lin, g, residual) at the accepted point, or None. A trial point that fails
+    (:data:`_TRIAL_FAILURES`) counts as no decrease.
+    """
+    lam = 1.0
+    for _ in range(10):
+        zt = z + lam * dz
+        try:
+            _, lint, gt = evaluate(zt)
+        except _TRIAL_FAILURES:
+            lam *= 0.5
+            continue
+        rt = float(np.max(np.abs(gt) / scale))
+        if rt < (1 - 1e-4 * lam) * res:
+            return zt, lint, gt, rt
+        lam *= 0.5
+    return None
 
 
 def find_periodic_orbit(pm: PoincareMap, t, q, v, *, tol=1e-10, maxiter=50,

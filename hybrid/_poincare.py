@@ -229,8 +229,18 @@ class PoincareMap:
         return Return(point, end.t, traj)
 
     def __call__(self, t, q, v) -> SectionPoint:
-        """The section point after `iterates` returns from (t, q, v): (t, q, v), shapes
-        (), (n,), (n,); t modulo the period when there is one."""
+        """The section point after `iterates` returns from (t, q, v).
+
+        Parameters
+        ----------
+        t : float
+        q, v : array_like, shape (n,)
+
+        Returns
+        -------
+        SectionPoint
+            (t, q, v) with shapes (), (n,), (n,); t modulo the period when there is one.
+        """
         return self.run(t, q, v).point
 
     def point(self, t, q, v) -> SectionPoint:

@@ -283,9 +283,12 @@ class SectionChart:
 
 
 class PoincareSection(ABC):
-    """Base class of sections (template methods :meth:`value`, :meth:`gradient`,
-    :meth:`chart`, :meth:`events`, :meth:`endpoint`; hooks ``_value``, ``_events``,
-    ``_endpoint``, optional ``_gradient`` and ``_candidates``)."""
+    """Base class of sections.
+
+    Template methods :meth:`value`, :meth:`gradient`, :meth:`chart`, :meth:`events`,
+    :meth:`endpoint`; hooks ``_value``, ``_events``, ``_endpoint``, optional ``_gradient`` and
+    ``_candidates``.
+    """
 
     # ------------------------------------------------------------ template methods
     def value(self, system, t, q, v) -> float:
@@ -474,8 +477,10 @@ class PoincareSection(ABC):
         return g
 
     def _candidates(self, system, n: int):
-        """Hook: indices of x that may be solved for in the chart (default: all but time,
-        plus time for a periodic system)."""
+        """Hook: indices of x that may be solved for in the chart.
+
+        Default: all but time, plus time for a periodic system.
+        """
         start = 0 if system.period is not None else 1
         return range(start, 2 * n + 1)
 
@@ -649,7 +654,7 @@ class Section(PoincareSection):
     ``_gradient``. Jumps of s at impacts are not crossings.
     """
 
-    function: Callable = None
+    function: Callable
     direction: Direction = Direction.EITHER
 
     def __post_init__(self):

@@ -5,6 +5,7 @@ from __future__ import annotations
 import enum
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -148,8 +149,9 @@ class Trajectory:
         path = Path(path)
         imp = self.impacts
         n = self.dim
-        np.savez_compressed(
-            path, t=self.t, q=self.q, v=self.v,
+        # Any: numpy's stubs would match a dict of arrays against `allow_pickle: bool`
+        arrays: dict[str, Any] = dict(
+            t=self.t, q=self.q, v=self.v,
             impact_t=np.array([i.t for i in imp], dtype=float),
             impact_q=np.array([i.q for i in imp], dtype=float).reshape(-1, n),
             impact_v_minus=np.array([i.v_minus for i in imp], dtype=float).reshape(-1, n),
@@ -165,6 +167,7 @@ class Trajectory:
             status=np.array(self.status.value), message=np.array(self.message),
             **self._dense.to_arrays(),
         )
+        np.savez_compressed(path, **arrays)
         return path if path.suffix == ".npz" else path.with_name(path.name + ".npz")
 
     @classmethod

@@ -160,42 +160,10 @@ def exact_table_impacts(restitution, gamma, t0, z0, w0, count, omega=2 * np.pi, 
     if z0 < a * np.sin(omega * t0) - 1e-12 * max(1.0, abs(z0)):
         raise ValueError(f"`z0` must be on or above the table (≥ {a * np.sin(omega * t0):.6g} "
                          f"at t0); got {z0!r}.")
-    T = 2 * np.pi / omega
     ts, wm, wp = [], [], []
     t, z, w = float(t0), float(z0), float(w0)
     for _ in range(count):
-        def h(tau, t=t, z=z, w=w):
-            return z + w * tau - 0.5 * g * tau**2 - a * np.sin(omega * (t + tau))
-        rel = w - a * omega * np.cos(omega * t)
-        on_table = z - a * np.sin(omega * t) <= 1e-15
-        lo = 2 * max(rel, 0.0) / (g + a * omega**2) * (1 - 1e-9) if on_table else 0.0
-        # a surely-negative time: the parabola below the table's lowest point
-        hi = (w + np.sqrt(w * w + 2 * g * (z + a))) / g + T
-        if hi - lo < 1e-12:
-            break
-        du = T / 400
-        if 0 < lo < du:  # geometric sampling from the shortest possible flight up to du
-            head = lo * 1.02 ** np.arange(int(np.log(du / lo) / np.log(1.02)) + 1)
-            grid = np.concatenate((head, np.arange(head[-1] + du, hi + du, du)))
-        else:
-            grid = np.arange(lo, hi + du, du)
-        vals = h(grid)
-        # refine near sampled local minima (a dip below the table between two samples)
-        root = None
-        for j in range(1, grid.size):
-            if vals[j] <= 0:
-                a0 = grid[j - 1]
-                root = a0 if h(a0) <= 0 else brentq(h, a0, grid[j], xtol=1e-15,
-                                                     rtol=4 * np.finfo(float).eps)
-                break
-            if j + 1 < grid.size and vals[j] <= vals[j - 1] and vals[j] <= vals[j + 1]:
-                def dh(tau, t=t, w=w):
-                    return w - g * tau - a * omega * np.cos(omega * (t + tau))
-                if dh(grid[j - 1]) < 0 < dh(grid[j + 1]):
-                    tm = brentq(dh, grid[j - 1], grid[j + 1], xtol=1e-15)
-                    if h(tm) <= 0:
-                        root = brentq(h, grid[j - 1], tm, xtol=1e-15, rtol=4 * np.finfo(float).eps)
-                        break
+        root = _next_flight(t, z, w, a, omega, g)
         if root is None:
             break
         t_new = t + root
@@ -209,6 +177,53 @@ def exact_table_impacts(restitution, gamma, t0, z0, w0, count, omega=2 * np.pi, 
         if root < 1e-12:
             break
     return np.array(ts), np.array(wm), np.array(wp)
+
+
+def _next_flight(t, z, w, a, omega, g) -> float | None:
+    """Duration of the exact flight from (t, z, w) to the next impact (None: none found)."""
+    T = 2 * np.pi / omega
+
+    def h(tau):
+        return z + w * tau - 0.5 * g * tau**2 - a * np.sin(omega * (t + tau))
+
+    def dh(tau):
+        return w - g * tau - a * omega * np.cos(omega * (t + tau))
+
+    rel = w - a * omega * np.cos(omega * t)
+    on_table = z - a * np.sin(omega * t) <= 1e-15
+    lo = 2 * max(rel, 0.0) / (g + a * omega**2) * (1 - 1e-9) if on_table else 0.0
+    # a surely-negative time: the parabola below the table's lowest point
+    hi = (w + np.sqrt(w * w + 2 * g * (z + a))) / g + T
+    if hi - lo < 1e-12:
+        return None
+    return _first_root(h, dh, _flight_grid(lo, hi, T / 400))
+
+
+def _flight_grid(lo, hi, du) -> np.ndarray:
+    """Samples of the flight time from `lo` to past `hi`, spacing `du` (geometric near 0)."""
+    if 0 < lo < du:  # geometric sampling from the shortest possible flight up to du
+        head = lo * 1.02 ** np.arange(int(np.log(du / lo) / np.log(1.02)) + 1)
+        return np.concatenate((head, np.arange(head[-1] + du, hi + du, du)))
+    return np.arange(lo, hi + du, du)
+
+
+def _first_root(h, dh, grid) -> float | None:
+    """First root of h on the sampled `grid` (None when h stays positive).
+
+    Refines near sampled local minima: a dip below the table between two samples.
+    """
+    vals = h(grid)
+    rtol = 4 * np.finfo(float).eps
+    for j in range(1, grid.size):
+        if vals[j] <= 0:
+            a0 = grid[j - 1]
+            return a0 if h(a0) <= 0 else brentq(h, a0, grid[j], xtol=1e-15, rtol=rtol)
+        if (j + 1 < grid.size and vals[j] <= vals[j - 1] and vals[j] <= vals[j + 1]
+                and dh(grid[j - 1]) < 0 < dh(grid[j + 1])):
+            tm = brentq(dh, grid[j - 1], grid[j + 1], xtol=1e-15)
+            if h(tm) <= 0:
+                return brentq(h, grid[j - 1], tm, xtol=1e-15, rtol=rtol)
+    return None
 
 
 @dataclass(frozen=True)

@@ -35,8 +35,11 @@ __all__ = ["ContactResult", "KelvinVoigt", "kelvin_voigt_damping", "kelvin_voigt
 
 
 class _IvpEvent:
-    """An event function for ``solve_ivp`` with its `terminal` and `direction` as
-    constructor arguments (scipy reads them as attributes), not set on a function."""
+    """An event function for ``solve_ivp``.
+
+    Its `terminal` and `direction` are constructor arguments (scipy reads them as
+    attributes), not attributes set on a function.
+    """
 
     def __init__(self, fun, *, terminal: bool, direction: float):
         self.fun, self.terminal, self.direction = fun, terminal, direction
@@ -213,16 +216,16 @@ class KelvinVoigt(ImpactLaw):
         s = math.sqrt(max(frame.dot(vl, vl), 0.0))
         u_hat = vl / s if s > 0.0 else np.zeros_like(v)
         tan_beta = s / -vn
-        outs, counts, weights, durations = [], [], [], []
+        outs, counts, beam, durations = [], [], [], []
         for mirrored in (False, True):
-            xs, ws = self.relief.hit_points(tan_beta, mirrored, panels=False)
+            xs, ws = self._profile().hit_points(tan_beta, mirrored, panels=False)
             for x, w in zip(xs, ws, strict=True):
                 u, cnt, T = self._micro_sequence(x, np.array([s, vn]), mirrored)
                 outs.append(u)
                 counts.append(cnt)
-                weights.append(0.5 * w)
+                beam.append(0.5 * w)
                 durations.append(T)
-        weights = np.array(weights)
+        weights = np.array(beam)
         weights /= weights.sum()
         u_mean = weights @ np.array(outs)
         v_plus = v + (u_mean[1] - vn) * n0 + (u_mean[0] - s) * u_hat
@@ -230,6 +233,12 @@ class KelvinVoigt(ImpactLaw):
             v_plus = v + (u_mean[1] - vn) * n0
         return ContactResult(v_plus, float(weights @ np.array(durations)),
                              np.array(counts, dtype=int), weights)
+
+    def _profile(self) -> Profile:
+        """The explicit profile (the methods that use it run only when there is one)."""
+        if self.relief is None:
+            raise ValueError("this KelvinVoigt law has no `relief` (a smooth surface).")
+        return self.relief
 
     def _smooth(self, vn: float) -> tuple[float, float]:
         """Normal velocity after the compliant impact on the linearized smooth surface."""
@@ -255,7 +264,7 @@ class KelvinVoigt(ImpactLaw):
     # micro-impacts on a profile, in plane coordinates (x₁ along û, x₂ along n°)
 
     def _micro_sequence(self, x1: float, u: np.ndarray, mirrored: bool):
-        prof = self.relief
+        prof = self._profile()
         pos = np.array([x1, float(prof.height_at(np.array([x1]), mirrored)[0])])
         u = u.astype(float)
         T = 0.0
@@ -282,7 +291,7 @@ class KelvinVoigt(ImpactLaw):
                            f"{prof.name!r} (k = {self.k}); the particle is trapped.")
 
     def _compliant_phase(self, pos, u, mirrored):
-        prof = self.relief
+        prof = self._profile()
         M, k = self.stiffness, self.k
 
         def geom(y):
@@ -312,7 +321,7 @@ class KelvinVoigt(ImpactLaw):
 
     def _next_hit(self, pos, u, mirrored):
         """Next intersection of the free flight pos + t u with the profile, or None."""
-        prof = self.relief
+        prof = self._profile()
         L, amp = prof.period, prof.amplitude
         top = amp * (1.0 + 1e-9) + 1e-12 * L
 

@@ -20,12 +20,12 @@ def check_restitution(e, name: str = "e") -> float:
 
 @dataclass(frozen=True)
 class Newton(ImpactLaw):
-    """Newton's impact law in the metric of A.
+    r"""Newton's impact law in the metric of A.
 
     Implements the smooth impact, eq. (2.8) with g ≡ 0 (paper property 5°; derived in
     docs/newton.md):
 
-    .. math:: Δq̇ = -(1 + e)\\, ḟ_- \\, A^{-1}∇f / (∇f^T A^{-1} ∇f),
+    .. math:: Δq̇ = -(1 + e)\, ḟ_- \, A^{-1}∇f / (∇f^T A^{-1} ∇f),
 
     so that ḟ₊ = −e ḟ₋ (eq. 1.2 with κ = e) and the A-tangential velocity is unchanged.
     Kinetic energy never increases for 0 ≤ e ≤ 1.

@@ -26,11 +26,11 @@ __all__ = ["ViscousFriction"]
 
 @dataclass(frozen=True)
 class ViscousFriction(ImpactLaw):
-    """Newton restitution along the normal and viscous friction along the tangent plane.
+    r"""Newton restitution along the normal and viscous friction along the tangent plane.
 
     Implements, in the A-metric, for an approaching velocity (v_n = (v, n) < 0):
 
-    .. math:: v_+ = -κ\\, v_n\\, n + (1 - λ)\\, v_l,
+    .. math:: v_+ = -κ\, v_n\, n + (1 - λ)\, v_l,
 
     with v = v_n n + v_l, n = A⁻¹∇f / |A⁻¹∇f|, (v_l, n) = 0, so Δv_l = −λ v_l (eq. 4.1) and
     ḟ₊ = −κ ḟ₋ (eq. 1.2). A velocity that does not approach ((∇f, v) ≥ 0) is unchanged. The

@@ -39,7 +39,7 @@ def check_dim(dim) -> int:
 
 
 def check_tan_beta(tan_beta) -> np.ndarray:
-    """tan β of an angle of attack as a float array, every entry finite and >= 0.
+    """The tangent tan β of an angle of attack as a float array, each entry finite, >= 0.
 
     Parameters
     ----------

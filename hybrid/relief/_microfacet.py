@@ -1,5 +1,7 @@
-"""Isotropic random slopes (microfacet models): :class:`SlopeDistribution` with Beckmann or
-GGX slope laws and Smith's masking in closed form."""
+"""Isotropic random slopes (microfacet models).
+
+:class:`SlopeDistribution` with Beckmann or GGX slope laws and Smith's masking in closed form.
+"""
 
 from __future__ import annotations
 
@@ -130,9 +132,12 @@ class SlopeDistribution(Relief):
         return t ** (d - 1) * base * sec ** 3
 
     def _breaks(self) -> np.ndarray:
-        """Panel ends in α: tan α = r·2^k (k = −6…3) where the slope law changes, and
-        π/2 − 2^{−j} so that no panel ends much closer to the pole of sec α at π/2 than its own
-        width (Gauss–Legendre then converges at the same rate for any roughness)."""
+        """Panel ends in α.
+
+        At tan α = r·2^k (k = −6…3) where the slope law changes, and at π/2 − 2^{−j} so that
+        no panel ends much closer to the pole of sec α at π/2 than its own width
+        (Gauss–Legendre then converges at the same rate for any roughness).
+        """
         r = self.roughness
         scale = np.arctan(r * 2.0 ** np.arange(-6, 4))
         top = scale[-1]

@@ -5,7 +5,7 @@ from __future__ import annotations
 import math
 from collections.abc import Callable
 from dataclasses import dataclass, field
-from typing import ClassVar
+from typing import ClassVar, cast
 
 import numpy as np
 from scipy.optimize import brentq
@@ -89,7 +89,7 @@ class Profile(Relief):
         object.__setattr__(self, "nodes", check_int(self.nodes, "nodes", 2))
         x = np.linspace(0.0, L, int(self.resolution), endpoint=False)
         g = np.asarray(self.height(x), dtype=float)
-        gp = np.asarray(self.slope(x), dtype=float)
+        gp = self.slope_at(x)
         if g.shape != x.shape or gp.shape != x.shape:
             raise ValueError("`height` and `slope` must be vectorized: an array of shape "
                              f"{x.shape} in must give the same shape out; got {g.shape}, "
@@ -102,7 +102,9 @@ class Profile(Relief):
 
     @classmethod
     def sinusoid(cls, max_slope: float, period: float = 1.0, **kwargs) -> Profile:
-        """g = (max_slope L / 2π) sin(2πx/L): a C¹ (analytic) profile with max |g′| = max_slope.
+        """The sinusoid g = (max_slope L / 2π) sin(2πx/L), with max |g′| = max_slope.
+
+        A C¹ (analytic) profile.
 
         Parameters
         ----------
@@ -256,9 +258,10 @@ class Profile(Relief):
         ndarray, shape (...)
         """
         x = np.asarray(x, dtype=float)
+        slope = cast(Callable, self.slope)  # never None after __post_init__
         if mirrored:
-            return -np.asarray(self.slope(-x), dtype=float)
-        return np.asarray(self.slope(x), dtype=float)
+            return -np.asarray(slope(-x), dtype=float)
+        return np.asarray(slope(x), dtype=float)
 
     def _breaks(self, mirrored: bool) -> tuple:
         L = self.period
@@ -267,7 +270,7 @@ class Profile(Relief):
 
     @property
     def amplitude(self) -> float:
-        """max |g| over the period (on the grid): the relief band is |x₂| ≤ amplitude."""
+        """The largest |g| over the period (on the grid): the relief band is |x₂| ≤ amplitude."""
         cache = self._cache_dict()
         if "amp" not in cache:
             cache["amp"] = float(np.max(np.abs(self.height_at(self._grid, False))))
@@ -301,6 +304,7 @@ class Profile(Relief):
         if key in cache:
             return cache[key]
         x = self._grid
+        out: tuple[list, list]
         if s == 0.0 or np.min(c + s * self.slope_at(x, mirrored)) > 0.0:
             out = ([(0.0, L)], [])
         else:
@@ -364,9 +368,12 @@ class Profile(Relief):
 
     def _pieces(self, intervals, mirrored: bool, panels: bool = True
                 ) -> tuple[np.ndarray, np.ndarray]:
-        """GL nodes and weights over pieces, split at the breakpoints (taken mod L) and, with
-        `panels`, into panels no wider than those of :meth:`_whole_period` (a long piece with
-        several wiggles of g′ gets as many panels as the moments over the whole period)."""
+        """Gauss–Legendre nodes and weights over pieces.
+
+        The pieces are split at the breakpoints (taken mod L) and, with `panels`, into panels
+        no wider than those of :meth:`_whole_period` (a long piece with several wiggles of g′
+        gets as many panels as the moments over the whole period).
+        """
         L = self.period
         width = L / max(1, int(self.resolution) // (4 * int(self.nodes))) if panels else np.inf
         bps = np.array(self._breaks(mirrored))

@@ -1,5 +1,8 @@
-"""The axial period-m orbit of the vibrating bowl (:class:`AxialOrbit`) and the critical
-curvature where it loses transverse stability (:func:`critical_curvature`)."""
+"""The axial period-m orbit of the vibrating bowl and its transverse stability.
+
+:class:`AxialOrbit` classifies the multipliers; :func:`critical_curvature` finds the 1/ρ where
+the orbit loses transverse stability.
+"""
 
 from __future__ import annotations
 
@@ -31,8 +34,9 @@ class MultiplierKind(enum.Enum):
 
 @dataclass(frozen=True)
 class AxialOrbit(PeriodicOrbit):
-    """The axial period-m orbit (a :class:`hybrid.PeriodicOrbit`) with its multipliers split
-    into vertical and transverse.
+    """The axial period-m orbit, its multipliers split into vertical and transverse.
+
+    A :class:`hybrid.PeriodicOrbit`.
 
     The reduced coordinates of the impact section are (t mod T, x, [y], v_x, [v_y], v_z) (z is
     solved from f = 0). A multiplier is VERTICAL when its eigenvector lies in (phase, v_z) and

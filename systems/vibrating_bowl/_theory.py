@@ -1,5 +1,8 @@
-"""The closed forms of paper §4: (λ, κ) of (4.1)–(4.2), the bound B of (4.3), and the linear
-return maps of the axial orbit used as their independent check (``docs/vibrating-bowl.md``)."""
+"""The closed forms of paper §4.
+
+(λ, κ) of (4.1)–(4.2), the bound B of (4.3), and the linear return maps of the axial orbit
+used as their independent check (derived in docs/vibrating-bowl.md).
+"""
 
 from __future__ import annotations
 
@@ -228,8 +231,10 @@ def vertical_matrix(kappa, gamma, m, *, g=1.0, omega=1.0) -> np.ndarray:
 
 
 def vertical_band(kappa: float, m: int) -> tuple[float, float]:
-    """(Γ_m, Γ_pd): the vertical period-m orbit exists for Γ > Γ_m, is stable up to Γ_pd
-    (the bouncing ball with restitution κ: ``bouncing_ball.period_m_stability_interval``).
+    """(Γ_m, Γ_pd): the band of Γ where the vertical period-m orbit is stable.
+
+    The orbit exists for Γ > Γ_m and is stable up to Γ_pd (the bouncing ball with restitution
+    κ: ``bouncing_ball.period_m_stability_interval``).
 
     Parameters
     ----------
@@ -252,8 +257,9 @@ def vertical_band(kappa: float, m: int) -> tuple[float, float]:
 
 
 def centered_gamma(kappa: float, m: int) -> float:
-    """The Γ in the middle of the stable band where tr J_vertical = 0 (multipliers ±iκ):
-    Γ sin φ* = (1 + κ²)/(1 + κ)², i.e. Γ = √(Γ_m² + ((1 + κ²)/(1 + κ)²)²).
+    """The Γ in the middle of the stable band, where tr J_vertical = 0 (multipliers ±iκ).
+
+    There Γ sin φ* = (1 + κ²)/(1 + κ)², i.e. Γ = √(Γ_m² + ((1 + κ²)/(1 + κ)²)²).
 
     Parameters
     ----------

@@ -30,7 +30,15 @@ class HybridError(Exception):
     """Base class of the errors raised when a correctly set-up computation fails."""
 
 
-class SimulationError(HybridError):
+class _RunError(HybridError):
+    """A failure that comes with the record of the run up to where it stopped."""
+
+    def __init__(self, message: str, trajectory: Trajectory):
+        super().__init__(message)
+        self.trajectory = trajectory
+
+
+class SimulationError(_RunError):
     """A model error in mid-run (e.g. A(q) not positive definite, F not finite).
 
     The original exception is chained as ``__cause__``.
@@ -46,12 +54,8 @@ class SimulationError(HybridError):
     trajectory : Trajectory
     """
 
-    def __init__(self, message: str, trajectory: Trajectory):
-        super().__init__(message)
-        self.trajectory = trajectory
 
-
-class NoReturnError(HybridError):
+class NoReturnError(_RunError):
     """The run did not reach the section (Zeno, persistent contact, solver failure, timeout).
 
     Parameters
@@ -64,10 +68,6 @@ class NoReturnError(HybridError):
     ----------
     trajectory : Trajectory
     """
-
-    def __init__(self, message: str, trajectory: Trajectory):
-        super().__init__(message)
-        self.trajectory = trajectory
 
 
 class ConvergenceError(HybridError):

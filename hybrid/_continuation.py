@@ -748,11 +748,22 @@ def switch_period_doubling(make_map, bifurcation: Bifurcation, parameter_range, 
         leaves along increasing amplitude of the doubling).
     amplitude : float
         ε, the offset along e in scaled units.
+    **kwargs
+        Options of :func:`continue_orbit` for the doubled branch (``switch_branches`` is
+        ignored: no cascade of doublings).
 
     Returns
     -------
     Branch
         With ``iterates`` twice the parent's.
+
+    Raises
+    ------
+    ValueError
+        Bad arguments.
+    ContinuationError
+        As for :func:`continue_orbit`; also when the first doubled orbit cannot be found
+        (the corrector's failure chained).
     """
     if not isinstance(bifurcation, Bifurcation):
         raise ValueError(f"`bifurcation` must be a hybrid.Bifurcation; got "
@@ -763,7 +774,7 @@ def switch_period_doubling(make_map, bifurcation: Bifurcation, parameter_range, 
         raise ValueError(f"`make_map` must be callable as make_map(p) -> PoincareMap; "
                          f"got {type(make_map).__name__}.")
     amplitude = _check_positive(amplitude, "amplitude")
-    s = _Settings.check(parameter_range, **kwargs)
+    s = dataclasses.replace(_Settings.check(parameter_range, **kwargs), switch_branches=False)
     orb = bifurcation.orbit
     cont = s.continuer(make_map, orb.chart, 2 * orb.map.iterates)
     with _surfacing(cont):

@@ -5,6 +5,11 @@ Data flows one way: a system (:class:`MechanicalSystem`, :class:`Constraint`) â†
 orbits (:class:`PoincareMap`, :func:`find_periodic_orbit`, :func:`continue_orbit`). Impact laws
 (:class:`Newton`, :class:`RoughImpact`, :class:`KelvinVoigt`, ...) and micro-reliefs
 (:mod:`hybrid.relief`) are leaves that the engine calls.
+
+One layout convention: private modules for singletons (``_engine``, ``_orbits``, ...), private
+subpackages for families (``_laws``), and the public API re-exported explicitly here, grouped by
+layer; the reliefs are the public subpackage :mod:`hybrid.relief`, with the same convention
+inside.
 """
 # ruff: noqa: I001  (grouped by layer, not alphabetically)
 
@@ -16,12 +21,14 @@ from ._system import MechanicalSystem as MechanicalSystem
 
 # --- impact laws and reliefs (leaves) ---
 from . import relief as relief
-from .laws import ImpactLaw as ImpactLaw
-from .laws import KelvinVoigt as KelvinVoigt
-from .laws import Newton as Newton
-from .laws import RoughImpact as RoughImpact
-from .laws import ViscousFriction as ViscousFriction
-from .laws import kelvin_voigt_restitution as kelvin_voigt_restitution
+from ._laws import ContactResult as ContactResult
+from ._laws import ImpactLaw as ImpactLaw
+from ._laws import KelvinVoigt as KelvinVoigt
+from ._laws import Newton as Newton
+from ._laws import RoughImpact as RoughImpact
+from ._laws import ViscousFriction as ViscousFriction
+from ._laws import kelvin_voigt_damping as kelvin_voigt_damping
+from ._laws import kelvin_voigt_restitution as kelvin_voigt_restitution
 
 # --- the engine and what it records ---
 from ._engine import ContactHandling as ContactHandling
@@ -39,7 +46,6 @@ from ._trajectory import ContactEnd as ContactEnd
 from ._trajectory import ContactStart as ContactStart
 from ._trajectory import Impact as Impact
 from ._trajectory import ImpactKind as ImpactKind
-from ._trajectory import SimulationError as SimulationError
 from ._trajectory import SlipInterval as SlipInterval
 from ._trajectory import SlipState as SlipState
 from ._trajectory import Status as Status
@@ -48,15 +54,12 @@ from ._trajectory import Trajectory as Trajectory
 # --- return maps, orbits, continuation ---
 from ._continuation import Bifurcation as Bifurcation
 from ._continuation import BifurcationKind as BifurcationKind
-from ._continuation import ContinuationError as ContinuationError
 from ._continuation import Branch as Branch
 from ._continuation import continue_orbit as continue_orbit
 from ._continuation import switch_period_doubling as switch_period_doubling
-from ._orbits import ConvergenceError as ConvergenceError
 from ._orbits import PeriodicOrbit as PeriodicOrbit
 from ._orbits import find_periodic_orbit as find_periodic_orbit
 from ._poincare import JacobianMethod as JacobianMethod
-from ._poincare import NoReturnError as NoReturnError
 from ._poincare import PoincareMap as PoincareMap
 from ._sections import ImpactSection as ImpactSection
 from ._sections import PoincareSection as PoincareSection
@@ -64,5 +67,22 @@ from ._sections import Section as Section
 from ._sections import SectionChart as SectionChart
 from ._sections import SectionPoint as SectionPoint
 from ._sections import StroboscopicSection as StroboscopicSection
+
+# --- errors of a computation that failed (bad input raises ValueError) ---
+from ._errors import ContinuationError as ContinuationError
+from ._errors import ConvergenceError as ConvergenceError
+from ._errors import HybridError as HybridError
+from ._errors import NoReturnError as NoReturnError
+from ._errors import SimulationError as SimulationError
+
+# --- argument checks, for users' own systems, laws and reliefs (a ValueError naming the
+# argument; the package's own checks) ---
+from ._laws import check_restitution as check_restitution
+from ._validate import check_int as check_int
+from ._validate import check_interval as check_interval
+from ._validate import check_nonnegative as check_nonnegative
+from ._validate import check_positive as check_positive
+from ._validate import check_real as check_real
+from ._validate import check_vector as check_vector
 
 __version__ = "0.1.0"

@@ -26,6 +26,7 @@ from types import MappingProxyType
 import numpy as np
 
 from ._engine import simulate
+from ._errors import NoReturnError
 from ._metric import check_vector
 from ._saltation import extended_field, flow_jacobian, saltation_matrix, section_projection
 from ._sections import PoincareSection, SectionChart, SectionPoint
@@ -51,20 +52,6 @@ def _method(method) -> JacobianMethod:
         return JacobianMethod(method)
     except ValueError:
         raise ValueError(f"`method` must be 'variational' or 'fd'; got {method!r}.") from None
-
-
-class NoReturnError(RuntimeError):
-    """The run did not reach the section (Zeno, persistent contact, solver failure, timeout).
-
-    Attributes
-    ----------
-    trajectory : Trajectory
-        The run up to where it stopped.
-    """
-
-    def __init__(self, message: str, trajectory: Trajectory):
-        super().__init__(message)
-        self.trajectory = trajectory
 
 
 @dataclass(frozen=True)
@@ -123,8 +110,10 @@ class PoincareMap:
     iterates : int
         Number of returns per map evaluation.
     max_time : float, optional
-        Longest run of one evaluation (default: exactly `iterates` periods for a stroboscopic
-        section, else 100·iterates periods, or 1000 time units for an autonomous system).
+        Longest run of one evaluation; a run that ends before the `iterates`-th return raises
+        :class:`NoReturnError`. Default (None): exactly `iterates` periods for a stroboscopic
+        section, else 100·iterates periods of the system, or 1000·iterates time units for an
+        autonomous system (:meth:`PoincareSection.span`).
     fd_step : float
         Relative step of ``method="fd"``.
     **simulate_options
@@ -157,8 +146,6 @@ class PoincareMap:
         self.system = system
         self.section = section
         self.iterates = int(iterates)
-        if max_time is None and system.period is None and not hasattr(section, "period"):
-            max_time = 1000.0
         self.max_time = max_time
         self.fd_step = float(fd_step)
         self.simulate_options = MappingProxyType(dict(simulate_options))
@@ -242,8 +229,18 @@ class PoincareMap:
         return Return(point, end.t, traj)
 
     def __call__(self, t, q, v) -> SectionPoint:
-        """The section point after `iterates` returns from (t, q, v): (t, q, v), shapes
-        (), (n,), (n,); t modulo the period when there is one."""
+        """The section point after `iterates` returns from (t, q, v).
+
+        Parameters
+        ----------
+        t : float
+        q, v : array_like, shape (n,)
+
+        Returns
+        -------
+        SectionPoint
+            (t, q, v) with shapes (), (n,), (n,); t modulo the period when there is one.
+        """
         return self.run(t, q, v).point
 
     def point(self, t, q, v) -> SectionPoint:

@@ -28,6 +28,7 @@ from typing import NamedTuple
 
 import numpy as np
 
+from ._errors import ConvergenceError
 from ._events import Direction, Event, ImpactEvent
 from ._trajectory import Status
 
@@ -145,8 +146,10 @@ class SectionChart:
         Raises
         ------
         ValueError
-            If `z` does not have shape (d,), if the section is tangent to the eliminated
-            coordinate (∂s/∂x_k = 0), or if Newton's method does not converge in 50 steps.
+            If `z` does not have shape (d,), or if the section is tangent to the eliminated
+            coordinate (∂s/∂x_k = 0).
+        ConvergenceError
+            If Newton's method does not converge in 50 steps.
         """
         z = np.asarray(z, dtype=float)
         if z.shape != (self.dim,):
@@ -167,7 +170,8 @@ class SectionChart:
                 if abs(step) <= 4 * np.finfo(float).eps * scale:
                     break
             else:
-                raise ValueError("lifting `z` onto the section did not converge.")
+                raise ConvergenceError("lifting `z` onto the section did not converge in 50 "
+                                       f"Newton steps (last step {step:.3g}).", iterations=50)
         return SectionPoint(*_split(x))
 
     def tangent(self, t, q, v) -> np.ndarray:
@@ -279,9 +283,12 @@ class SectionChart:
 
 
 class PoincareSection(ABC):
-    """Base class of sections (template methods :meth:`value`, :meth:`gradient`,
-    :meth:`chart`, :meth:`events`, :meth:`endpoint`; hooks ``_value``, ``_events``,
-    ``_endpoint``, optional ``_gradient`` and ``_candidates``)."""
+    """Base class of sections.
+
+    Template methods :meth:`value`, :meth:`gradient`, :meth:`chart`, :meth:`events`,
+    :meth:`endpoint`; hooks ``_value``, ``_events``, ``_endpoint``, optional ``_gradient`` and
+    ``_candidates``.
+    """
 
     # ------------------------------------------------------------ template methods
     def value(self, system, t, q, v) -> float:
@@ -423,8 +430,8 @@ class PoincareSection(ABC):
         iterates : int
             Number of returns.
         max_time : float or None
-            Longest run; None: the section's default (100·iterates periods, with period 10
-            for an autonomous system).
+            Longest run; None: the section's default (100·iterates periods of the system, or
+            1000·iterates time units for an autonomous system).
 
         Returns
         -------
@@ -470,8 +477,10 @@ class PoincareSection(ABC):
         return g
 
     def _candidates(self, system, n: int):
-        """Hook: indices of x that may be solved for in the chart (default: all but time,
-        plus time for a periodic system)."""
+        """Hook: indices of x that may be solved for in the chart.
+
+        Default: all but time, plus time for a periodic system.
+        """
         start = 0 if system.period is not None else 1
         return range(start, 2 * n + 1)
 
@@ -645,7 +654,7 @@ class Section(PoincareSection):
     ``_gradient``. Jumps of s at impacts are not crossings.
     """
 
-    function: Callable = None
+    function: Callable
     direction: Direction = Direction.EITHER
 
     def __post_init__(self):

@@ -5,10 +5,12 @@ from __future__ import annotations
 import enum
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
 from ._dense import PiecewiseChebyshev
+from ._errors import SimulationError
 from ._events import EventRecord
 
 __all__ = ["Contact", "ContactEnd", "ContactStart", "Impact", "ImpactKind", "SimulationError",
@@ -26,7 +28,8 @@ class Status(enum.Enum):
     MAX_IMPACTS = "max_impacts"
     #: impacts accumulate towards a finite time (chattering); see the message for the estimate
     ZENO = "zeno"
-    #: persistent contact began (the post-impact normal velocity vanished); not yet a mode
+    #: persistent contact: after an impact the motion went further into the constraint
+    #: (f < 0 with ḟ < 0) instead of separating from it; contact modes are not supported yet
     CONTACT = "contact"
     #: the solver failed (step size underflow, ...); the record up to the failure is kept
     FAILED = "failed"
@@ -252,8 +255,9 @@ class Trajectory:
         path = Path(path)
         imp = self.impacts
         n = self.dim
-        np.savez_compressed(
-            path, t=self.t, q=self.q, v=self.v,
+        # Any: numpy's stubs would match a dict of arrays against `allow_pickle: bool`
+        arrays: dict[str, Any] = dict(
+            t=self.t, q=self.q, v=self.v,
             impact_t=np.array([i.t for i in imp], dtype=float),
             impact_q=np.array([i.q for i in imp], dtype=float).reshape(-1, n),
             impact_v_minus=np.array([i.v_minus for i in imp], dtype=float).reshape(-1, n),
@@ -269,6 +273,7 @@ class Trajectory:
             status=np.array(self.status.value), message=np.array(self.message),
             **self._dense.to_arrays(),
         )
+        np.savez_compressed(path, **arrays)
         return path if path.suffix == ".npz" else path.with_name(path.name + ".npz")
 
     @classmethod
@@ -306,17 +311,3 @@ class Trajectory:
                                                  d["dense_c"])
             return cls(d["t"], d["q"], d["v"], impacts, Status(str(d["status"])),
                        str(d["message"]), dense, events=events)
-
-
-class SimulationError(ValueError):
-    """A model error in mid-run (e.g. A(q) not positive definite, F not finite).
-
-    Attributes
-    ----------
-    trajectory : Trajectory
-        Everything computed up to the failure (status FAILED).
-    """
-
-    def __init__(self, message: str, trajectory: Trajectory):
-        super().__init__(message)
-        self.trajectory = trajectory

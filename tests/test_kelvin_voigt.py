@@ -7,8 +7,13 @@ import math
 import numpy as np
 import pytest
 
-from hybrid import KelvinVoigt, Newton, RoughImpact, kelvin_voigt_restitution
-from hybrid.laws.kelvin_voigt import kelvin_voigt_damping
+from hybrid import (
+    KelvinVoigt,
+    Newton,
+    RoughImpact,
+    kelvin_voigt_damping,
+    kelvin_voigt_restitution,
+)
 from hybrid.relief import Profile, Sawtooth
 
 
@@ -169,8 +174,7 @@ def test_compliant_floor_in_simulate_bounces_like_newton_with_e_of_k():
 
 
 def _compliant_table_orbit(e=0.5, gamma=1.3, M=200.0):
-    from hybrid import ImpactSection, PoincareMap, find_periodic_orbit
-    from hybrid.laws.kelvin_voigt import kelvin_voigt_damping
+    from hybrid import ImpactSection, PoincareMap, find_periodic_orbit, kelvin_voigt_damping
     from systems.bouncing_ball import period_m_orbit, vibrating_table
 
     law = KelvinVoigt(kelvin_voigt_damping(e), M)

@@ -190,8 +190,11 @@ _REFINE_NODES = 17
 
 @lru_cache(maxsize=32)
 def _odd_from_even(M: int) -> np.ndarray:
-    """Matrix, shape ((M−1)/2, (M+1)/2): samples at the even Lobatto points of `M` → their
-    Chebyshev interpolant at the odd points (the θ-midpoints of the even ones)."""
+    """Even-to-odd Lobatto interpolation matrix, shape ((M−1)/2, (M+1)/2).
+
+    Samples at the even Lobatto points of `M` → their Chebyshev interpolant at the odd points
+    (the θ-midpoints of the even ones).
+    """
     m = (M + 1) // 2
     x = -np.cos(np.pi * (np.arange(m - 1) + 0.5) / (m - 1))
     return np.polynomial.chebyshev.chebvander(x, m - 1) @ _fit_matrix(m)

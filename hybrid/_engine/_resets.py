@@ -38,7 +38,7 @@ def frame_of(system, i, t, q) -> ContactFrame:
 
 
 def project_onto(system, t, q, indices, iterations: int = 2) -> np.ndarray:
-    """q moved A-orthogonally onto fᵢ = 0 for all i in `indices` (Newton iterations)."""
+    """Q moved A-orthogonally onto fᵢ = 0 for all i in `indices` (Newton iterations)."""
     for _ in range(iterations):
         G = np.array([system.constraints[i].gradient_value(t, q) for i in indices])
         f = np.array([system.constraints[i].gap_value(t, q) for i in indices])

@@ -275,7 +275,8 @@ class Run:
 
     def _surface_from_left(self, t, y):
         """The model fails just ahead of (t, y): an armed constraint about to be reached
-        there is the impact (located from the admissible side, within the failing step)."""
+        there is the impact (located from the admissible side, within the failing step).
+        """
         n = self.n
         q, v = y[:n], y[n:]
         near = [i for i, c in enumerate(self.cons) if self.armed[i]

@@ -32,9 +32,14 @@ from ._events import ImpactEvent as ImpactEvent
 from ._flow import Flow as Flow
 from ._flow import NumericFlow as NumericFlow
 from ._flow import ParabolicFlow as ParabolicFlow
+from ._trajectory import Contact as Contact
+from ._trajectory import ContactEnd as ContactEnd
+from ._trajectory import ContactStart as ContactStart
 from ._trajectory import Impact as Impact
 from ._trajectory import ImpactKind as ImpactKind
 from ._trajectory import SimulationError as SimulationError
+from ._trajectory import SlipInterval as SlipInterval
+from ._trajectory import SlipState as SlipState
 from ._trajectory import Status as Status
 from ._trajectory import Trajectory as Trajectory
 

@@ -9,20 +9,22 @@ the same samples are the per-step guard checks of the event detector.
 
 from __future__ import annotations
 
-from functools import cache
+from functools import lru_cache
 
 import numpy as np
 
-__all__ = ["PiecewiseChebyshev", "lobatto_nodes", "samples_to_coefficients"]
+from ._validate import check_int
+
+__all__ = ["PiecewiseChebyshev", "lobatto_nodes", "samples_to_coefficients", "validate_times"]
 
 
-@cache
+@lru_cache(maxsize=64)
 def lobatto_nodes(m: int) -> np.ndarray:
     """Chebyshev–Lobatto points on [0, 1], increasing, shape (m,): both ends included."""
     return 0.5 * (1.0 - np.cos(np.pi * np.arange(m) / (m - 1)))
 
 
-@cache
+@lru_cache(maxsize=64)
 def _fit_matrix(m: int) -> np.ndarray:
     """Samples at the Lobatto points → Chebyshev coefficients: the type-I DCT, in closed form.
 
@@ -44,19 +46,23 @@ def samples_to_coefficients(values: np.ndarray) -> np.ndarray:
 
 
 class PiecewiseChebyshev:
-    """A piecewise-polynomial function of time on consecutive pieces ``[a_k, b_k]``.
+    """A piecewise-polynomial function of time on pieces ``[a_k, end_k]``, in time order.
 
-    Pieces are appended in time order; at a shared break point (an impact) evaluation returns
-    the right limit, i.e. the later piece.
+    Pieces are appended in time order and must not overlap; they may leave gaps (a contact
+    force is defined only during contact phases). Evaluation takes the *right limit*: piece k
+    covers the half-open interval [a_k, end_k), so at a shared break point (an impact) it
+    returns the later piece, and at the end of a piece followed by a gap it returns the fill
+    value. Only the end of the record (by default the end of the last piece) is covered from
+    the left, since there is no right side there.
 
     Parameters
     ----------
     dim : int
-        Dimension of the values.
+        Dimension of the values (≥ 0).
     """
 
     def __init__(self, dim: int):
-        self.dim = dim
+        self.dim = check_int(dim, "dim", 0)
         self._a: list[float] = []
         self._b: list[float] = []
         self._end: list[float] = []
@@ -74,17 +80,34 @@ class PiecewiseChebyshev:
         step cut short by an impact keeps the step's own polynomial. `keep` stores only the
         first `keep` Chebyshev coefficients: exact when the sampled function is a polynomial
         of degree < keep (a solver's dense output sampled more densely than its degree).
+
+        Raises
+        ------
+        ValueError
+            If `values` does not have shape (m, dim) with m ≥ 2, if a ≤ end ≤ b fails, or if
+            the piece starts before the end of the previous one.
         """
-        c = samples_to_coefficients(np.asarray(values, dtype=float))
-        self._a.append(float(a))
-        self._b.append(float(b))
-        self._end.append(float(b if end is None else end))
+        values = np.asarray(values, dtype=float)
+        if values.ndim != 2 or values.shape[1] != self.dim or values.shape[0] < 2:
+            raise ValueError(f"`values` must have shape (m, {self.dim}) with m >= 2; got shape "
+                             f"{values.shape}.")
+        a, b = float(a), float(b)
+        end = b if end is None else float(end)
+        if not a <= end <= b:
+            raise ValueError(f"a piece needs a <= end <= b; got a={a!r}, end={end!r}, b={b!r}.")
+        if self._end and a < self._end[-1]:
+            raise ValueError(f"pieces must be appended in time order; a={a!r} starts before "
+                             f"the end {self._end[-1]!r} of the previous piece.")
+        c = samples_to_coefficients(values)
+        self._a.append(a)
+        self._b.append(b)
+        self._end.append(end)
         self._c.append(c if keep is None or keep >= c.shape[0] else c[:keep].copy())
         self._frozen = None
 
     @property
     def span(self) -> tuple[float, float]:
-        """(start, end) of the covered interval."""
+        """(start, end) of the covered interval (NaNs when there is no piece)."""
         return (self._a[0], self._end[-1]) if self._a else (np.nan, np.nan)
 
     def _arrays(self):
@@ -93,44 +116,152 @@ class PiecewiseChebyshev:
             C = np.zeros((len(self._c), m, self.dim))
             for k, c in enumerate(self._c):
                 C[k, : c.shape[0]] = c
-            self._frozen = (np.asarray(self._a), np.asarray(self._b), np.asarray(self._end), C)
+            self._frozen = (np.asarray(self._a, dtype=float), np.asarray(self._b, dtype=float),
+                            np.asarray(self._end, dtype=float), C)
         return self._frozen
 
-    def __call__(self, t) -> np.ndarray:
-        """Values at `t` (scalar → (dim,), array of shape (k,) → (k, dim))."""
-        a, b, e, C = self._arrays()
+    def covering(self, t, closed_at: float | None = None) -> tuple[np.ndarray, np.ndarray]:
+        """Index of the piece that covers each time (right limit), and whether one does.
+
+        Parameters
+        ----------
+        t : ndarray, shape (p,)
+        closed_at : float, optional
+            The end of the record: a piece ending there covers it (default: the end of the
+            last piece).
+
+        Returns
+        -------
+        k : ndarray of int, shape (p,)
+            The last piece with a_k ≤ t (0 where there is none).
+        covered : ndarray of bool, shape (p,)
+            a_k ≤ t < end_k, or t = end_k = `closed_at`.
+        """
+        a, _, e, _ = self._arrays()
+        t = np.asarray(t, dtype=float)
         if a.size == 0:
-            raise ValueError("the trajectory holds no flow segment to evaluate.")
-        tt = np.atleast_1d(np.asarray(t, dtype=float))
-        lo, hi = a[0], e[-1]
-        if np.any((tt < lo) | (tt > hi)) or np.any(~np.isfinite(tt)):
-            bad = tt[(tt < lo) | (tt > hi) | ~np.isfinite(tt)][0]
-            raise ValueError(f"`t` must lie in the simulated span [{lo!r}, {hi!r}]; got {bad!r}.")
-        k = np.clip(np.searchsorted(a, tt, side="right") - 1, 0, a.size - 1)
-        width = b[k] - a[k]
-        x = np.where(width > 0, 2.0 * (tt - a[k]) / np.where(width > 0, width, 1.0) - 1.0, -1.0)
-        x = np.clip(x, -1.0, 1.0)
-        # Clenshaw recurrence, vectorized over the evaluation points.
-        Ck = C[k]  # (p, m, dim)
-        b1 = np.zeros((tt.size, self.dim))
-        b2 = np.zeros_like(b1)
-        x2 = (2.0 * x)[:, None]
-        for j in range(Ck.shape[1] - 1, 0, -1):
-            b1, b2 = Ck[:, j] + x2 * b1 - b2, b1
-        out = Ck[:, 0] + x[:, None] * b1 - b2
+            return np.zeros(t.shape, dtype=int), np.zeros(t.shape, dtype=bool)
+        closed_at = e[-1] if closed_at is None else float(closed_at)
+        k = np.searchsorted(a, t, side="right") - 1
+        kk = np.maximum(k, 0)
+        covered = (k >= 0) & ((t < e[kk]) | ((t == e[kk]) & (t == closed_at)))
+        return kk, covered
+
+    def __call__(self, t, fill: float | None = None,
+                 closed_at: float | None = None) -> np.ndarray:
+        """Values at `t` (scalar → (dim,), array of shape (p,) → (p, dim)).
+
+        Parameters
+        ----------
+        t : float or array_like, shape (p,)
+            Times.
+        fill : float, optional
+            Value where no piece covers t (before, between or after the pieces). Default: such
+            a t is an error.
+        closed_at : float, optional
+            The end of the record, covered by a piece that ends there (default: the end of
+            the last piece).
+
+        Raises
+        ------
+        ValueError
+            If `t` is not real, or (without `fill`) not covered by a piece.
+        """
+        tt = validate_times(t)
+        a, b, e, C = self._arrays()
+        k, covered = self.covering(tt, closed_at)
+        if fill is None:
+            if a.size == 0:
+                raise ValueError("the trajectory holds no flow segment to evaluate.")
+            if not np.all(covered):
+                bad = tt[~covered][0]
+                raise ValueError(f"`t` must lie in the simulated span [{a[0]!r}, {e[-1]!r}]; "
+                                 f"got {bad!r}.")
+        out = np.full((tt.size, self.dim), np.nan if fill is None else float(fill))
+        if np.any(covered):
+            out[covered] = _clenshaw(C, a, b, k[covered], tt[covered])
         return out[0] if np.ndim(t) == 0 else out
 
-    def to_arrays(self) -> dict[str, np.ndarray]:
-        """Plain arrays for saving: break points, validity ends and coefficients."""
+    def to_arrays(self, prefix: str = "dense") -> dict[str, np.ndarray]:
+        """Plain arrays for saving: break points, validity ends and coefficients.
+
+        Parameters
+        ----------
+        prefix : str
+            Key prefix: ``{prefix}_a``, ``{prefix}_b``, ``{prefix}_end``, ``{prefix}_c``.
+
+        Returns
+        -------
+        dict
+            ``_a``, ``_b``, ``_end`` of shape (k,), ``_c`` of shape (k, m, dim), in that order.
+        """
         a, b, e, C = self._arrays()
-        return {"dense_a": a, "dense_b": b, "dense_end": e, "dense_c": C}
+        return {f"{prefix}_a": a, f"{prefix}_b": b, f"{prefix}_end": e, f"{prefix}_c": C}
 
     @classmethod
     def from_arrays(cls, a, b, end, C) -> PiecewiseChebyshev:
-        """Inverse of :meth:`to_arrays`."""
+        """Inverse of :meth:`to_arrays`, validated.
+
+        Parameters
+        ----------
+        a, b, end : array_like, shape (k,)
+            Start and end of each polynomial's domain, and end of each piece's use.
+        C : array_like, shape (k, m, dim)
+            Chebyshev coefficients (m ≥ 1).
+
+        Raises
+        ------
+        ValueError
+            If the shapes disagree, a value is not finite, a ≤ end ≤ b fails for a piece, or
+            the pieces are out of order or overlap.
+        """
+        arrays = {}
+        for name, x, ndim in (("a", a, 1), ("b", b, 1), ("end", end, 1), ("C", C, 3)):
+            arr = np.asarray(x)
+            if arr.dtype.kind != "f" or arr.ndim != ndim:
+                raise ValueError(f"`{name}` must be a float array with {ndim} dimension(s); got "
+                                 f"dtype {arr.dtype} and shape {arr.shape}.")
+            if not np.all(np.isfinite(arr)):
+                raise ValueError(f"`{name}` must be finite.")
+            arrays[name] = arr
+        a, b, end, C = arrays["a"], arrays["b"], arrays["end"], arrays["C"]
+        k = C.shape[0]
+        if not (a.shape == b.shape == end.shape == (k,)) or C.shape[1] < 1:
+            raise ValueError(f"`a`, `b`, `end` must have shape ({k},) like the first axis of `C` "
+                             f"(shape {C.shape}); got {a.shape}, {b.shape}, {end.shape}.")
+        if not (np.all(a <= end) and np.all(end <= b)):
+            raise ValueError("every piece needs a <= end <= b.")
+        if np.any(a[1:] < end[:-1]):
+            raise ValueError("pieces must be in time order without overlap (a[k+1] >= end[k]).")
         obj = cls(int(C.shape[2]))
         obj._a = [float(x) for x in a]
         obj._b = [float(x) for x in b]
         obj._end = [float(x) for x in end]
-        obj._c = [np.asarray(c) for c in C]
+        obj._c = [np.array(c, dtype=float) for c in C]
         return obj
+
+
+def validate_times(t) -> np.ndarray:
+    """`t` as a 1-d float array (validated: real numbers, no bools or strings)."""
+    arr = np.asarray(t)
+    if arr.dtype.kind not in "iuf" or arr.ndim > 1:
+        raise ValueError(f"`t` must be a real number or a 1-d array of them; got {t!r:.80}.")
+    tt = np.atleast_1d(arr.astype(float))
+    if not np.all(np.isfinite(tt)):
+        raise ValueError(f"`t` must be finite; got {tt[~np.isfinite(tt)][0]!r}.")
+    return tt
+
+
+def _clenshaw(C, a, b, k, t) -> np.ndarray:
+    """Σ_j C[k, j] T_j(x) at x = 2(t − a_k)/(b_k − a_k) − 1 (clipped to [−1, 1]), shape
+    (p, dim): the Clenshaw recurrence, vectorized over the evaluation points."""
+    width = b[k] - a[k]
+    x = np.where(width > 0, 2.0 * (t - a[k]) / np.where(width > 0, width, 1.0) - 1.0, -1.0)
+    x = np.clip(x, -1.0, 1.0)
+    Ck = C[k]  # (p, m, dim)
+    b1 = np.zeros((t.size, C.shape[2]))
+    b2 = np.zeros_like(b1)
+    x2 = (2.0 * x)[:, None]
+    for j in range(Ck.shape[1] - 1, 0, -1):
+        b1, b2 = Ck[:, j] + x2 * b1 - b2, b1
+    return Ck[:, 0] + x[:, None] * b1 - b2

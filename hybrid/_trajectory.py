@@ -8,10 +8,11 @@ from pathlib import Path
 
 import numpy as np
 
-from ._dense import PiecewiseChebyshev
-from ._events import EventRecord
+from ._dense import PiecewiseChebyshev, validate_times
+from ._validate import check_index, check_int, check_real, check_str
 
-__all__ = ["Impact", "ImpactKind", "SimulationError", "Status", "Trajectory"]
+__all__ = ["Contact", "ContactEnd", "ContactStart", "Impact", "ImpactKind", "SimulationError",
+           "SlipInterval", "SlipState", "Status", "Trajectory"]
 
 
 class Status(enum.Enum):
@@ -70,8 +71,147 @@ class Impact:
     kind: ImpactKind = ImpactKind.IMPACT
 
 
+class ContactStart(enum.Enum):
+    """How a persistent contact (a :class:`Contact` record) began."""
+
+    #: an accumulating impact sequence (chattering) was completed at its accumulation time
+    ZENO = "zeno"
+    #: the motion started, or landed after a lift-off elsewhere, on the surface with zero
+    #: normal relative velocity and a compressive contact force
+    DIRECT = "direct"
+    #: a plastic or inelastic impact left zero normal relative velocity
+    IMPACT = "impact"
+
+
+class ContactEnd(enum.Enum):
+    """How a persistent contact (a :class:`Contact` record) ended."""
+
+    #: the normal force λ fell to zero and the bodies separated
+    LIFT_OFF = "lift_off"
+    #: the run reached the end of ``t_span`` still in contact
+    END_OF_RUN = "end_of_run"
+    #: an impact on another constraint ended it by separating this one
+    IMPACT = "impact"
+    #: the run stopped (terminal event, ``max_impacts``, an error) while in contact
+    STOPPED = "stopped"
+
+
+class SlipState(enum.Enum):
+    """Tangential state of a frictional contact during a :class:`SlipInterval`."""
+
+    #: the contact point slides; friction opposes the slip velocity with magnitude μλ
+    SLIP = "slip"
+    #: the slip velocity is zero and the contact force stays inside the friction cone
+    STICK = "stick"
+
+
+def _check_times(t_start, t_end, what: str) -> tuple[float, float]:
+    t0 = check_real(t_start, "t_start")
+    t1 = check_real(t_end, "t_end")
+    if not t1 >= t0:
+        raise ValueError(f"{what} must end after it starts; got t_start={t0!r}, t_end={t1!r}.")
+    return t0, t1
+
+
+def _check_enum(value, enum_type, name: str):
+    if not isinstance(value, enum_type):
+        raise ValueError(f"`{name}` must be a hybrid.{enum_type.__name__}; got {value!r}.")
+    return value
+
+
+@dataclass(frozen=True)
+class SlipInterval:
+    """A time interval of one tangential state inside a :class:`Contact`.
+
+    Attributes
+    ----------
+    t_start, t_end : float
+        Start and end of the interval, t_start ≤ t_end.
+    state : SlipState
+        SLIP or STICK.
+    """
+
+    t_start: float
+    t_end: float
+    state: SlipState
+
+    def __post_init__(self):
+        t0, t1 = _check_times(self.t_start, self.t_end, "a slip interval")
+        object.__setattr__(self, "t_start", t0)
+        object.__setattr__(self, "t_end", t1)
+        _check_enum(self.state, SlipState, "state")
+
+
+@dataclass(frozen=True)
+class Contact:
+    """One phase of persistent contact on one constraint (f = 0 held, force λ ≥ 0).
+
+    Attributes
+    ----------
+    constraint : int
+        Index of the constraint in ``system.constraints``.
+    name : str
+        The constraint's name.
+    t_start, t_end : float
+        Start and end of the contact phase, t_start ≤ t_end.
+    ended_by : ContactEnd
+        LIFT_OFF, END_OF_RUN, IMPACT (an impact elsewhere separated it) or STOPPED.
+    entered_by : ContactStart
+        ZENO (a chattering sequence completed), DIRECT or IMPACT.
+    slip : tuple of SlipInterval
+        The tangential states of a frictional contact, in time order, inside
+        [t_start, t_end]; empty for a frictionless one.
+    """
+
+    constraint: int
+    name: str
+    t_start: float
+    t_end: float
+    ended_by: ContactEnd
+    entered_by: ContactStart
+    slip: tuple[SlipInterval, ...] = ()
+
+    def __post_init__(self):
+        object.__setattr__(self, "constraint", check_index(self.constraint, "constraint"))
+        check_str(self.name, "name")
+        t0, t1 = _check_times(self.t_start, self.t_end, "a contact")
+        object.__setattr__(self, "t_start", t0)
+        object.__setattr__(self, "t_end", t1)
+        _check_enum(self.ended_by, ContactEnd, "ended_by")
+        _check_enum(self.entered_by, ContactStart, "entered_by")
+        slip = tuple(self.slip)
+        last = t0
+        for k, iv in enumerate(slip):
+            if not isinstance(iv, SlipInterval):
+                raise ValueError(f"`slip[{k}]` must be a hybrid.SlipInterval; got "
+                                 f"{type(iv).__name__}.")
+            if iv.t_start < last or iv.t_end > t1:
+                raise ValueError(f"`slip[{k}]` = [{iv.t_start!r}, {iv.t_end!r}] must lie inside "
+                                 f"the contact [{t0!r}, {t1!r}], after the previous interval.")
+            last = iv.t_end
+        object.__setattr__(self, "slip", slip)
+
+    @property
+    def duration(self) -> float:
+        """t_end − t_start."""
+        return self.t_end - self.t_start
+
+
 class Trajectory:
     """The record of a simulation.
+
+    Parameters
+    ----------
+    t, q, v, impacts, status, message, dense, events
+        As the attributes below; `dense` is the :class:`~hybrid._dense.PiecewiseChebyshev`
+        of y = (q, v), dimension 2n, covering [t[0], t[-1]].
+    contacts : sequence of Contact, optional
+        The persistent-contact phases.
+    contact_force : PiecewiseChebyshev, optional
+        The normal contact forces λ of all m constraints, dimension m, with pieces covering
+        only the contact phases (it is 0 elsewhere).
+    n_constraints : int, optional
+        m, the number of constraints of the system (taken from `contact_force` when given).
 
     Attributes
     ----------
@@ -82,16 +222,20 @@ class Trajectory:
     impacts : list of Impact
     events : list of EventRecord
         Recorded crossings of the ``events`` passed to :func:`simulate`.
+    contacts : tuple of Contact
+        Phases of persistent contact, in order of their start.
     status : Status
     message : str
 
     Calling ``traj(t)`` returns ``(q, v)`` anywhere in the simulated span from the dense output
     (shapes (n,) for scalar t, (k, n) for an array); at an impact time it returns the right
-    limit (the post-impact velocity).
+    limit (the post-impact velocity), at the final time the last recorded state (after a
+    final impact: the post-impact state). ``traj.contact_force(t)`` gives the normal forces.
     """
 
     def __init__(self, t, q, v, impacts, status: Status, message: str,
-                 dense: PiecewiseChebyshev, events=()):
+                 dense: PiecewiseChebyshev, events=(), *, contacts=(), contact_force=None,
+                 n_constraints=None):
         self.t = np.asarray(t, dtype=float)
         self.q = np.asarray(q, dtype=float)
         self.v = np.asarray(v, dtype=float)
@@ -100,11 +244,46 @@ class Trajectory:
         self.message = str(message)
         self._dense = dense
         self.events = list(events)
+        self.contacts = tuple(contacts)
+        for k, c in enumerate(self.contacts):
+            if not isinstance(c, Contact):
+                raise ValueError(f"`contacts[{k}]` must be a hybrid.Contact; got "
+                                 f"{type(c).__name__}.")
+        if n_constraints is not None:
+            n_constraints = check_int(n_constraints, "n_constraints", 0)
+        if contact_force is not None:
+            if not isinstance(contact_force, PiecewiseChebyshev):
+                raise ValueError("`contact_force` must be a PiecewiseChebyshev or None; got "
+                                 f"{type(contact_force).__name__}.")
+            if n_constraints is not None and contact_force.dim != n_constraints:
+                raise ValueError(f"`contact_force` has dimension {contact_force.dim} but "
+                                 f"`n_constraints` is {n_constraints}.")
+            n_constraints = contact_force.dim
+        elif n_constraints is not None:
+            contact_force = PiecewiseChebyshev(n_constraints)
+        self._force = contact_force
+        self._n_constraints = n_constraints
+        if n_constraints is not None:
+            for k, c in enumerate(self.contacts):
+                if c.constraint >= n_constraints:
+                    raise ValueError(f"`contacts[{k}].constraint` must index one of the "
+                                     f"{n_constraints} constraints; got {c.constraint}.")
 
     @property
     def dim(self) -> int:
         """Number of degrees of freedom n."""
         return self.q.shape[1]
+
+    @property
+    def n_constraints(self) -> int | None:
+        """Number of constraints m of the simulated system (None when the record does not
+        say, e.g. a file of format version 1)."""
+        return self._n_constraints
+
+    @property
+    def span(self) -> tuple[float, float]:
+        """(t[0], t[-1]): the simulated time interval."""
+        return float(self.t[0]), float(self.t[-1])
 
     @property
     def success(self) -> bool:
@@ -116,21 +295,74 @@ class Trajectory:
         """Times of the recorded impacts (grazing contacts excluded), shape (m,)."""
         return np.array([i.t for i in self.impacts if i.kind is not ImpactKind.GRAZING])
 
+    def _times(self, t) -> np.ndarray:
+        """`t` as a validated 1-d float array inside the simulated span."""
+        tt = validate_times(t)
+        lo, hi = self.span
+        outside = (tt < lo) | (tt > hi)
+        if np.any(outside):
+            raise ValueError(f"`t` must lie in the simulated span [{lo!r}, {hi!r}]; got "
+                             f"{tt[outside][0]!r}.")
+        return tt
+
     def __call__(self, t):
-        y = self._dense(t)
+        """(q, v) at `t`: shapes (n,), (n,) for a scalar, (k, n), (k, n) for shape (k,).
+
+        Right limits: the post-impact state at an impact time, and at the final time the
+        last recorded state (the post-impact state when the run ended at an impact).
+        """
+        tt = self._times(t)
         n = self.dim
+        at_end = tt == self.t[-1]
+        y = np.empty((tt.size, 2 * n))
+        if not np.all(at_end):
+            y[~at_end] = self._dense(tt[~at_end])
+        y[at_end] = np.concatenate((self.q[-1], self.v[-1]))
+        if np.ndim(t) == 0:
+            y = y[0]
         return y[..., :n], y[..., n:]
 
+    def contact_force(self, t) -> np.ndarray:
+        """Normal contact forces λ of all m constraints at `t` (0 where not in contact).
+
+        Parameters
+        ----------
+        t : float or array_like, shape (k,)
+            Times in the simulated span.
+
+        Returns
+        -------
+        ndarray, shape (m,) for a scalar `t`, (k, m) for an array
+            λ ≥ 0 of each constraint during its contact phases, 0 in flight; right limits
+            at the ends of contact phases.
+
+        Raises
+        ------
+        ValueError
+            If `t` is outside the simulated span, or the record does not know m (a file of
+            format version 1, which predates contact records).
+        """
+        tt = self._times(t)
+        if self._force is None:
+            raise ValueError("this trajectory does not record the number of constraints of its "
+                             "system (a file of format version 1, written before contact "
+                             "records, or a Trajectory built without `n_constraints`): no "
+                             "contact forces to evaluate.")
+        out = self._force(tt, fill=0.0, closed_at=self.t[-1])
+        return out[0] if np.ndim(t) == 0 else out
+
     def __repr__(self) -> str:
+        extra = f", contacts={len(self.contacts)}" if self.contacts else ""
         return (f"Trajectory(t=[{self.t[0]:.6g}, {self.t[-1]:.6g}], dim={self.dim}, "
-                f"impacts={len(self.impacts)}, status={self.status.name})")
+                f"impacts={len(self.impacts)}{extra}, status={self.status.name})")
 
-    # --- persistence -----------------------------------------------------------------
+    # --- persistence (hybrid/_io.py) ---------------------------------------------------
     def save(self, path) -> Path:
-        """Save to a ``.npz`` file (no pickling); returns the path.
+        """Save to a ``.npz`` file (no pickling, format version 2); returns the path.
 
-        Stores the samples, the impacts, the event records, the status and message, and the
-        dense output, so that :meth:`load` restores an equivalent trajectory.
+        Stores everything :meth:`load` needs to restore an equivalent trajectory (the
+        samples, impacts, events, contacts with their slip intervals, status, message, the
+        dense output and the contact forces), with a ``format_version``.
 
         Parameters
         ----------
@@ -143,31 +375,13 @@ class Trajectory:
         Path
             The path of the file written.
         """
-        path = Path(path)
-        imp = self.impacts
-        n = self.dim
-        np.savez_compressed(
-            path, t=self.t, q=self.q, v=self.v,
-            impact_t=np.array([i.t for i in imp], dtype=float),
-            impact_q=np.array([i.q for i in imp], dtype=float).reshape(-1, n),
-            impact_v_minus=np.array([i.v_minus for i in imp], dtype=float).reshape(-1, n),
-            impact_v_plus=np.array([i.v_plus for i in imp], dtype=float).reshape(-1, n),
-            impact_constraint=np.array([i.constraint for i in imp], dtype=int),
-            impact_name=np.array([i.name for i in imp], dtype=str),
-            impact_kind=np.array([i.kind.value for i in imp], dtype=str),
-            event_t=np.array([r.t for r in self.events], dtype=float),
-            event_q=np.array([r.q for r in self.events], dtype=float).reshape(-1, n),
-            event_v=np.array([r.v for r in self.events], dtype=float).reshape(-1, n),
-            event_index=np.array([r.event for r in self.events], dtype=int),
-            event_name=np.array([r.name for r in self.events], dtype=str),
-            status=np.array(self.status.value), message=np.array(self.message),
-            **self._dense.to_arrays(),
-        )
-        return path if path.suffix == ".npz" else path.with_name(path.name + ".npz")
+        from ._io import save_trajectory
+
+        return save_trajectory(self, path)
 
     @classmethod
     def load(cls, path) -> Trajectory:
-        """Load a trajectory written by :meth:`save`.
+        """Load a trajectory written by :meth:`save` (format version 1 or 2), validated.
 
         Parameters
         ----------
@@ -177,29 +391,21 @@ class Trajectory:
         Returns
         -------
         Trajectory
-            With the same samples, impacts, events, status, message and dense output.
+            With the same samples, impacts, events, contacts, status, message, dense output
+            and contact forces (bit for bit). A version-1 file has no contacts and an unknown
+            number of constraints.
+
+        Raises
+        ------
+        ValueError
+            Naming the file, for anything it cannot use: not a path, a directory, a missing,
+            empty, truncated or corrupt file, a foreign ``.npz``, missing keys, wrong dtypes
+            or shapes, non-finite values, unknown enum values, an inconsistent dense output,
+            or a format version newer than this library reads.
         """
-        try:
-            data = np.load(Path(path), allow_pickle=False)
-        except (ValueError, OSError) as err:
-            raise ValueError(f"`path` must be a .npz file written by Trajectory.save; got "
-                             f"{str(path)!r} ({err}).") from None
-        if not isinstance(data, np.lib.npyio.NpzFile) or "dense_c" not in data.files:
-            raise ValueError(f"`path` must be a .npz file written by Trajectory.save; got "
-                             f"{str(path)!r}.")
-        with data as d:
-            impacts = [
-                Impact(float(t), q, vm, vp, int(c), str(nm), ImpactKind(str(k)))
-                for t, q, vm, vp, c, nm, k in zip(
-                    d["impact_t"], d["impact_q"], d["impact_v_minus"], d["impact_v_plus"],
-                    d["impact_constraint"], d["impact_name"], d["impact_kind"])
-            ]
-            events = [EventRecord(float(t), q, v, int(k), str(nm)) for t, q, v, k, nm in zip(
-                d["event_t"], d["event_q"], d["event_v"], d["event_index"], d["event_name"])]
-            dense = PiecewiseChebyshev.from_arrays(d["dense_a"], d["dense_b"], d["dense_end"],
-                                                 d["dense_c"])
-            return cls(d["t"], d["q"], d["v"], impacts, Status(str(d["status"])),
-                       str(d["message"]), dense, events=events)
+        from ._io import load_trajectory
+
+        return load_trajectory(path)
 
 
 class SimulationError(ValueError):

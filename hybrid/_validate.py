@@ -1,69 +1,157 @@
-"""Argument checks shared by the whole package: each returns the clean value or raises a
-ValueError that names the argument and says what was expected."""
+"""Argument checks shared by the whole package.
+
+Each returns the clean value or raises an error that names the argument and says what was
+expected: a ValueError, as everywhere in ``hybrid`` (bad input is a ValueError naming the
+argument). Booleans are never numbers here (``True`` is not e = 1, nor one impact), strings are
+never parsed, and NaN is never a valid value.
+"""
 
 from __future__ import annotations
 
 import math
+import numbers
+from collections.abc import Callable
 
 import numpy as np
 
-__all__ = ["check_int", "check_interval", "check_nonnegative", "check_positive", "check_real",
-           "check_vector"]
+__all__ = ["check_bool", "check_callable", "check_index", "check_int", "check_interval",
+           "check_nonnegative", "check_optional_positive", "check_positive", "check_real",
+           "check_span", "check_str", "check_vector"]
+
+#: a time span must hold at least this many representable floats (see :func:`check_span`)
+SPAN_RESOLUTION = 2 ** 20
 
 
-def check_real(x, name: str, what: str = "a real number") -> float:
-    """`x` as a float (a ValueError naming `name` if it is not a real number)."""
-    if isinstance(x, (str, bytes)) or np.ndim(x) != 0:
-        raise ValueError(f"`{name}` must be {what}; got {x!r}.")
-    try:
-        return float(x)
-    except (TypeError, ValueError):
-        raise ValueError(f"`{name}` must be {what}; got {x!r}.") from None
+def _is_bool(x) -> bool:
+    return isinstance(x, (bool, np.bool_))
 
 
-def check_positive(x, name: str) -> float:
-    """`x` as a positive finite float."""
-    value = check_real(x, name, "a positive real number")
+def _show(x) -> str:
+    text = repr(x)
+    return text if len(text) <= 80 else text[:77] + "..."
+
+
+def _real(x, name: str, what: str) -> float:
+    """`x` as a float, possibly NaN or infinite (the type checks of :func:`check_real`)."""
+    if _is_bool(x) or isinstance(x, (str, bytes)) or np.ndim(x) != 0:
+        raise ValueError(f"`{name}` must be {what}; got {_show(x)}.")
+    if isinstance(x, np.ndarray):
+        x = x[()]
+    if not isinstance(x, numbers.Real):
+        raise ValueError(f"`{name}` must be {what}; got {_show(x)} "
+                         f"(of type {type(x).__name__}).")
+    return float(x)
+
+
+def check_real(x, name: str, what: str = "a real number", *, finite: bool = True) -> float:
+    """`x` as a float.
+
+    Parameters
+    ----------
+    x : object
+        The value to check: a real number (Python or numpy scalar, or a 0-d array).
+    name : str
+        The argument's name, used in the message.
+    what : str
+        What was expected, e.g. ``"a real number >= 0"``.
+    finite : bool
+        Reject ±inf too (NaN is always rejected).
+
+    Returns
+    -------
+    float
+
+    Raises
+    ------
+    ValueError
+        If `x` is a bool, a string, not a scalar, not a real number, NaN, or (when `finite`)
+        infinite.
+    """
+    value = _real(x, name, what)
+    if math.isnan(value) or (finite and math.isinf(value)):
+        raise ValueError(f"`{name}` must be finite; got {value!r}.")
+    return value
+
+
+def check_positive(x, name: str, *, allow_inf: bool = False) -> float:
+    """`x` as a float > 0 (finite unless `allow_inf`; NaN, bools and strings rejected)."""
+    value = _real(x, name, "a positive real number")
     if not value > 0.0:
         raise ValueError(f"`{name}` must be positive; got {value!r}.")
-    if not math.isfinite(value):
+    if not allow_inf and math.isinf(value):
         raise ValueError(f"`{name}` must be positive and finite; got {value!r}.")
     return value
+
+
+def check_optional_positive(x, name: str) -> float | None:
+    """None, or `x` as a positive finite float."""
+    return None if x is None else check_positive(x, name)
 
 
 def check_nonnegative(x, name: str) -> float:
     """`x` as a finite float >= 0."""
     value = check_real(x, name, "a real number >= 0")
-    if not math.isfinite(value):
-        raise ValueError(f"`{name}` must be finite; got {value!r}.")
     if value < 0.0:
         raise ValueError(f"`{name}` must be >= 0; got {value!r}.")
     return value
 
 
-def check_interval(x, name: str, lo: float, hi: float) -> float:
-    """`x` as a float in the closed interval [lo, hi]."""
-    value = check_real(x, name, f"a real number in [{lo:g}, {hi:g}]")
-    if not lo <= value <= hi:
-        raise ValueError(f"`{name}` must lie in [{lo:g}, {hi:g}]; got {x!r}.")
+def check_interval(x, name: str, lo: float, hi: float, *, open_lo: bool = False,
+                   open_hi: bool = False) -> float:
+    """`x` as a float in the interval from `lo` to `hi` (closed unless `open_lo`/`open_hi`)."""
+    text = f"{'(' if open_lo else '['}{lo:g}, {hi:g}{')' if open_hi else ']'}"
+    value = _real(x, name, f"a real number in {text}")
+    inside = (lo < value if open_lo else lo <= value) and (value < hi if open_hi else value <= hi)
+    if not inside:
+        raise ValueError(f"`{name}` must lie in {text}; got {_show(x)}.")
     return value
 
 
 def check_int(x, name: str, minimum: int) -> int:
     """`x` as an int >= `minimum` (integral floats accepted, bools not)."""
-    ok = not isinstance(x, bool) and (isinstance(x, (int, np.integer)) or (
+    ok = not _is_bool(x) and (isinstance(x, (int, np.integer)) or (
         isinstance(x, (float, np.floating)) and float(x).is_integer()))
     if not ok or int(x) < minimum:
-        raise ValueError(f"`{name}` must be an integer >= {minimum}; got {x!r}.")
+        raise ValueError(f"`{name}` must be an integer >= {minimum}; got {_show(x)}.")
     return int(x)
+
+
+def check_index(x, name: str) -> int:
+    """`x` as a non-negative int index (an int or numpy integer: no floats, no bools)."""
+    if _is_bool(x) or not isinstance(x, (int, np.integer)) or x < 0:
+        raise ValueError(f"`{name}` must be a non-negative int; got {_show(x)}.")
+    return int(x)
+
+
+def check_bool(x, name: str) -> bool:
+    """`x` as a bool (``True``/``False`` or a numpy bool; no 0/1, no strings)."""
+    if not _is_bool(x):
+        raise ValueError(f"`{name}` must be True or False; got {_show(x)}.")
+    return bool(x)
+
+
+def check_str(x, name: str) -> str:
+    """`x` itself, which must be a str."""
+    if not isinstance(x, str):
+        raise ValueError(f"`{name}` must be a str; got {type(x).__name__}.")
+    return x
+
+
+def check_callable(x, name: str, signature: str) -> Callable:
+    """`x` itself, which must be callable (`signature` shows how, e.g. ``"gap(t, q)"``)."""
+    if not callable(x):
+        raise ValueError(f"`{name}` must be callable as {signature}; got {type(x).__name__}.")
+    return x
 
 
 def check_vector(x, name: str, n: int | None = None) -> np.ndarray:
     """`x` as a finite float array of shape (n,)."""
+    if isinstance(x, (str, bytes)):
+        raise ValueError(f"`{name}` must be an array of real numbers; got {_show(x)}.")
     try:
         arr = np.asarray(x, dtype=float)
     except (TypeError, ValueError):
-        raise ValueError(f"`{name}` must be an array of real numbers; got {x!r}.") from None
+        raise ValueError(f"`{name}` must be an array of real numbers; got {_show(x)}.") from None
     if arr.ndim != 1 or (n is not None and arr.shape[0] != n):
         want = f"({n},)" if n is not None else "(n,)"
         raise ValueError(f"`{name}` must have shape {want}; got shape {arr.shape}.")
@@ -71,3 +159,41 @@ def check_vector(x, name: str, n: int | None = None) -> np.ndarray:
         bad = int(np.flatnonzero(~np.isfinite(arr))[0])
         raise ValueError(f"`{name}` must be finite; got {arr[bad]} at index {bad}.")
     return arr
+
+
+def check_span(span, name: str = "t_span") -> tuple[float, float]:
+    """`span` as an increasing pair of finite floats (t0, t1) that floating point resolves.
+
+    The span must hold at least ``SPAN_RESOLUTION`` (2²⁰) representable floats: near
+    t = 1e16 consecutive floats are 2 apart, so (1e16, 1e16 + 10) cannot be simulated (an
+    impact time could not even be represented); shift the time origin instead.
+
+    Parameters
+    ----------
+    span : (float, float)
+    name : str
+        The argument's name, used in the message.
+
+    Returns
+    -------
+    (float, float)
+
+    Raises
+    ------
+    ValueError
+        If `span` is not a pair of real numbers (bools and strings rejected), is not finite,
+        not increasing, or too short for the floating-point spacing at its times.
+    """
+    if isinstance(span, (str, bytes)) or np.ndim(span) != 1 or len(span) != 2:
+        raise ValueError(f"`{name}` must be a pair (t0, t1); got {_show(span)}.")
+    t0, t1 = (check_real(x, name, "a pair of finite real numbers (t0, t1)") for x in span)
+    if not t1 > t0:
+        raise ValueError(f"`{name}` must be increasing (t0 < t1); got {_show(span)}.")
+    spacing = np.spacing(max(abs(t0), abs(t1)))
+    if (t1 - t0) < SPAN_RESOLUTION * spacing:
+        raise ValueError(
+            f"`{name}` = ({t0!r}, {t1!r}) is not resolved in floating point: consecutive "
+            f"floats there are {spacing:.3g} apart, so the span holds only "
+            f"{(t1 - t0) / spacing:.3g} of them (at least {SPAN_RESOLUTION} needed); shift "
+            "the time origin.")
+    return t0, t1

@@ -21,6 +21,7 @@ import numpy as np
 from scipy.optimize import brentq
 
 from ._dense import _fit_matrix, lobatto_nodes
+from ._validate import check_callable, check_index, check_str
 
 __all__ = ["Direction", "Event", "EventRecord", "GuardScan", "ImpactEvent", "locate_root",
            "scan_guards"]
@@ -372,12 +373,45 @@ class Event:
     name: str = ""
 
     def __post_init__(self):
-        if not callable(self.function):
-            raise ValueError(f"`function` must be callable as function(t, q, v); "
-                             f"got {type(self.function).__name__}.")
+        check_callable(self.function, "function", "function(t, q, v)")
         if not isinstance(self.direction, Direction):
             raise ValueError(f"`direction` must be a hybrid.Direction; got {self.direction!r}.")
         _check_terminal(self.terminal)
+        check_str(self.name, "name")
+
+    def value(self, t, q, v) -> float:
+        """s(t, q, v), validated: a finite real scalar.
+
+        Parameters
+        ----------
+        t : float
+        q, v : ndarray, shape (n,)
+
+        Returns
+        -------
+        float
+
+        Raises
+        ------
+        ValueError
+            If `function` returns something that is not a real scalar (a vector, a string),
+            or NaN or ±inf: an event that silently never fires is worse than an error.
+        """
+        raw = self.function(t, q, v)
+        label = f" of event {self.name!r}" if self.name else " of the Event"
+        try:
+            arr = np.asarray(raw, dtype=float)
+        except (TypeError, ValueError):
+            arr = None
+        if arr is None or arr.size != 1:
+            got = f"shape {arr.shape}" if arr is not None else repr(raw)[:60]
+            raise ValueError(f"`function`{label} must return a scalar; got {got} at "
+                             f"t={t:.17g}.")
+        value = float(arr.reshape(()))
+        if not math.isfinite(value):
+            raise ValueError(f"`function`{label} must return a finite value; got {value} at "
+                             f"t={t:.17g}.")
+        return value
 
     def crossings(self, nodes, Y, sol, n) -> list[float]:
         """Times of the crossings inside one flow piece sampled at `nodes`.
@@ -399,13 +433,17 @@ class Event:
             Crossing times in `direction`, in increasing order, each located by Brent's
             method between the two samples that bracket a sign change (at most one crossing
             per sample interval).
+
+        Raises
+        ------
+        ValueError
+            If `function` returns a non-scalar or non-finite value (see :meth:`value`).
         """
-        s = np.array([float(self.function(nodes[j], Y[j, :n], Y[j, n:]))
-                      for j in range(nodes.shape[0])])
+        s = np.array([self.value(nodes[j], Y[j, :n], Y[j, n:]) for j in range(nodes.shape[0])])
 
         def fun(t):
             y = sol(t)
-            return float(self.function(t, y[:n], y[n:]))
+            return self.value(t, y[:n], y[n:])
 
         out = []
         d = self.direction.value
@@ -441,9 +479,9 @@ class ImpactEvent:
     name: str = ""
 
     def __post_init__(self):
-        if not (isinstance(self.constraint, (int, np.integer)) and self.constraint >= 0):
-            raise ValueError(f"`constraint` must be a non-negative int; got {self.constraint!r}.")
+        object.__setattr__(self, "constraint", check_index(self.constraint, "constraint"))
         _check_terminal(self.terminal)
+        check_str(self.name, "name")
 
 
 def _check_terminal(terminal):

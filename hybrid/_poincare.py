@@ -31,6 +31,7 @@ from ._saltation import extended_field, flow_jacobian, saltation_matrix, section
 from ._sections import PoincareSection, SectionChart, SectionPoint
 from ._system import MechanicalSystem
 from ._trajectory import ImpactKind, Trajectory
+from ._validate import check_interval, check_optional_positive, check_positive, check_real
 
 __all__ = ["JacobianMethod", "Linearization", "NoReturnError", "PoincareMap", "Return"]
 
@@ -109,6 +110,9 @@ class Linearization:
     trajectory: Trajectory
 
 
+#: a return within this many ulps of the start time is a return in zero time (not a return)
+_ZERO_TIME = 64
+
 _SIMULATE_OPTIONS = frozenset({"method", "rtol", "atol", "flow", "options", "max_impacts"})
 
 
@@ -140,12 +144,14 @@ class PoincareMap:
         if not isinstance(section, PoincareSection):
             raise ValueError("`section` must be a hybrid section (ImpactSection, "
                              f"StroboscopicSection, Section); got {type(section).__name__}.")
-        if not (isinstance(iterates, (int, np.integer)) and iterates >= 1):
+        if isinstance(iterates, bool) or not isinstance(iterates, (int, np.integer)) \
+                or iterates < 1:
             raise ValueError(f"`iterates` must be a positive int; got {iterates!r}.")
-        if max_time is not None and not (np.isfinite(max_time) and max_time > 0):
-            raise ValueError(f"`max_time` must be positive and finite; got {max_time!r}.")
-        if not (np.isfinite(fd_step) and 0 < fd_step < 1):
-            raise ValueError(f"`fd_step` must lie in (0, 1); got {fd_step!r}.")
+        max_time = check_optional_positive(max_time, "max_time")
+        fd_step = check_interval(fd_step, "fd_step", 0.0, 1.0, open_lo=True, open_hi=True)
+        for name in ("rtol", "atol"):
+            if name in simulate_options:
+                check_positive(simulate_options[name], name)
         if "events" in simulate_options:
             raise ValueError("`events` cannot be passed to a PoincareMap: the section sets them.")
         if "t_span" in simulate_options:
@@ -154,6 +160,7 @@ class PoincareMap:
         if unknown:
             raise ValueError(f"unknown simulate option(s) {sorted(unknown)}; a PoincareMap "
                              f"passes only {sorted(_SIMULATE_OPTIONS)} to simulate().")
+        section.check_system(system)
         self.system = system
         self.section = section
         self.iterates = int(iterates)
@@ -222,13 +229,15 @@ class PoincareMap:
         ------
         ValueError
             If the start point is invalid (see :meth:`point` and
-            :meth:`MechanicalSystem.validate_state`).
+            :meth:`MechanicalSystem.validate_state`), or cannot start the map (on an impact
+            section: a point on the surface that is not a post-impact state).
         NoReturnError
             When the run ends before the `iterates`-th return (Zeno, contact, failure,
-            `max_time`).
+            `max_time`), or "returns" in zero time (an impact at the start time).
         """
         t, q, v = self.point(t, q, v)
         sec = self.section
+        sec.check_start(self.system, t, q, v)
         t1 = sec.span(self.system, t, self.iterates, self.max_time)
         q, v = sec.prepare(self.system, t, q, v)
         traj = simulate(self.system, q, v, (t, t1), events=sec.events(t, self.iterates),
@@ -238,6 +247,10 @@ class PoincareMap:
             raise NoReturnError(f"no {self.iterates}-th return to the section from t={t:.17g}: "
                                 f"the run ended with status {traj.status.name} "
                                 f"({traj.message})", traj)
+        if end.t - t <= _ZERO_TIME * np.finfo(float).eps * max(1.0, abs(t)):
+            raise NoReturnError(f"the run from t={t:.17g} reached the section again after "
+                                f"{end.t - t:.3g} s: a return in zero time (an impact at the "
+                                "start) is not a return.", traj)
         point = SectionPoint(sec.wrap(self.system, end.t), end.q, end.v)
         return Return(point, end.t, traj)
 
@@ -265,9 +278,7 @@ class PoincareMap:
             If `t` is not finite, or `q`, `v` are not finite vectors of the system's
             dimension.
         """
-        t = float(t)
-        if not np.isfinite(t):
-            raise ValueError(f"`t` must be finite; got {t!r}.")
+        t = check_real(t, "t")
         q = check_vector(q, "q", self.system.dim)
         return SectionPoint(t, q, check_vector(v, "v", q.shape[0]))
 

@@ -30,11 +30,15 @@ import numpy as np
 
 from ._events import Direction, Event, ImpactEvent
 from ._trajectory import Status
+from ._validate import check_callable, check_index, check_positive, check_real
 
 __all__ = ["ImpactSection", "PoincareSection", "Section", "SectionChart", "SectionPoint",
            "StroboscopicSection"]
 
 _H = np.finfo(float).eps ** (1 / 3)
+#: round-off scale (in ulps of the state) below which a point counts as on an impact surface,
+#: and below which its normal speed counts as zero
+_ON_SURFACE = 1024
 
 
 class SectionPoint(NamedTuple):
@@ -362,6 +366,37 @@ class PoincareSection(ABC):
         return SectionChart(kept, k, system.period if periodic else None, x, labels,
                             value, gradient)
 
+    def check_system(self, system) -> None:
+        """Check that the section applies to `system` (e.g. its constraint index exists).
+
+        Parameters
+        ----------
+        system : MechanicalSystem
+
+        Raises
+        ------
+        ValueError
+            If the section does not fit the system.
+        """
+        self._check_system(system)
+
+    def check_start(self, system, t, q, v) -> None:
+        """Check that (t, q, v) may start the return map (e.g. post-impact on an impact
+        section).
+
+        Parameters
+        ----------
+        system : MechanicalSystem
+        t : float
+        q, v : ndarray, shape (n,)
+
+        Raises
+        ------
+        ValueError
+            If the point cannot start the map.
+        """
+        self._check_start(system, float(t), np.asarray(q, float), np.asarray(v, float))
+
     def events(self, t0: float, iterates: int) -> tuple:
         """Engine events that stop a run started at `t0` after `iterates` returns.
 
@@ -486,6 +521,14 @@ class PoincareSection(ABC):
         """Hook: adjust a start state (default: unchanged)."""
         return q, v
 
+    def _check_system(self, system) -> None:
+        """Hook: validate the section against the system (default: nothing to check)."""
+        return None
+
+    def _check_start(self, system, t, q, v) -> None:
+        """Hook: validate a start point (default: every point may start the map)."""
+        return None
+
     def _default_span(self, system, iterates: int) -> float:
         T = system.period if system.period is not None else 10.0
         return 100.0 * iterates * T
@@ -513,19 +556,48 @@ class ImpactSection(PoincareSection):
     s(x) = f(t, q) with exact gradient (∂f/∂t, ∇f, 0), ∂f/∂t = −∇f·w. Reduced coordinates
     (2n for a periodic system, 2n − 1 otherwise): the phase, the q's except the one with the
     largest |∂f/∂qᵢ| (solved from f = 0), and the post-impact velocity v₊.
+
+    A start on the surface (|f| at round-off level) must be a post-impact state, leaving the
+    surface: ḟ = ∇f·(v − w) > 0 beyond round-off. An approaching state would "return" at
+    once by an impact at the start time, and a sticking one (ḟ = 0) is a fixed point of that
+    spurious map; both raise a ValueError. A start off the surface (f > 0) is a flight state,
+    and the map gives its first impact.
     """
 
     constraint: int = 0
 
     def __post_init__(self):
-        if not (isinstance(self.constraint, (int, np.integer)) and self.constraint >= 0):
-            raise ValueError(f"`constraint` must be a non-negative int; got {self.constraint!r}.")
+        object.__setattr__(self, "constraint", check_index(self.constraint, "constraint"))
 
     def _con(self, system):
         if self.constraint >= len(system.constraints):
             raise ValueError(f"`constraint` must index one of the {len(system.constraints)} "
                              f"constraints of the system; got {self.constraint}.")
         return system.constraints[self.constraint]
+
+    def _check_system(self, system):
+        self._con(system)
+
+    def _check_start(self, system, t, q, v):
+        c = self._con(system)
+        gap = c.gap_value(t, q)
+        grad = c.gradient_value(t, q)
+        w = c.surface_velocity(t, q)
+        eps = np.finfo(float).eps
+        scale_g = np.linalg.norm(grad)
+        if abs(gap) > _ON_SURFACE * eps * (1.0 + scale_g * np.linalg.norm(q)):
+            return  # a flight state: the map runs to its first impact
+        fdot = float(grad @ (v - w))
+        noise = _ON_SURFACE * eps * scale_g * (np.linalg.norm(v) + np.linalg.norm(w))
+        if fdot > noise:
+            return
+        label = f"constraint {self.constraint}" + (f" ({c.name!r})" if c.name else "")
+        why = ("it approaches the surface (an impact at the start time is not a return)"
+               if fdot < -noise else "it slides or sticks on the surface (ḟ = 0 to round-off)")
+        raise ValueError(
+            f"a point of ImpactSection({self.constraint}) on the surface must be a post-impact "
+            f"state, leaving it (ḟ = ∇f·(v − w) > 0); got ḟ = {fdot:.3g} at t={t:.17g} on "
+            f"{label}: {why}. Start from a recorded post-impact state, or off the surface.")
 
     def _value(self, system, t, q, v):
         return float(self._con(system).gap(t, q))
@@ -569,13 +641,8 @@ class StroboscopicSection(PoincareSection):
     phase: float = 0.0
 
     def __post_init__(self):
-        p = float(self.period)
-        if not (np.isfinite(p) and p > 0):
-            raise ValueError(f"`period` must be positive and finite; got {self.period!r}.")
-        if not np.isfinite(float(self.phase)):
-            raise ValueError(f"`phase` must be finite; got {self.phase!r}.")
-        object.__setattr__(self, "period", p)
-        object.__setattr__(self, "phase", float(self.phase))
+        object.__setattr__(self, "period", check_positive(self.period, "period"))
+        object.__setattr__(self, "phase", check_real(self.phase, "phase"))
 
     def _value(self, system, t, q, v):
         return float(np.sin(np.pi * (t - self.phase) / self.period))
@@ -649,9 +716,7 @@ class Section(PoincareSection):
     direction: Direction = Direction.EITHER
 
     def __post_init__(self):
-        if not callable(self.function):
-            raise ValueError("`function` must be callable as function(t, q, v); "
-                             f"got {type(self.function).__name__}.")
+        check_callable(self.function, "function", "function(t, q, v)")
         if not isinstance(self.direction, Direction):
             raise ValueError(f"`direction` must be a hybrid.Direction; got {self.direction!r}.")
 

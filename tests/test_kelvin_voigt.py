@@ -112,7 +112,7 @@ def test_bad_arguments():
 
 
 @pytest.mark.parametrize("kwargs, match", [
-    ({"rtol": "a"}, r"`rtol` must lie in \(0, 0.01\); got 'a'"),
+    ({"rtol": "a"}, r"`rtol` must be a real number in \(0, 0.01\); got 'a'"),
     ({"max_micro_impacts": "a"}, r"`max_micro_impacts` must be an integer >= 1"),
 ])
 def test_bad_contact_options_are_named(kwargs, match):

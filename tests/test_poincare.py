@@ -226,3 +226,74 @@ def test_a_poincare_map_is_immutable():
     with pytest.raises(TypeError):
         pm.simulate_options["rtol"] = 1e-3
     assert pm.with_iterates(2).iterates == 2 and pm.with_iterates(2).rtol == 1e-9
+
+
+# ------------------------------------------------------------ impact sections: post-impact only
+def _table_state(gamma, t, dv):
+    """A state on the vibrating table at time t, with velocity dv relative to the table."""
+    a = gamma * G / OMEGA**2
+    return t, [a * np.sin(OMEGA * t)], [a * OMEGA * np.cos(OMEGA * t) + dv]
+
+
+@pytest.mark.parametrize("dv", [-1.0, -1e-10])
+def test_approaching_start_on_an_impact_section_is_rejected(dv):
+    pm = PoincareMap(vibrating_table(0.5, 2.0), ImpactSection(0))
+    with pytest.raises(ValueError, match="must be a post-impact state.*approaches the surface"):
+        pm(*_table_state(2.0, 0.1, dv))
+
+
+def test_sticking_start_on_an_impact_section_is_rejected():
+    pm = PoincareMap(vibrating_table(0.5, 2.0), ImpactSection(0))
+    with pytest.raises(ValueError, match="must be a post-impact state.*sticks"):
+        pm(*_table_state(2.0, 0.6, 0.0))
+
+
+def test_leaving_start_on_an_impact_section_returns_after_a_flight():
+    # leaving the table with relative speed 1 at t = 0.1: the exact parabola gives the return
+    t0, q0, v0 = _table_state(2.0, 0.1, 1.0)
+    t_exact = exact_table_impacts(0.5, 2.0, t0, q0[0], v0[0], 1)[0][0]
+    ret = PoincareMap(vibrating_table(0.5, 2.0), ImpactSection(0)).run(t0, q0, v0)
+    assert ret.t_end == pytest.approx(t_exact, rel=1e-9) and ret.t_end > t0 + 0.1
+
+
+def test_start_off_the_surface_runs_to_the_first_impact():
+    pm = PoincareMap(vibrating_table(0.5, 2.0), ImpactSection(0))
+    t_exact = exact_table_impacts(0.5, 2.0, 0.0, 0.5, -1.0, 1)[0][0]
+    assert pm.run(0.0, [0.5], [-1.0]).t_end == pytest.approx(t_exact, rel=1e-9)
+
+
+def test_periodic_orbit_search_from_an_approaching_guess_is_a_clear_error():
+    # before: a "stable" fixed point with return time 0 (the ball stuck to the table)
+    pm = PoincareMap(vibrating_table(0.5, 2.0), ImpactSection(0))
+    with pytest.raises(ValueError, match="must be a post-impact state"):
+        hybrid.find_periodic_orbit(pm, *_table_state(2.0, 0.1, -0.5))
+
+
+@pytest.mark.xfail(strict=True, reason="owner of hybrid/_orbits.py: reject a fixed point whose "
+                                       "return time is zero modulo the period (k = 0)")
+def test_periodic_orbit_search_never_converges_to_a_micro_hop():
+    pm = PoincareMap(vibrating_table(0.5, 2.0), ImpactSection(0))
+    try:
+        orbit = hybrid.find_periodic_orbit(pm, *_table_state(2.0, 0.6, 0.01))
+    except (hybrid.ConvergenceError, ValueError):
+        return
+    ret = orbit.trajectory.t[-1] - orbit.trajectory.t[0]
+    assert ret > 0.5 * pm.system.period
+
+
+class _AnyStart(ImpactSection):
+    """An impact section that skips the post-impact check (a pluggable section)."""
+
+    def _check_start(self, system, t, q, v):
+        return None
+
+
+def test_return_in_zero_time_is_not_a_return():
+    pm = PoincareMap(vibrating_table(0.5, 2.0), _AnyStart(0))
+    with pytest.raises(hybrid.NoReturnError, match="a return in zero time"):
+        pm(*_table_state(2.0, 0.1, -1.0))
+
+
+def test_impact_section_index_is_checked_against_the_system():
+    with pytest.raises(ValueError, match="`constraint` must index one of the 1 constraints"):
+        PoincareMap(vibrating_table(0.5, 2.0), ImpactSection(3))

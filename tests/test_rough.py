@@ -261,3 +261,31 @@ def test_bad_arguments_get_clear_errors():
         RoughImpact(0.5, 0.5)
     with pytest.raises(ValueError, match="`v_rel` must have shape"):
         RoughImpact(Sawtooth(1.0), 0.5)(np.eye(2), [0, 1], [1, 2, 3])
+
+
+def test_one_degree_of_freedom_is_rejected_by_check_dimension():
+    with pytest.raises(ValueError, match="RoughImpact needs a system with n ≥ 2"):
+        RoughImpact(Sawtooth(0.5), 0.5).check_dimension(1)
+
+
+@pytest.mark.parametrize("n", [2, 3, np.int64(5)])
+def test_two_or_more_degrees_of_freedom_pass_check_dimension(n):
+    assert RoughImpact(Sawtooth(0.5), 0.5).check_dimension(n) is None
+
+
+def test_one_degree_of_freedom_call_is_a_clear_error():
+    with pytest.raises(ValueError, match="RoughImpact needs a system with n ≥ 2"):
+        RoughImpact(Sawtooth(0.5), 0.5)(np.eye(1), [1.0], [-1.0])
+
+
+@pytest.mark.xfail(strict=True, reason="lead: simulate must call law.check_dimension(n) for "
+                                       "every constraint before the run")
+def test_one_degree_of_freedom_system_fails_before_the_run():
+    import hybrid
+
+    floor = hybrid.Constraint(lambda t, q: q[0], lambda t, q: np.ones(1),
+                              law=RoughImpact(Sawtooth(0.5), 0.5))
+    ball = hybrid.MechanicalSystem(np.eye(1), lambda t, q, v: np.array([-9.81]), [floor])
+    with pytest.raises(ValueError, match="RoughImpact needs a system with n ≥ 2") as info:
+        hybrid.simulate(ball, [1.0], [0.0], (0.0, 1.0))
+    assert not isinstance(info.value, hybrid.SimulationError)  # not mid-run, at the start

@@ -17,6 +17,7 @@ from abc import ABC, abstractmethod
 import numpy as np
 
 from .._metric import ContactFrame, check_vector
+from .._validate import check_int
 
 __all__ = ["ImpactLaw"]
 
@@ -25,8 +26,28 @@ class ImpactLaw(ABC):
     """Base class of impact laws ``v_rel_plus = law(A, grad_f, v_rel)``.
 
     Subclasses implement :meth:`_post_velocity`; they may override :meth:`_jacobian` with an
-    exact derivative (the default is a central finite difference).
+    exact derivative (the default is a central finite difference), and
+    :meth:`check_dimension` when they need a minimum number of degrees of freedom.
     """
+
+    def check_dimension(self, n) -> None:
+        """Check that the law applies to a system with `n` degrees of freedom.
+
+        :func:`~hybrid.simulate` calls it for every constraint before the run starts, so a law
+        that cannot act in dimension n fails there, not at the first impact. The default
+        accepts every n ≥ 1.
+
+        Parameters
+        ----------
+        n : int
+            Number of degrees of freedom of the system, ≥ 1.
+
+        Raises
+        ------
+        ValueError
+            If `n` is not an int ≥ 1, or the law does not apply in dimension `n`.
+        """
+        check_int(n, "n", 1)
 
     def __call__(self, A, grad_f, v_rel) -> np.ndarray:
         """Post-impact relative velocity.
@@ -64,6 +85,7 @@ class ImpactLaw(ABC):
         -------
         ndarray, shape (n,)
         """
+        self.check_dimension(v_rel.shape[0])
         out = np.asarray(self._post_velocity(frame, v_rel), dtype=float)
         if out.shape != v_rel.shape or not np.all(np.isfinite(out)):
             raise ValueError(f"impact law {type(self).__name__} returned an invalid velocity "
@@ -86,6 +108,7 @@ class ImpactLaw(ABC):
         """
         frame = ContactFrame.from_metric(A, grad_f)
         v = check_vector(v_rel, "v_rel", frame.grad.shape[0])
+        self.check_dimension(v.shape[0])
         return np.asarray(self._jacobian(frame, v), dtype=float)
 
     @abstractmethod

@@ -26,7 +26,7 @@ from scipy.integrate import solve_ivp
 from scipy.optimize import brentq
 
 from .._metric import ContactFrame
-from .._validate import check_int, check_interval
+from .._validate import check_int, check_interval, check_positive
 from ..relief import Profile
 from ._base import ImpactLaw
 from .newton import check_restitution
@@ -144,23 +144,13 @@ class KelvinVoigt(ImpactLaw):
 
     def __post_init__(self):
         object.__setattr__(self, "k", _check_k(self.k, upper_open=True))
-        try:
-            M = float(self.stiffness)
-        except (TypeError, ValueError):
-            M = float("nan")
-        if not M > 0.0 or math.isnan(M):
-            raise ValueError(f"`stiffness` must be positive (math.inf for the rigid limit); "
-                             f"got {self.stiffness!r}.")
+        M = check_positive(self.stiffness, "stiffness", allow_inf=True)  # inf: rigid limit
         object.__setattr__(self, "stiffness", M)
         if self.relief is not None and not isinstance(self.relief, Profile):
             raise ValueError("`relief` must be None (smooth surface) or a hybrid.relief.Profile; "
                              f"got {type(self.relief).__name__}.")
-        try:
-            rtol = float(self.rtol)
-        except (TypeError, ValueError):
-            rtol = float("nan")
-        if not 0.0 < rtol < 1e-2:
-            raise ValueError(f"`rtol` must lie in (0, 0.01); got {self.rtol!r}.")
+        object.__setattr__(self, "rtol", check_interval(self.rtol, "rtol", 0.0, 1e-2,
+                                                        open_lo=True, open_hi=True))
         object.__setattr__(self, "max_micro_impacts",
                            check_int(self.max_micro_impacts, "max_micro_impacts", 1))
 

@@ -73,6 +73,26 @@ class RoughImpact(ImpactLaw):
                              f"hybrid.relief.Sawtooth(0.5)); got {type(self.relief).__name__}.")
         object.__setattr__(self, "e", check_restitution(self.e))
 
+    def check_dimension(self, n) -> None:
+        """Check that the system has n ≥ 2 degrees of freedom (the facets tilt towards a
+        tangent direction, and a 1-DOF system has none).
+
+        Parameters
+        ----------
+        n : int
+            Number of degrees of freedom of the system.
+
+        Raises
+        ------
+        ValueError
+            If `n` is not an int, or n < 2.
+        """
+        super().check_dimension(n)
+        if n < 2:
+            raise ValueError(f"RoughImpact needs a system with n ≥ 2 degrees of freedom (its "
+                             f"facets tilt towards the tangent plane, which a system with "
+                             f"n = {n} does not have); use hybrid.Newton(e) instead.")
+
     # -- geometry in the plane Π(v) ------------------------------------------------------------
 
     @staticmethod

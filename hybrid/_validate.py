@@ -126,7 +126,7 @@ def check_index(x, name: str) -> int:
 def check_bool(x, name: str) -> bool:
     """`x` as a bool (``True``/``False`` or a numpy bool; no 0/1, no strings)."""
     if not _is_bool(x):
-        raise ValueError(f"`{name}` must be True or False; got {_show(x)}.")
+        raise ValueError(f"`{name}` must be a bool (True or False); got {_show(x)}.")
     return bool(x)
 
 

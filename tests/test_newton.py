@@ -2,7 +2,7 @@
 
 import numpy as np
 import pytest
-from hypothesis import given, settings
+from hypothesis import given
 from hypothesis import strategies as st
 from hypothesis.extra.numpy import arrays
 
@@ -43,7 +43,6 @@ def test_jump_does_not_depend_on_coordinates():
     np.testing.assert_allclose(T @ vp_prime, vp, rtol=1e-12, atol=1e-12)
 
 
-@settings(max_examples=60, deadline=None)
 @given(seed=st.integers(0, 10_000), e=st.floats(0.0, 1.0),
        v=arrays(float, 3, elements=st.floats(-5, 5)))
 def test_kinetic_energy_never_increases(seed, e, v):

@@ -6,7 +6,7 @@ import math
 
 import numpy as np
 import pytest
-from hypothesis import HealthCheck, given, settings
+from hypothesis import given
 from hypothesis import strategies as st
 
 from hybrid import Newton, RoughImpact
@@ -122,7 +122,6 @@ def test_jump_direction_independent_of_speed_and_in_plane_of_v_and_normal(relief
 
 # -- energy and coordinates ------------------------------------------------------------------
 
-@settings(max_examples=40, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(seed=st.integers(0, 2 ** 31 - 1), n=st.integers(2, 4),
        which=st.sampled_from(range(len(RELIEFS))), e=st.floats(0.0, 1.0))
 def test_kinetic_energy_never_increases(seed, n, which, e):

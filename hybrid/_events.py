@@ -21,7 +21,7 @@ import numpy as np
 from scipy.optimize import brentq
 
 from ._dense import _fit_matrix, lobatto_nodes
-from ._validate import check_callable, check_index, check_str
+from ._validate import check_callable, check_index, check_scalar_output, check_str
 
 __all__ = ["Direction", "Event", "EventRecord", "GuardScan", "ImpactEvent", "locate_root",
            "scan_guards"]
@@ -397,21 +397,8 @@ class Event:
             If `function` returns something that is not a real scalar (a vector, a string),
             or NaN or ±inf: an event that silently never fires is worse than an error.
         """
-        raw = self.function(t, q, v)
-        label = f" of event {self.name!r}" if self.name else " of the Event"
-        try:
-            arr = np.asarray(raw, dtype=float)
-        except (TypeError, ValueError):
-            arr = None
-        if arr is None or arr.size != 1:
-            got = f"shape {arr.shape}" if arr is not None else repr(raw)[:60]
-            raise ValueError(f"`function`{label} must return a scalar; got {got} at "
-                             f"t={t:.17g}.")
-        value = float(arr.reshape(()))
-        if not math.isfinite(value):
-            raise ValueError(f"`function`{label} must return a finite value; got {value} at "
-                             f"t={t:.17g}.")
-        return value
+        label = f"`function` of event {self.name!r}" if self.name else "`function` of the Event"
+        return check_scalar_output(self.function(t, q, v), label, t)
 
     def crossings(self, nodes, Y, sol, n) -> list[float]:
         """Times of the crossings inside one flow piece sampled at `nodes`.

@@ -30,7 +30,13 @@ import numpy as np
 
 from ._events import Direction, Event, ImpactEvent
 from ._trajectory import Status
-from ._validate import check_callable, check_index, check_positive, check_real
+from ._validate import (
+    check_callable,
+    check_index,
+    check_positive,
+    check_real,
+    check_scalar_output,
+)
 
 __all__ = ["ImpactSection", "PoincareSection", "Section", "SectionChart", "SectionPoint",
            "StroboscopicSection"]
@@ -721,14 +727,14 @@ class Section(PoincareSection):
             raise ValueError(f"`direction` must be a hybrid.Direction; got {self.direction!r}.")
 
     def _value(self, system, t, q, v):
-        return float(self.function(t, q, v))
+        return check_scalar_output(self.function(t, q, v), "`function` of the Section", t)
 
     def _events(self, t0, iterates):
         """The crossing event for a run starting at t0 (the start itself never counts)."""
         f, d = self.function, self.direction
 
         def s(t, q, v):
-            val = float(f(t, q, v))
+            val = check_scalar_output(f(t, q, v), "`function` of the Section", t)
             if t == t0:  # the start is not a crossing, whatever its round-off sign
                 if d is Direction.RISING:
                     return max(val, 0.0)

@@ -16,7 +16,7 @@ import numpy as np
 
 __all__ = ["check_bool", "check_callable", "check_index", "check_int", "check_interval",
            "check_nonnegative", "check_optional_positive", "check_positive", "check_real",
-           "check_span", "check_str", "check_vector"]
+           "check_scalar_output", "check_span", "check_str", "check_vector"]
 
 #: a time span must hold at least this many representable floats (see :func:`check_span`)
 SPAN_RESOLUTION = 2 ** 20
@@ -142,6 +142,38 @@ def check_callable(x, name: str, signature: str) -> Callable:
     if not callable(x):
         raise ValueError(f"`{name}` must be callable as {signature}; got {type(x).__name__}.")
     return x
+
+
+def check_scalar_output(raw, name: str, t: float) -> float:
+    """The value a user's callback returned at time `t`, as a finite float.
+
+    Parameters
+    ----------
+    raw : object
+        What the callback returned.
+    name : str
+        How to name the callback in the message, e.g. ``"`function` of event 'apex'"``.
+    t : float
+        Time of the evaluation, for the message.
+
+    Raises
+    ------
+    ValueError
+        If `raw` is not a real scalar (a vector, a string, None) or is NaN or ±inf.
+    """
+    arr = None
+    if raw is not None and not isinstance(raw, (str, bytes)) and not _is_bool(raw):
+        try:
+            arr = np.asarray(raw, dtype=float)
+        except (TypeError, ValueError):
+            arr = None
+    if arr is None or arr.size != 1:
+        got = f"shape {arr.shape}" if arr is not None and arr.size != 1 else _show(raw)
+        raise ValueError(f"{name} must return a real scalar; got {got} at t={float(t):.17g}.")
+    value = float(arr.reshape(()))
+    if not math.isfinite(value):
+        raise ValueError(f"{name} must return a finite value; got {value} at t={float(t):.17g}.")
+    return value
 
 
 def check_vector(x, name: str, n: int | None = None) -> np.ndarray:

@@ -490,3 +490,16 @@ def test_error_inside_a_users_mass_keeps_its_cause():
         hybrid.simulate(system, [1.0], [0.0], (0.0, 1.0))
     assert isinstance(info.value.__cause__, TypeError)
     assert "bug in my mass matrix" in str(info.value.__cause__)
+
+
+@pytest.mark.parametrize(("function", "match"), [
+    pytest.param(lambda t, q, v: np.array([q[0], v[0]]), "real scalar; got shape \\(2,\\)",
+                 id="vector"),
+    pytest.param(lambda t, q, v: math.nan, "finite value; got nan", id="nan"),
+    pytest.param(lambda t, q, v: None, "real scalar; got None", id="None"),
+])
+def test_section_function_with_bad_output_is_named(function, match):
+    pm = hybrid.PoincareMap(bb.fixed_floor(0.9), hybrid.Section(function))
+    with pytest.raises((ValueError, hybrid.SimulationError),
+                       match=f"`function` of the Section must return a {match}"):
+        pm(0.0, [1.0], [0.0])

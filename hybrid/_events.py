@@ -13,6 +13,8 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.optimize import brentq
 
+from ._validate import check_callable, check_index, check_scalar_output, check_str
+
 __all__ = ["Direction", "Event", "EventRecord", "ImpactEvent", "locate_root"]
 
 _EPS = np.finfo(float).eps
@@ -61,12 +63,32 @@ class Event:
     name: str = ""
 
     def __post_init__(self):
-        if not callable(self.function):
-            raise ValueError(f"`function` must be callable as function(t, q, v); "
-                             f"got {type(self.function).__name__}.")
+        check_callable(self.function, "function", "function(t, q, v)")
         if not isinstance(self.direction, Direction):
             raise ValueError(f"`direction` must be a hybrid.Direction; got {self.direction!r}.")
         _check_terminal(self.terminal)
+        check_str(self.name, "name")
+
+    def value(self, t, q, v) -> float:
+        """s(t, q, v), validated: a finite real scalar.
+
+        Parameters
+        ----------
+        t : float
+        q, v : ndarray, shape (n,)
+
+        Returns
+        -------
+        float
+
+        Raises
+        ------
+        ValueError
+            If `function` returns something that is not a real scalar (a vector, a string),
+            or NaN or ±inf: an event that silently never fires is worse than an error.
+        """
+        label = f"`function` of event {self.name!r}" if self.name else "`function` of the Event"
+        return check_scalar_output(self.function(t, q, v), label, t)
 
     def crossings(self, nodes, Y, sol, n) -> list[float]:
         """Times of the crossings inside one flow piece sampled at `nodes`.
@@ -88,13 +110,17 @@ class Event:
             Crossing times in `direction`, in increasing order, each located by Brent's
             method between the two samples that bracket a sign change (at most one crossing
             per sample interval).
+
+        Raises
+        ------
+        ValueError
+            If `function` returns a non-scalar or non-finite value (see :meth:`value`).
         """
-        s = np.array([float(self.function(nodes[j], Y[j, :n], Y[j, n:]))
-                      for j in range(nodes.shape[0])])
+        s = np.array([self.value(nodes[j], Y[j, :n], Y[j, n:]) for j in range(nodes.shape[0])])
 
         def fun(t):
             y = sol(t)
-            return float(self.function(t, y[:n], y[n:]))
+            return self.value(t, y[:n], y[n:])
 
         out = []
         d = self.direction.value
@@ -130,9 +156,9 @@ class ImpactEvent:
     name: str = ""
 
     def __post_init__(self):
-        if not (isinstance(self.constraint, (int, np.integer)) and self.constraint >= 0):
-            raise ValueError(f"`constraint` must be a non-negative int; got {self.constraint!r}.")
+        object.__setattr__(self, "constraint", check_index(self.constraint, "constraint"))
         _check_terminal(self.terminal)
+        check_str(self.name, "name")
 
 
 def _check_terminal(terminal):

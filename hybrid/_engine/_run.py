@@ -95,7 +95,7 @@ class Run:
         Y = np.array(self.rec_y).reshape(-1, 2 * n)
         return Trajectory(np.array(self.rec_t), Y[:, :n], Y[:, n:], self.impacts, status,
                           message, self.dense, events=self.events, contacts=contacts,
-                          contact_force=self.force)
+                          contact_force=self.force, n_constraints=self.m)
 
     def _record(self, t, y):
         self.rec_t.append(float(t))
@@ -103,11 +103,13 @@ class Run:
 
     def _contact_record(self, i, t_end, ended_by) -> Contact:
         rec = self.open[i]
-        slip = tuple(rec["slip"])
+        t_start = min(rec["t_start"], t_end)  # a Zeno entry starts at the accumulation time
+        pieces = list(rec["slip"])
         if rec["state"] is not None:
-            slip = slip + (SlipInterval(rec["slip_t0"], t_end, rec["state"]),)
-        return Contact(i, self.cons[i].name, rec["t_start"], t_end, ended_by, rec["entered_by"],
-                       slip)
+            pieces.append(SlipInterval(rec["slip_t0"], t_end, rec["state"]))
+        slip = tuple(SlipInterval(max(iv.t_start, t_start), iv.t_end, iv.state)
+                     for iv in pieces if iv.t_end >= t_start)
+        return Contact(i, self.cons[i].name, t_start, t_end, ended_by, rec["entered_by"], slip)
 
     # --------------------------------------------------------------------- run
     def run(self, t0, t1, q, v):

@@ -47,8 +47,9 @@ def check_mass_matrix(A, n: int | None = None, name: str = "mass", where="") -> 
         A = np.asarray(A, dtype=float)
     except (TypeError, ValueError):
         raise ValueError(f"`{name}` must be a matrix of real numbers; got {A!r}{where}.") from None
-    if A.ndim != 2 or A.shape[0] != A.shape[1]:
-        raise ValueError(f"`{name}` must be a square matrix; got shape {A.shape}{where}.")
+    if A.ndim != 2 or A.shape[0] != A.shape[1] or A.shape[0] == 0:
+        raise ValueError(f"`{name}` must be a square matrix of size n >= 1; got shape "
+                         f"{A.shape}{where}.")
     if n is not None and A.shape[0] != n:
         raise ValueError(f"`{name}` must have shape ({n}, {n}); got shape {A.shape}{where}.")
     if not np.all(np.isfinite(A)):

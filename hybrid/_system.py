@@ -16,7 +16,7 @@ import numpy as np
 from ._friction import Coulomb
 from ._laws import ImpactLaw, Newton
 from ._metric import check_mass_matrix
-from ._validate import check_positive, check_vector
+from ._validate import check_bool, check_positive, check_vector
 
 __all__ = ["Constraint", "MechanicalSystem"]
 
@@ -90,8 +90,7 @@ class Constraint:
                              f"got {type(self.law).__name__}.")
         if not isinstance(self.name, str):
             raise ValueError(f"`name` must be a str; got {type(self.name).__name__}.")
-        if not isinstance(self.vectorized, bool):
-            raise ValueError(f"`vectorized` must be a bool; got {self.vectorized!r}.")
+        object.__setattr__(self, "vectorized", check_bool(self.vectorized, "vectorized"))
         if self.friction is not None and not isinstance(self.friction, Coulomb):
             raise ValueError("`friction` must be None or a hybrid.Coulomb (e.g. "
                              f"hybrid.Coulomb(0.3)); got {type(self.friction).__name__}.")
@@ -440,7 +439,7 @@ class MechanicalSystem:
             A = np.asarray(self.mass(t, q), dtype=float)
         except (TypeError, ValueError) as err:
             raise ValueError(f"`mass` must return a matrix of real numbers; got {err} at "
-                             f"t={t:.17g}.") from None
+                             f"t={t:.17g}.") from err
         return A, check_mass_matrix(A, q.shape[0], where=lambda: f" at t={t:.17g}, q={_fmt(q)}")
 
     def generalized_force(self, t: float, q: np.ndarray, v: np.ndarray) -> np.ndarray:

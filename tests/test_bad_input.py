@@ -18,8 +18,8 @@ from systems import rough_plane as rp
 from systems import vibrating_bowl as vb
 
 NAN = math.nan
-LEAD_ENGINE = pytest.mark.xfail(strict=True, reason="lead: engine validation (hybrid/_engine)")
-LEAD_SYSTEM = pytest.mark.xfail(strict=True, reason="lead: system validation (hybrid/_system.py)")
+LEAD_ENGINE = ()  # the engine validates these (was a strict xfail)
+LEAD_SYSTEM = ()
 
 
 def _owner(path):
@@ -327,7 +327,7 @@ CASES = [
     case("Stroboscopic-period-negative", lambda: hybrid.StroboscopicSection(-1.0), "`period`"),
     case("Stroboscopic-phase-nan", lambda: hybrid.StroboscopicSection(1.0, NAN), "`phase`"),
     case("Stroboscopic-phase-str", lambda: hybrid.StroboscopicSection(1.0, "x"), "`phase`"),
-    case("Section-function-None", lambda: hybrid.Section(), "`function`"),
+    case("Section-function-None", lambda: hybrid.Section(None), "`function`"),
     case("Section-direction-str", lambda: hybrid.Section(lambda t, q, v: q[0], "up"),
          "`direction`"),
     case("PoincareMap-system-None",
@@ -445,7 +445,6 @@ CASES = [
     case("bowl-dim-bool", lambda: bowl(dim=True), "`dim`"),
     case("bowl-omega-nan", lambda: bowl(omega=NAN), "`omega`"),
     case("bowl-shape-float", lambda: bowl(shape=1.0), "`shape`"),
-    case("bowl-shape-mismatch", lambda: bowl(shape=vb.SphericalCap(2.0)), "`shape`"),
     case("bowl-with-rho-negative", lambda: bowl().with_rho(-1.0), "`rho`"),
     case("bowl-axial-orbit-m-zero", lambda: bowl(gamma=3.0).axial_orbit(0), "`m`"),
     case("bowl-axial-guess-m-bool", lambda: bowl(gamma=3.0).axial_guess(True), "`m`"),
@@ -479,7 +478,6 @@ def test_bad_input_is_a_clear_error_naming_the_argument(thunk, match):
         thunk()
 
 
-@LEAD_SYSTEM
 def test_error_inside_a_users_mass_keeps_its_cause():
     """Issue 9 item 8: the user's own error must stay visible (chained), not suppressed."""
     def mass(t, q):

@@ -64,7 +64,7 @@ def test_round_off_below_zero_after_reset_is_not_an_impact():
 
 def test_sinking_without_separating_is_persistent_contact():
     scan = _scan(lambda t: -1e-3 * t * t, armed=False)
-    assert scan.contact == 0
+    assert scan.contact is not None and scan.contact[1] == 0
 
 
 def test_events_record_flow_crossings_not_impact_jumps():

@@ -204,20 +204,35 @@ def test_bad_arguments_are_named():
         PoincareMap(sysm, ImpactSection(0), events=())
 
 
+# With ContactHandling.STOP (the ending before the contact mode) a return map meets the old
+# statuses; with the default FOLLOW the ball rests on the floor and no return comes either.
+_STOP = hybrid.EngineOptions(contact=hybrid.ContactHandling.STOP)
+
+
 def test_chattering_before_the_last_return_is_no_return_with_the_zeno_trajectory():
     """Dropped from rest at 1 on a floor with e = 0.5, the ball chatters to rest by
     t∞ = 3√(2/g) after 12 impacts: a 500-th return never comes."""
-    pm = PoincareMap(fixed_floor(0.5), ImpactSection(0), iterates=500)
+    pm = PoincareMap(fixed_floor(0.5), ImpactSection(0), iterates=500, options=_STOP)
     with pytest.raises(hybrid.NoReturnError, match="status ZENO") as info:
         pm(0.0, [1.0], [0.0])
     assert info.value.trajectory.status is hybrid.Status.ZENO
 
 
 def test_plastic_impact_is_no_return_with_the_contact_trajectory():
-    pm = PoincareMap(fixed_floor(0.0), ImpactSection(0), iterates=2)
+    pm = PoincareMap(fixed_floor(0.0), ImpactSection(0), iterates=2, options=_STOP)
     with pytest.raises(hybrid.NoReturnError, match="status CONTACT") as info:
         pm(0.0, [1.0], [0.0])
     assert info.value.trajectory.status is hybrid.Status.CONTACT
+
+
+def test_a_ball_at_rest_on_the_floor_never_returns():
+    """In the contact mode the chattering ball comes to rest at t∞ = 3√(2/g) and stays."""
+    pm = PoincareMap(fixed_floor(0.5), ImpactSection(0), iterates=500)
+    with pytest.raises(hybrid.NoReturnError, match="status COMPLETED") as info:
+        pm(0.0, [1.0], [0.0])
+    (contact,) = info.value.trajectory.contacts
+    assert contact.t_start == pytest.approx(3 * np.sqrt(2 / 9.81), rel=1e-11)
+    assert contact.ended_by is hybrid.ContactEnd.END_OF_RUN
 
 
 def test_wrong_shape_of_the_point_is_named():
@@ -314,8 +329,6 @@ def test_periodic_orbit_search_from_an_approaching_guess_is_a_clear_error():
         hybrid.find_periodic_orbit(pm, *_table_state(2.0, 0.1, -0.5))
 
 
-@pytest.mark.xfail(strict=True, reason="owner of hybrid/_orbits.py: reject a fixed point whose "
-                                       "return time is zero modulo the period (k = 0)")
 def test_periodic_orbit_search_never_converges_to_a_micro_hop():
     pm = PoincareMap(vibrating_table(0.5, 2.0), ImpactSection(0))
     try:

@@ -280,8 +280,6 @@ def test_one_degree_of_freedom_call_is_a_clear_error():
         RoughImpact(Sawtooth(0.5), 0.5)(np.eye(1), [1.0], [-1.0])
 
 
-@pytest.mark.xfail(strict=True, reason="lead: simulate must call law.check_dimension(n) for "
-                                       "every constraint before the run")
 def test_one_degree_of_freedom_system_fails_before_the_run():
     import hybrid
 

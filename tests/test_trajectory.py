@@ -133,8 +133,6 @@ def test_contact_force_outside_the_span_is_named(flight):
         traj.contact_force(1.5)
 
 
-@pytest.mark.xfail(strict=True, reason="lead: simulate must pass n_constraints (or a "
-                                       "contact_force) to Trajectory")
 def test_contact_force_of_a_run_without_contact_is_zero(flight):
     np.testing.assert_array_equal(flight.contact_force(0.5), [0.0])
 

@@ -15,22 +15,11 @@ from .._events import Event, ImpactEvent
 from .._flow import Flow, NumericFlow
 from .._system import MechanicalSystem
 from .._trajectory import Trajectory
+from .._validate import check_span
 from ._options import ContactHandling, EngineOptions
 from ._run import Run
 
 __all__ = ["ContactHandling", "EngineOptions", "simulate"]
-
-
-def _check_span(t_span) -> tuple[float, float]:
-    try:
-        t0, t1 = (float(x) for x in t_span)
-    except (TypeError, ValueError):
-        raise ValueError(f"`t_span` must be a pair (t0, t1); got {t_span!r}.") from None
-    if not (np.isfinite(t0) and np.isfinite(t1)):
-        raise ValueError(f"`t_span` must be finite; got {t_span!r}.")
-    if not t1 > t0:
-        raise ValueError(f"`t_span` must be increasing (t0 < t1); got {t_span!r}.")
-    return t0, t1
 
 
 def simulate(system, q0, v0, t_span, *, max_impacts=None, method="DOP853", rtol=1e-10,
@@ -83,7 +72,7 @@ def simulate(system, q0, v0, t_span, *, max_impacts=None, method="DOP853", rtol=
     if not isinstance(system, MechanicalSystem):
         raise ValueError(f"`system` must be a hybrid.MechanicalSystem; "
                          f"got {type(system).__name__}.")
-    t0, t1 = _check_span(t_span)
+    t0, t1 = check_span(t_span)
     if max_impacts is not None and (isinstance(max_impacts, bool) or not (
             isinstance(max_impacts, (int, np.integer)) and max_impacts >= 1)):
         raise ValueError(f"`max_impacts` must be a positive int or None; got {max_impacts!r}.")
@@ -107,6 +96,11 @@ def simulate(system, q0, v0, t_span, *, max_impacts=None, method="DOP853", rtol=
             raise ValueError(f"`events[{k}].constraint` must index one of the "
                              f"{len(system.constraints)} constraints; got {ev.constraint}.")
     q, v = system.validate_state(t0, q0, v0)
+    for i, c in enumerate(system.constraints):
+        try:
+            c.law.check_dimension(q.shape[0])
+        except ValueError as err:
+            raise ValueError(f"constraint {i} ({c.name!r}): {err}") from None
     return Run(system, flow, options, max_impacts, events).run(t0, t1, q, v)
 
 

@@ -5,9 +5,7 @@ from __future__ import annotations
 import enum
 from dataclasses import dataclass
 
-import numpy as np
-
-from .._validate import check_int, check_real
+from .._validate import check_bool, check_int, check_interval, check_optional_positive
 
 __all__ = ["ContactHandling", "EngineOptions"]
 
@@ -73,22 +71,14 @@ class EngineOptions:
     max_samples: int = 129
 
     def __post_init__(self):
-        if self.sample_spacing is not None:
-            value = check_real(self.sample_spacing, "sample_spacing",
-                               "a positive real number or None")
-            if not (value > 0 and np.isfinite(value)):
-                raise ValueError(f"`sample_spacing` must be positive and finite or None; "
-                                 f"got {self.sample_spacing!r}.")
-            object.__setattr__(self, "sample_spacing", value)
+        object.__setattr__(self, "sample_spacing",
+                           check_optional_positive(self.sample_spacing, "sample_spacing"))
         for name in ("grazing_rtol", "simultaneity_rtol", "zeno_speed_ratio", "contact_vtol"):
-            val = check_real(getattr(self, name), name, "a real number in [0, 1)")
-            if not (np.isfinite(val) and 0 <= val < 1):
-                raise ValueError(f"`{name}` must lie in [0, 1); got {getattr(self, name)!r}.")
-            object.__setattr__(self, name, val)
+            object.__setattr__(self, name, check_interval(getattr(self, name), name, 0.0, 1.0,
+                                                          open_hi=True))
         object.__setattr__(self, "zeno_impacts", check_int(self.zeno_impacts, "zeno_impacts", 2))
         object.__setattr__(self, "max_samples", check_int(self.max_samples, "max_samples", 17))
-        if not isinstance(self.project, bool):
-            raise ValueError(f"`project` must be a bool; got {self.project!r}.")
+        object.__setattr__(self, "project", check_bool(self.project, "project"))
         if not isinstance(self.contact, ContactHandling):
             raise ValueError("`contact` must be a hybrid.ContactHandling (FOLLOW or STOP); "
                              f"got {self.contact!r}.")

@@ -48,7 +48,7 @@ def project_onto(system, t, q, indices, iterations: int = 2) -> np.ndarray:
     return q
 
 
-def resolve(system, options, t, q, v_minus, hit, touching):
+def resolve(system, options, t, q, v_minus, hit, touching, capture=False):
     """Apply the impact laws at time t.
 
     Parameters
@@ -63,6 +63,9 @@ def resolve(system, options, t, q, v_minus, hit, touching):
         Constraints that fired.
     touching : list of int
         Other constraints at f = 0 (active contacts, touching surfaces).
+    capture : bool
+        Remove a sub-grazing approach of the fired constraints (a disarmed constraint that
+        sinks into its surface: the motion is held at f = 0 instead).
 
     Returns
     -------
@@ -110,6 +113,11 @@ def resolve(system, options, t, q, v_minus, hit, touching):
             elif i in pending_grazing and fdot <= threshold:
                 new.append(Impact(t, q, v.copy(), v.copy(), i, cons[i].name,
                                   ImpactKind.GRAZING))
+                if capture and fdot < 0.0:  # the grazing motion would sink: remove ḟ < 0
+                    v_plus = v - fdot / frames[i].norm2 * frames[i].N
+                    new.append(Impact(t, q, v.copy(), v_plus, i, cons[i].name,
+                                      ImpactKind.CAPTURE))
+                    v = v_plus
             pending_grazing.discard(i)
         if not changed:
             settled = True
@@ -117,7 +125,7 @@ def resolve(system, options, t, q, v_minus, hit, touching):
     if not settled:
         v = _plastic_completion(system, t, q, v, group, frames, new)
     impulsive = {imp.constraint for imp in new if imp.kind is not ImpactKind.GRAZING}
-    if len(impulsive) > 1:
+    if len(impulsive) > 1 or len(hit) > 1:
         new = [Impact(imp.t, imp.q, imp.v_minus, imp.v_plus, imp.constraint, imp.name,
                       ImpactKind.SIMULTANEOUS) if imp.kind is ImpactKind.IMPACT else imp
                for imp in new]

@@ -209,6 +209,8 @@ class Run:
                 Y = np.asarray(sol(nodes)).T.copy()
                 if pb == tb:
                     Y[-1] = stepper.y
+                if dyn is not None:  # the record lies on the constraint manifold
+                    Y = np.array([dyn.project(tj, yj) for tj, yj in zip(nodes, Y)])
                 scan = scan_guards(self.cons, self.armed, nodes, Y, sol, n, self.floors,
                                    skip=active)
                 t_star, what = pb, None
@@ -305,7 +307,8 @@ class Run:
             yield pa, pb, nodes
 
     def _append(self, pa, pb, Y, end, keep, lam_nodes):
-        self.dense.append(pa, pb, Y, end=end, keep=keep)
+        # in contact the projected samples are no longer the solver's polynomial: keep all
+        self.dense.append(pa, pb, Y, end=end, keep=keep if lam_nodes is None else None)
         if lam_nodes is not None:
             self.force.append(pa, pb, lam_nodes, end=end)
 
@@ -364,7 +367,7 @@ class Run:
                             f"({self.cons[i].name!r}) from t={t:.17g}: the motion stays on the "
                             "surface after the last impact (contact=ContactHandling.STOP).")
             self.pending = (t, y)
-            self._impact(t, y, data, [ac.index for ac in self.mode])
+            self._impact(t, y, data, [ac.index for ac in self.mode], capture=True)
             self.pending = None
         else:
             self._record(t, y)
@@ -397,11 +400,11 @@ class Run:
                 h = min(h, 0.25 * u / -a_n)  # an eighth of the predicted flight 2u/|a_n|
         return h
 
-    def _impact(self, t, y, hit, touching):
+    def _impact(self, t, y, hit, touching, capture=False):
         """Resolve an impact at (t, y₋); record both sides; then select the next mode."""
         n = self.n
         q, v_minus = y[:n], y[n:].copy()
-        q, v, new = resolve(self.system, self.opt, t, q, v_minus, hit, touching)
+        q, v, new = resolve(self.system, self.opt, t, q, v_minus, hit, touching, capture)
         self._record(t, np.concatenate((q, v_minus)))
         self._record(t, np.concatenate((q, v)))
         self.impacts.extend(new)

@@ -306,7 +306,8 @@ def _lcp_nnls(W, b):
     return lam
 
 
-def select_mode(system, t, q, v, candidates, previous, time_scale, *, vtol, released=()):
+def select_mode(system, t, q, v, candidates, previous, time_scale, *, vtol, released=(),
+                slipping=(), stopping=()):
     """The consistent mode among the touching constraints `candidates` at (t, q, v).
 
     Parameters
@@ -324,6 +325,11 @@ def select_mode(system, t, q, v, candidates, previous, time_scale, *, vtol, rele
         Slip speed below which a frictional contact may stick.
     released : collection of int
         Constraints whose lift-off was located: they leave the mode.
+    slipping : collection of int
+        Sticking constraints whose friction reached the cone: they slip (against the
+        friction they needed).
+    stopping : collection of int
+        Slipping constraints whose slip velocity was located at zero: they try to stick.
 
     Returns
     -------
@@ -357,16 +363,16 @@ def select_mode(system, t, q, v, candidates, previous, time_scale, *, vtol, rele
         dyn = ContactDynamics(system, [ActiveContact(i, SlipState.STICK)], time_scale)
         ct = dyn.slip_velocity(t, q, v, 0)
         speed = float(np.sqrt(ct @ ct))
-        if speed > vtol:
+        if speed > vtol and i not in stopping:
             mode.append(ActiveContact(i, SlipState.SLIP, ct / speed))
         else:
             prev = previous.get(i)
             mode.append(ActiveContact(i, SlipState.STICK,
                                       None if prev is None else prev.direction))
-    return _make_consistent(system, t, q, v, mode, time_scale, scale)
+    return _make_consistent(system, t, q, v, mode, time_scale, scale, set(slipping))
 
 
-def _make_consistent(system, t, q, v, mode, time_scale, scale):
+def _make_consistent(system, t, q, v, mode, time_scale, scale, slipping=frozenset()):
     """Adjust the mode until λ ≥ 0 and the Coulomb conditions hold (a bounded iteration)."""
     tol = 1e-10 * scale
     for _ in range(4 * len(mode) + 4):
@@ -385,9 +391,10 @@ def _make_consistent(system, t, q, v, mode, time_scale, scale):
             mu = system.constraints[ac.index].friction.mu
             ft = lam_t[j]
             norm = float(np.sqrt(ft @ ft))
-            if norm > mu * lam[j] + tol:
+            if norm > mu * lam[j] + tol or (ac.index in slipping and norm > 0.0):
                 # the required friction leaves the cone: slip against it
                 mode[j] = ActiveContact(ac.index, SlipState.SLIP, -ft / norm)
+                slipping = slipping - {ac.index}
                 changed = True
                 break
         if changed:

@@ -170,9 +170,10 @@ def _rearm(c, sol, n, nodes, f, fdot, out, i, floor=0.0):
         if fdot(j - 1) > 0.0 > fdot(j):
             t_max, f_max = _extremum(c, sol, n, nodes[j - 1], nodes[j], f[j - 1], f[j],
                                      fdot(j - 1), fdot(j), maximum=True)
-            if f_max > 0.0:
+            gap = _gap_along(c, sol, n)
+            if f_max > 0.0 and gap(nodes[j]) <= 0.0:
                 out.armed_at[i] = t_max
-                out.crossings.append((locate_root(_gap_along(c, sol, n), t_max, nodes[j]), i))
+                out.crossings.append((locate_root(gap, t_max, nodes[j]), i))
                 return None
         if f[j] < -floor and fdot(j) < 0.0:
             out.contact = (nodes[j - 1], i)
@@ -366,4 +367,7 @@ def sign_crossing(values, nodes, fun):
     if not nonpos.size:
         return None
     j = int(nonpos[0])
-    return locate_root(fun, nodes[j - 1], nodes[j])
+    a, b = nodes[j - 1], nodes[j]
+    if not (fun(a) > 0.0 >= fun(b)):  # the samples and the function disagree at round-off
+        return b
+    return locate_root(fun, a, b)

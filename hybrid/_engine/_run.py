@@ -342,7 +342,7 @@ class Run:
                 armed[j] = True
 
             def fun(t, j=j):
-                y = np.asarray(sol(t))
+                y = dyn.project(t, np.asarray(sol(t)))
                 return float(dyn.guard_values(t, y[:n], y[n:])[0][j])
             tc = sign_crossing(col[start:], nodes[start:], fun)
             if tc is not None and (best is None or tc < best):
@@ -374,9 +374,12 @@ class Run:
             reason, k = data
             ac = self.mode[k]
             released = {ac.index} if reason == "lift" else set()
+            slipping = {ac.index} if reason == "cone" else set()
+            stopping = {ac.index} if reason == "slip" else set()
             self._select(t, y, [a.index for a in self.mode]
                          + self._touching(t, y[:self.n], {a.index for a in self.mode}),
-                         entered_by=ContactStart.DIRECT, released=released)
+                         entered_by=ContactStart.DIRECT, released=released, slipping=slipping,
+                         stopping=stopping)
         return self.rec_t[-1], self.rec_y[-1], self._first_step(last_step)
 
     def _first_step(self, last_step):
@@ -456,18 +459,20 @@ class Run:
                                 f"impact(s) on constraint {ev.constraint}.")
 
     def _select(self, t, y, candidates, *, entered_by, ended_by=ContactEnd.LIFT_OFF,
-                released=(), zeno=None):
+                released=(), zeno=None, slipping=(), stopping=()):
         """Choose the mode at (t, y) among `candidates` and update the contact records."""
         n = self.n
         q, v = y[:n], y[n:]
         if self.opt.contact is ContactHandling.STOP:
             cands = []
         else:
-            cands = [i for i in candidates if self._resting(i, t, q, v)]
+            held = {ac.index for ac in self.mode}  # held at ḟ = 0 by the mode's projection
+            cands = [i for i in candidates if i in held or self._resting(i, t, q, v)]
         previous = {ac.index: ac for ac in self.mode}
         try:
             mode = select_mode(self.system, t, q, v, cands, previous, self.time_scale,
-                               vtol=1e-7 * (float(np.linalg.norm(v)) + _EPS), released=released)
+                               vtol=1e-7 * (float(np.linalg.norm(v)) + _EPS), released=released,
+                               slipping=slipping, stopping=stopping)
         except ModeError as err:
             raise SimulationError(str(err), self._trajectory(Status.FAILED, str(err))) from None
         new = {ac.index: ac for ac in mode}
@@ -506,8 +511,11 @@ class Run:
         w = c.surface_velocity(t, q)
         v_rel = v - w
         fdot = frame.normal_speed(v_rel)
-        scale = math.sqrt(frame.norm2) * (math.sqrt(max(frame.dot(v_rel, v_rel), 0.0))
-                                          + math.sqrt(max(frame.dot(w, w), 0.0)))
+        # speeds of the motion, and the normal speed the forces build up over the time scale
+        acc = float(frame.grad @ self.system.acceleration(t, q, v))
+        scale = (math.sqrt(frame.norm2) * (math.sqrt(max(frame.dot(v_rel, v_rel), 0.0))
+                                           + math.sqrt(max(frame.dot(w, w), 0.0)))
+                 + abs(acc) * self.time_scale)
         return abs(fdot) <= self.opt.contact_vtol * scale
 
     # ------------------------------------------------------------------ events

@@ -1,0 +1,255 @@
+"""The contact mode of the engine against closed forms (persistent contact, friction)."""
+
+import numpy as np
+import pytest
+from scipy.special import ellipk
+
+import hybrid
+from hybrid import Constraint, ContactEnd, ContactStart, MechanicalSystem, SlipState, simulate
+from systems import bouncing_ball as bb
+
+G = 9.81
+
+
+def _floor(e=0.8, friction=None, tangent=None):
+    return Constraint(lambda t, q: q[1], lambda t, q: np.array([0.0, 1.0]),
+                      law=hybrid.Newton(e), name="floor", friction=friction, tangent=tangent)
+
+
+def _particle(m=2.0, constraints=(), force=None):
+    force = force or (lambda t, q, v: np.array([0.0, -m * G]))
+    return MechanicalSystem(m * np.eye(2), force, constraints)
+
+
+# ------------------------------------------------------------------ floor: Zeno, sliding, λ
+def test_readme_quickstart_ball_slides_on_to_the_end_of_the_span():
+    traj = simulate(_particle(constraints=[_floor()]), [0.0, 1.0], [1.0, 0.0], (0.0, 10.0))
+    assert traj.status is hybrid.Status.COMPLETED
+    (contact,) = traj.contacts
+    assert (contact.entered_by, contact.ended_by) == (ContactStart.ZENO, ContactEnd.END_OF_RUN)
+    t1 = np.sqrt(2 / G)
+    assert contact.t_start == pytest.approx(t1 + 2 * 0.8 * G * t1 / (G * 0.2), rel=1e-12)
+    q, v = traj(np.linspace(contact.t_start + 0.1, 10.0, 50))
+    np.testing.assert_allclose(q[:, 0], np.linspace(contact.t_start + 0.1, 10.0, 50),
+                               rtol=1e-12)  # x = vx t on a frictionless floor
+    np.testing.assert_allclose(q[:, 1], 0.0, atol=1e-14)
+    np.testing.assert_allclose(v[:, 1], 0.0, atol=1e-13)
+    assert traj.contact_force(9.0) == pytest.approx([2.0 * G], rel=1e-12)
+    assert traj.contact_force(0.2) == pytest.approx([0.0], abs=0.0)  # in flight
+
+
+def test_start_at_rest_on_the_floor_is_a_direct_contact_with_weight_as_force():
+    traj = simulate(_particle(m=3.0, constraints=[_floor()]), [0.5, 0.0], [0.0, 0.0],
+                    (0.0, 2.0))
+    (contact,) = traj.contacts
+    assert contact.entered_by is ContactStart.DIRECT and contact.t_start == 0.0
+    assert traj.impacts == []
+    np.testing.assert_allclose(traj.contact_force(np.linspace(0, 2, 7)), 3.0 * G, rtol=1e-12)
+
+
+def test_plastic_impact_enters_contact_at_the_impact():
+    traj = simulate(bb.fixed_floor(0.0), [1.0], [0.0], (0.0, 3.0))
+    (contact,) = traj.contacts
+    assert contact.entered_by is ContactStart.IMPACT
+    assert contact.t_start == pytest.approx(np.sqrt(2 / G), rel=1e-12)
+
+
+# ------------------------------------------------------------------ the vibrating table
+@pytest.mark.parametrize("gamma", [1.2, 2.0, 4.0])
+def test_ball_resting_on_the_table_lifts_off_where_the_table_decelerates_at_g(gamma):
+    """Stuck on the table, λ = m(g + s̈) = m g (1 − Γ sin ωt) reaches 0 at sin ωt = 1/Γ."""
+    system = bb.vibrating_table(0.5, gamma)
+    traj = simulate(system, [0.0], [2 * np.pi * gamma * G / (2 * np.pi) ** 2], (0.0, 0.99))
+    contact = traj.contacts[0]
+    assert contact.ended_by is ContactEnd.LIFT_OFF
+    assert contact.t_end == pytest.approx(np.arcsin(1 / gamma) / (2 * np.pi), rel=1e-9)
+    t = np.linspace(0.0, contact.t_end, 20)
+    np.testing.assert_allclose(traj.contact_force(t)[:, 0],
+                               G * (1 - gamma * np.sin(2 * np.pi * t)), atol=1e-9)
+
+
+def test_table_below_gamma_one_sticks_every_period():
+    """1 < Γ < Γ₁ = π(1−r)/(1+r): lift-off at sin ωt = 1/Γ, return, chatter, stick: the same
+    every period (an eventually periodic orbit)."""
+    r, gamma = 0.5, 1.02
+    a = gamma * G / (2 * np.pi) ** 2  # at rest on the table at its top, t = 1/4
+    traj = simulate(bb.vibrating_table(r, gamma), [a], [0.0], (0.25, 12.25))
+    lifts = np.array([c.t_end for c in traj.contacts if c.ended_by is ContactEnd.LIFT_OFF])
+    assert len(lifts) >= 10
+    np.testing.assert_allclose(np.mod(lifts, 1.0), np.arcsin(1 / gamma) / (2 * np.pi),
+                               rtol=1e-9)
+    assert all(c.entered_by is ContactStart.ZENO for c in traj.contacts[1:])
+
+
+# ------------------------------------------------------------------ friction on an incline
+def _incline(theta, mu, tangent=None):
+    n = np.array([-np.sin(theta), np.cos(theta)])
+    plane = Constraint(lambda t, q: n @ q, lambda t, q: n, law=hybrid.Newton(0.0),
+                       friction=hybrid.Coulomb(mu), tangent=tangent, name="incline")
+    return _particle(m=1.0, constraints=[plane])
+
+
+@pytest.mark.parametrize("tangent", [None, "given"])
+@pytest.mark.parametrize("theta, mu", [(0.5, 0.2), (0.3, 0.1), (0.7, 0.0)])
+def test_particle_slides_down_an_incline_with_coulomb_deceleration(theta, mu, tangent):
+    """tan θ > μ: a = g (sin θ − μ cos θ) along the slope, from rest."""
+    d = np.array([np.cos(theta), np.sin(theta)])
+    T = (lambda t, q: d) if tangent else None
+    traj = simulate(_incline(theta, mu, T), [0.0, 0.0], [0.0, 0.0], (0.0, 1.5))
+    (contact,) = traj.contacts
+    a = G * (np.sin(theta) - mu * np.cos(theta))
+    t = np.linspace(0.1, 1.5, 15)
+    q, _ = traj(t)
+    np.testing.assert_allclose(q @ d, -0.5 * a * t**2, rtol=1e-9)
+    np.testing.assert_allclose(traj.contact_force(t)[:, 0], G * np.cos(theta), rtol=1e-10)
+    if mu > 0:
+        assert [iv.state for iv in contact.slip] == [SlipState.SLIP]
+
+
+@pytest.mark.parametrize("theta, mu", [(0.2, 0.5), (0.4, 0.6)])
+def test_particle_on_a_rough_incline_stops_and_stays(theta, mu):
+    """tan θ < μ: launched down the slope at u₀ it decelerates at g(μ cos θ − sin θ), stops
+    at t* = u₀ / (g(μ cos θ − sin θ)) and sticks for ever."""
+    d = np.array([np.cos(theta), np.sin(theta)])
+    u0 = 2.0
+    traj = simulate(_incline(theta, mu), [0.0, 0.0], -u0 * d, (0.0, 3.0))
+    (contact,) = traj.contacts
+    decel = G * (mu * np.cos(theta) - np.sin(theta))
+    t_stop = u0 / decel
+    slip, stick = contact.slip
+    assert (slip.state, stick.state) == (SlipState.SLIP, SlipState.STICK)
+    assert stick.t_start == pytest.approx(t_stop, rel=1e-9)
+    q, v = traj(np.array([0.5 * t_stop, t_stop + 0.5, 3.0]))
+    assert q[0] @ d == pytest.approx(-(u0 * 0.5 * t_stop - 0.5 * decel * (0.5 * t_stop) ** 2),
+                                     rel=1e-9)
+    np.testing.assert_allclose(q[1:] @ d, -0.5 * u0 * t_stop, rtol=1e-9)
+    np.testing.assert_allclose(v[1:], 0.0, atol=1e-12)
+
+
+def test_sticking_particle_slips_when_the_pull_leaves_the_cone():
+    """A horizontal pull P(t) = k t on a particle at rest on a floor with μ: it sticks until
+    k t = μ m g, then slides with m ẍ = k t − μ m g."""
+    m, mu, k = 1.0, 0.3, 2.0
+    system = MechanicalSystem(m * np.eye(2), lambda t, q, v: np.array([k * t, -m * G]),
+                              [_floor(0.0, friction=hybrid.Coulomb(mu))])
+    traj = simulate(system, [0.0, 0.0], [0.0, 0.0], (0.0, 3.0))
+    (contact,) = traj.contacts
+    stick, slip = contact.slip
+    t_s = mu * m * G / k
+    assert (stick.state, slip.state) == (SlipState.STICK, SlipState.SLIP)
+    assert slip.t_start == pytest.approx(t_s, rel=1e-9)
+    t = 3.0
+    x_exact = (k * (t**3 - t_s**3) / 6 - k * t_s * t_s * (t - t_s) / 2
+               - mu * G * (t - t_s) ** 2 / 2) / m
+    assert traj(t)[0][0] == pytest.approx(x_exact, rel=1e-9)
+
+
+# ------------------------------------------------------------------ bodies and long contacts
+def test_falling_rod_on_a_frictionless_floor_keeps_its_centre_above_the_same_point():
+    """A rod (m, L, I = mL²/12) standing at 60° on one end, at rest: no horizontal force, so
+    the centre falls vertically (x = const) while the end slides; energy is conserved."""
+    m, L = 1.0, 1.0
+    I = m * L**2 / 12
+    end = Constraint(lambda t, q: q[1] - 0.5 * L * np.sin(q[2]),
+                     lambda t, q: np.array([0.0, 1.0, -0.5 * L * np.cos(q[2])]),
+                     law=hybrid.Newton(0.0), name="end")
+    system = MechanicalSystem(np.diag([m, m, I]), lambda t, q, v: np.array([0.0, -m * G, 0.0]),
+                              [end])
+    th = np.pi / 3
+    traj = simulate(system, [0.3, 0.5 * L * np.sin(th), th], [0.0, 0.0, 0.0], (0.0, 0.35))
+    assert traj.contacts[0].entered_by is ContactStart.DIRECT
+    t = np.linspace(0, 0.35, 30)
+    q, v = traj(t)
+    np.testing.assert_allclose(q[:, 0], 0.3, atol=1e-12)
+    energy = 0.5 * (m * v[:, 0] ** 2 + m * v[:, 1] ** 2 + I * v[:, 2] ** 2) + m * G * q[:, 1]
+    np.testing.assert_allclose(energy, energy[0], atol=1e-9)
+    assert q[-1, 2] < th - 0.1  # it did fall
+
+
+def test_bead_in_a_circular_bowl_stays_on_it_with_the_pendulum_period():
+    """Inside a circle |q| ≤ R the particle swings as a pendulum of length R (period
+    4√(R/g) K(sin(φ₀/2))), held on the circle over 50 swings without drift."""
+    R, phi0 = 2.0, 0.8
+    bowl = Constraint(lambda t, q: R - np.hypot(q[0], q[1]),
+                      lambda t, q: -q / np.hypot(q[0], q[1]), law=hybrid.Newton(0.0))
+    system = _particle(m=1.0, constraints=[bowl])
+    period = 4 * np.sqrt(R / G) * ellipk(np.sin(phi0 / 2) ** 2)
+    ev = hybrid.Event(lambda t, q, v: q[0], hybrid.Direction.RISING)
+    q0 = R * np.array([np.sin(-phi0), -np.cos(phi0)])
+    traj = simulate(system, q0, [0.0, 0.0], (0.0, 50 * period + 0.1), events=[ev])
+    (contact,) = traj.contacts
+    assert contact.ended_by is ContactEnd.END_OF_RUN
+    crossings = np.array([r.t for r in traj.events])
+    np.testing.assert_allclose(np.diff(crossings), period, rtol=1e-9)
+    q, _ = traj(np.linspace(0, 50 * period, 5000))
+    assert np.max(np.abs(np.hypot(q[:, 0], q[:, 1]) - R)) < 1e-13
+
+
+def test_block_resting_flat_on_two_corners_carries_half_its_weight_on_each():
+    """A block (half-width b, half-height h) on a floor at rest: λ₁ = λ₂ = mg/2 by symmetry."""
+    m, b, h = 2.0, 0.5, 0.2
+    I = m * (4 * b * b + 4 * h * h) / 12
+
+    def corner(s):
+        return Constraint(
+            lambda t, q: q[1] - h * np.cos(q[2]) + s * b * np.sin(q[2]),
+            lambda t, q: np.array([0.0, 1.0, h * np.sin(q[2]) + s * b * np.cos(q[2])]),
+            law=hybrid.Newton(0.0))
+    system = MechanicalSystem(np.diag([m, m, I]), lambda t, q, v: np.array([0.0, -m * G, 0.0]),
+                              [corner(1.0), corner(-1.0)])
+    traj = simulate(system, [0.0, h, 0.0], [0.7, 0.0, 0.0], (0.0, 1.0))
+    assert len(traj.contacts) == 2
+    np.testing.assert_allclose(traj.contact_force(np.linspace(0, 1, 5)), m * G / 2, rtol=1e-12)
+    assert traj(1.0)[0] == pytest.approx([0.7, h, 0.0], abs=1e-12)
+
+
+def test_newtons_cradle_passes_the_momentum_to_the_last_ball():
+    """Three unit masses, gaps q₁ − q₀ and q₂ − q₁, q₀ = (−1, 0, 0), v₀ = (1, 0, 0), e = 1:
+    the textbook (sequential) outcome is v = (0, 0, 1)."""
+    gaps = [Constraint(lambda t, q, i=i: q[i + 1] - q[i],
+                       lambda t, q, i=i: np.eye(3)[i + 1] - np.eye(3)[i], law=hybrid.Newton(1.0))
+            for i in range(2)]
+    system = MechanicalSystem(np.eye(3), lambda t, q, v: np.zeros(3), gaps)
+    traj = simulate(system, [-1.0, 0.0, 0.0], [1.0, 0.0, 0.0], (0.0, 2.0))
+    assert traj.status is hybrid.Status.COMPLETED
+    np.testing.assert_allclose(traj(2.0)[1], [0.0, 0.0, 1.0], atol=1e-14)
+    assert [imp.constraint for imp in traj.impacts] == [0, 1]
+
+
+def test_contacts_survive_a_save_and_load(tmp_path):
+    traj = simulate(_incline(0.2, 0.5), [0.0, 0.0], [-2.0, -0.4], (0.0, 2.0))
+    back = hybrid.Trajectory.load(traj.save(tmp_path / "run.npz"))
+    assert back.contacts == traj.contacts
+    t = np.linspace(0, 2, 11)
+    np.testing.assert_array_equal(back.contact_force(t), traj.contact_force(t))
+
+
+def test_stop_option_keeps_the_old_ending():
+    options = hybrid.EngineOptions(contact=hybrid.ContactHandling.STOP)
+    traj = simulate(_particle(constraints=[_floor()]), [0.0, 1.0], [1.0, 0.0], (0.0, 10.0),
+                    options=options)
+    assert traj.status is hybrid.Status.ZENO and traj.contacts == ()
+
+
+# ------------------------------------------------------------------ bad input
+@pytest.mark.parametrize("mu", [-0.1, np.nan, "0.3", True, np.inf])
+def test_bad_friction_coefficient_is_named(mu):
+    with pytest.raises(ValueError, match="`mu`"):
+        hybrid.Coulomb(mu)
+
+
+def test_friction_must_be_a_coulomb_law():
+    with pytest.raises(ValueError, match="`friction`"):
+        _floor(friction=0.3)
+
+
+def test_tangent_of_the_wrong_shape_is_named():
+    system = _particle(constraints=[_floor(0.0, friction=hybrid.Coulomb(0.2),
+                                           tangent=lambda t, q: np.ones(3))])
+    with pytest.raises(hybrid.SimulationError, match="`tangent`"):
+        simulate(system, [0.0, 0.0], [0.0, 0.0], (0.0, 1.0))
+
+
+def test_contact_handling_must_be_the_enum():
+    with pytest.raises(ValueError, match="`contact`"):
+        hybrid.EngineOptions(contact="stop")

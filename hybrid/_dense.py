@@ -254,8 +254,9 @@ def validate_times(t) -> np.ndarray:
 
 
 def _clenshaw(C, a, b, k, t) -> np.ndarray:
-    """Σ_j C[k, j] T_j(x) at x = 2(t − a_k)/(b_k − a_k) − 1 (clipped to [−1, 1]), shape
-    (p, dim): the Clenshaw recurrence, vectorized over the evaluation points.
+    """Σ_j C[k, j] T_j(x) by the Clenshaw recurrence, shape (p, dim).
+
+    x = 2(t − a_k)/(b_k − a_k) − 1 (clipped to [−1, 1]), vectorized over the points.
     """
     width = b[k] - a[k]
     x = np.where(width > 0, 2.0 * (t - a[k]) / np.where(width > 0, width, 1.0) - 1.0, -1.0)

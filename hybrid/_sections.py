@@ -394,8 +394,9 @@ class PoincareSection(ABC):
         self._check_system(system)
 
     def check_start(self, system, t, q, v) -> None:
-        """Check that (t, q, v) may start the return map (e.g. post-impact on an impact
-        section).
+        """Check that (t, q, v) may start the return map.
+
+        E.g. a post-impact state on an impact section.
 
         Parameters
         ----------

@@ -284,8 +284,9 @@ class Trajectory:
 
     @property
     def n_constraints(self) -> int | None:
-        """Number of constraints m of the simulated system (None when the record does not
-        say, e.g. a file of format version 1).
+        """Number of constraints m of the simulated system.
+
+        None when the record does not say (a file of format version 1).
         """
         return self._n_constraints
 

@@ -406,7 +406,7 @@ def test_readme_quickstart_runs_and_prints_what_it_says(tmp_path, monkeypatch, c
     monkeypatch.chdir(tmp_path)
     exec(compile(code, "README.md", "exec"), {})
     printed = capsys.readouterr().out.splitlines()
-    assert printed[0] == "Trajectory(t=[0, 3], dim=2, impacts=6, status=COMPLETED)"
+    assert printed[0] == "Trajectory(t=[0, 10], dim=2, impacts=33, contacts=1, status=COMPLETED)"
     t = float(printed[1].split(" ", 1)[0])
     v_minus, v_plus = re.findall(r"\[[^]]*\]", printed[1])
     assert t == pytest.approx(np.sqrt(2 / G), rel=1e-12)  # the drop from y = 1

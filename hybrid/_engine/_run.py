@@ -278,8 +278,10 @@ class Run:
         raise AssertionError("unreachable")
 
     def _surface_from_left(self, t, y):
-        """The model fails just ahead of (t, y): an armed constraint about to be reached
-        there is the impact (located from the admissible side, within the failing step).
+        """An impact located from the admissible side when the model fails just ahead.
+
+        An armed constraint about to be reached at (t, y) is the impact (within the failing
+        step); None if there is none.
         """
         n = self.n
         q, v = y[:n], y[n:]

@@ -74,8 +74,9 @@ class RoughImpact(ImpactLaw):
         object.__setattr__(self, "e", check_restitution(self.e))
 
     def check_dimension(self, n) -> None:
-        """Check that the system has n ≥ 2 degrees of freedom (the facets tilt towards a
-        tangent direction, and a 1-DOF system has none).
+        """Check that the system has n ≥ 2 degrees of freedom.
+
+        The facets tilt towards a tangent direction, and a 1-DOF system has none.
 
         Parameters
         ----------

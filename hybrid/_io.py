@@ -22,6 +22,7 @@ from __future__ import annotations
 
 import os
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -101,6 +102,7 @@ def save_trajectory(traj: Trajectory, path) -> Path:
     m = traj.n_constraints
     force = traj._force if traj._force is not None else PiecewiseChebyshev(0)
     slips = [s for c in cons for s in c.slip]
+    pieces: dict[str, Any] = {**traj._dense.to_arrays("dense"), **force.to_arrays("force")}
     np.savez_compressed(
         path, format_version=np.array(FORMAT_VERSION),
         t=traj.t, q=traj.q, v=traj.v,
@@ -129,8 +131,7 @@ def save_trajectory(traj: Trajectory, path) -> Path:
         slip_t_start=np.array([s.t_start for s in slips], dtype=float),
         slip_t_end=np.array([s.t_end for s in slips], dtype=float),
         slip_state=np.array([s.state.value for s in slips], dtype=str),
-        **traj._dense.to_arrays("dense"),
-        **force.to_arrays("force"),
+        **pieces,
     )
     return path if path.suffix == ".npz" else path.with_name(path.name + ".npz")
 
@@ -272,7 +273,7 @@ def _build(data) -> Trajectory:
             f"{q.shape} and {v.shape}.")
     _expect(bool(np.all(np.diff(t) >= 0.0)), "`t` is not in increasing order.")
     lo, hi = float(t[0]), float(t[-1])
-    status = _enum(Status, d["status"], "status")
+    status = _enum(Status, str(d["status"]), "status")
     message = str(d["message"])
 
     # --- dense output: contiguous pieces covering [t[0], t[-1]], of dimension 2n
@@ -290,9 +291,9 @@ def _build(data) -> Trajectory:
 
     # --- constraints
     if version >= 2:
-        m = int(d["n_constraints"])
-        _expect(m >= -1, f"`n_constraints` must be >= 0 (or -1: unknown); got {m}.")
-        m = None if m == -1 else m
+        stored = int(d["n_constraints"])
+        _expect(stored >= -1, f"`n_constraints` must be >= 0 (or -1: unknown); got {stored}.")
+        m: int | None = None if stored == -1 else stored
     else:
         m = None
 

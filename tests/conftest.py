@@ -13,6 +13,6 @@ os.environ.setdefault("MPLBACKEND", "Agg")
 _COMMON = {"deadline": None, "print_blob": True,
            "suppress_health_check": [HealthCheck.too_slow]}
 settings.register_profile("ci", derandomize=True, max_examples=40, **_COMMON)
-settings.register_profile("explore", max_examples=1_000, **_COMMON)
-settings.register_profile("nightly", max_examples=10_000, **_COMMON)
+settings.register_profile("explore", derandomize=False, max_examples=1_000, **_COMMON)
+settings.register_profile("nightly", derandomize=False, max_examples=10_000, **_COMMON)
 settings.load_profile(os.environ.get("HYPOTHESIS_PROFILE", "ci"))

@@ -27,8 +27,9 @@ import numpy as np
 
 from ._engine import simulate
 from ._errors import NoReturnError
+from ._linearize import run_jacobian
 from ._metric import check_vector
-from ._saltation import extended_field, flow_jacobian, saltation_matrix, section_projection
+from ._saltation import extended_field, section_projection
 from ._sections import PoincareSection, SectionChart, SectionPoint
 from ._system import MechanicalSystem
 from ._trajectory import ImpactKind, Trajectory
@@ -413,28 +414,20 @@ class PoincareMap:
 
     def _variational(self, t0, q0, v0, ret: Return) -> np.ndarray:
         sysm = self.system
-        n = q0.shape[0]
-        M = np.eye(2 * n + 1)
-        t, q, v = t0, q0, v0
-        for imp in ret.trajectory.impacts:
+        traj = ret.trajectory
+        for imp in traj.impacts:
             if imp.kind is ImpactKind.GRAZING:
                 warnings.warn(f"grazing contact at t={imp.t:.12g} on the orbit: the return map "
                               "is not differentiable there; the Jacobian ignores it.",
                               RuntimeWarning, stacklevel=3)
-                continue
-            Phi, _ = flow_jacobian(sysm, t, q, v, imp.t, rtol=self.rtol, atol=self.atol)
-            S = saltation_matrix(sysm, imp.constraint, imp.t, imp.q, imp.v_minus, imp.v_plus)
-            M = S @ Phi @ M
-            t, q, v = imp.t, imp.q, imp.v_plus
-        if ret.t_end > t:
-            Phi, _ = flow_jacobian(sysm, t, q, v, ret.t_end, rtol=self.rtol, atol=self.atol)
-            M = Phi @ M
+        time_scale = sysm.period / (2 * np.pi) if sysm.period is not None else 1.0
+        M, field = run_jacobian(sysm, traj, t0, q0, v0, ret.t_end, time_scale=time_scale,
+                                rtol=self.rtol, atol=self.atol)
         # δx is the variation at the nominal final time; slide it along the flow onto s = 0
         qe, ve = ret.point.q, ret.point.v
-        xdot = extended_field(sysm, ret.t_end, qe, ve)
+        xdot = extended_field(field, ret.t_end, qe, ve)
         gs = self.section.gradient(sysm, ret.t_end, qe, ve)
-        M = section_projection(xdot, gs) @ M
-        return M
+        return section_projection(xdot, gs) @ M
 
     def _fd(self, t, q, v, chart: SectionChart) -> Linearization:
         z0 = chart.reduce(t, q, v)

@@ -22,8 +22,8 @@ from __future__ import annotations
 import numpy as np
 from scipy.integrate import solve_ivp
 
-__all__ = ["extended_field", "extended_field_jacobian", "flow_jacobian", "reset",
-           "saltation_matrix", "section_projection"]
+__all__ = ["extended_field", "extended_field_jacobian", "flow_jacobian", "guard_saltation",
+           "reset", "saltation_matrix", "section_projection"]
 
 _H = np.finfo(float).eps ** (1 / 3)
 _H4 = np.finfo(float).eps ** (1 / 5)
@@ -104,7 +104,7 @@ def flow_jacobian(system, t0, q0, v0, t1, *, rtol=1e-10, atol=1e-12, method="DOP
     return sol.y[2 * n:, -1].reshape(m, m), int(sol.nfev)
 
 
-def reset(system, constraint, t, q, v) -> np.ndarray:
+def reset(system, constraint, t, q, v, law=None) -> np.ndarray:
     """R's velocity part: w + L(A(q), ∇f(t, q), v − w), shape (n,).
 
     Parameters
@@ -114,13 +114,52 @@ def reset(system, constraint, t, q, v) -> np.ndarray:
     t : float
     q, v : ndarray, shape (n,)
         Impact configuration and pre-impact velocity.
+    law : ImpactLaw, optional
+        Default: the constraint's law.
     """
     c = system.constraints[constraint]
     w = c.surface_velocity(t, q)
-    return w + c.law(system.mass_matrix(t, q), c.gradient(t, q), v - w)
+    law = c.law if law is None else law
+    return w + law(system.mass_matrix(t, q), c.gradient(t, q), v - w)
 
 
-def saltation_matrix(system, constraint, t, q, v_minus, v_plus=None) -> np.ndarray:
+def guard_saltation(field_minus, field_plus, t, q, v, guard) -> np.ndarray:
+    """S = I + (ẋ⁺ − ẋ⁻)∇hᵀ/(∇h·ẋ⁻) of a switch of vector field without reset.
+
+    Parameters
+    ----------
+    field_minus, field_plus : object with ``acceleration(t, q, v)``
+        The vector fields before and after the switch.
+    t : float
+    q, v : ndarray, shape (n,)
+        The state at the switch (continuous).
+    guard : callable ``guard(t, q, v) -> float``
+        The switching function h (its gradient is taken by central differences).
+
+    Returns
+    -------
+    ndarray, shape (2n+1, 2n+1)
+    """
+    n = q.shape[0]
+    x = np.concatenate(([t], q, v))
+    gh = np.empty(2 * n + 1)
+    for i in range(2 * n + 1):
+        h = _step(x[i])
+        xp, xm = x.copy(), x.copy()
+        xp[i] += h
+        xm[i] -= h
+        gh[i] = (guard(xp[0], xp[1:n + 1], xp[n + 1:])
+                 - guard(xm[0], xm[1:n + 1], xm[n + 1:])) / (2 * h)
+    xd_minus = extended_field(field_minus, t, q, v)
+    xd_plus = extended_field(field_plus, t, q, v)
+    den = float(gh @ xd_minus)
+    if den == 0.0:
+        raise ValueError(f"the flow is tangent to the switching surface at t={t:.17g}.")
+    return np.eye(2 * n + 1) + np.outer(xd_plus - xd_minus, gh) / den
+
+
+def saltation_matrix(system, constraint, t, q, v_minus, v_plus=None, *, law=None,
+                     field_minus=None, field_plus=None) -> np.ndarray:
     """The saltation matrix S of an impact on `constraint` at (t, q, v₋), shape (2n+1, 2n+1).
 
     Parameters
@@ -131,6 +170,12 @@ def saltation_matrix(system, constraint, t, q, v_minus, v_plus=None) -> np.ndarr
     q, v_minus : ndarray, shape (n,)
     v_plus : ndarray, shape (n,), optional
         The recorded post-impact velocity (default: the reset of v₋).
+    law : ImpactLaw, optional
+        The reset's law (default: the constraint's); e.g. a plastic capture or a Zeno
+        completion composed with the law.
+    field_minus, field_plus : object with ``acceleration(t, q, v)``, optional
+        The vector fields before and after the reset (default: the free flow of `system`;
+        a contact mode's constrained flow when the impact leaves or enters contact).
 
     Raises
     ------
@@ -141,19 +186,21 @@ def saltation_matrix(system, constraint, t, q, v_minus, v_plus=None) -> np.ndarr
     n = q.shape[0]
     m = 2 * n + 1
     c = system.constraints[constraint]
-    vp = reset(system, constraint, t, q, vm) if v_plus is None else np.asarray(v_plus, float)
+    law = c.law if law is None else law
+    vp = (reset(system, constraint, t, q, vm, law) if v_plus is None
+          else np.asarray(v_plus, float))
     grad = np.asarray(c.gradient(t, q), dtype=float)
     w = c.surface_velocity(t, q)
     gh = np.concatenate(([-float(grad @ w)], grad, np.zeros(n)))
-    xd_minus = extended_field(system, t, q, vm)
-    xd_plus = extended_field(system, t, q, vp)
+    xd_minus = extended_field(system if field_minus is None else field_minus, t, q, vm)
+    xd_plus = extended_field(system if field_plus is None else field_plus, t, q, vp)
     fdot = float(gh @ xd_minus)
     if not fdot < 0.0:
         raise ValueError(f"grazing impact on constraint {constraint} at t={t:.17g} "
                          f"(ḟ₋ = {fdot:.3g}): the return map is not differentiable there.")
     DR = np.eye(m)
     A = system.mass_matrix(t, q)
-    DR[n + 1:, n + 1:] = c.law.jacobian(A, grad, vm - w)
+    DR[n + 1:, n + 1:] = law.jacobian(A, grad, vm - w)
     x = np.concatenate(([t], q))
     for i in range(n + 1):  # ∂R_v/∂(t, q): fourth-order central differences
         h = _H4 * max(1.0, abs(x[i]))
@@ -161,7 +208,7 @@ def saltation_matrix(system, constraint, t, q, v_minus, v_plus=None) -> np.ndarr
         def r_at(k, i=i, h=h):
             xk = x.copy()
             xk[i] += k * h
-            return reset(system, constraint, xk[0], xk[1:], vm)
+            return reset(system, constraint, xk[0], xk[1:], vm, law)
 
         DR[n + 1:, i] = (8 * (r_at(1) - r_at(-1)) - (r_at(2) - r_at(-2))) / (12 * h)
     return DR + np.outer(xd_plus - DR @ xd_minus, gh) / fdot

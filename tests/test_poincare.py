@@ -355,3 +355,45 @@ def test_return_in_zero_time_is_not_a_return():
 def test_impact_section_index_is_checked_against_the_system():
     with pytest.raises(ValueError, match="`constraint` must index one of the 1 constraints"):
         PoincareMap(vibrating_table(0.5, 2.0), ImpactSection(3))
+
+
+# ------------------------------------------------------------------ returns through contact
+def test_sticking_table_return_map_is_locally_constant_by_both_methods():
+    """1 < Γ < Γ₁: the ball lifts off at sin ωt = 1/Γ every period, whatever the state a
+    period before: the stroboscopic map is locally constant (zero Jacobian), not NaN."""
+    r, gamma = 0.5, 1.02
+    system = vibrating_table(r, gamma)
+    a = gamma * 9.81 / (2 * np.pi) ** 2
+    warm = hybrid.simulate(system, [a], [0.0], (0.25, 3.25))
+    q, v = warm(3.25)
+    pm = PoincareMap(system, hybrid.StroboscopicSection(1.0, 0.25))
+    point = pm(0.25, q, v)
+    np.testing.assert_allclose([point.q[0], point.v[0]], [q[0], v[0]], atol=1e-10)
+    J_var = pm.jacobian(0.25, q, v, method="variational")
+    J_fd = pm.jacobian(0.25, q, v, method="fd")
+    assert np.all(np.isfinite(J_var))
+    # the constrained field's derivative is a central difference of a field that holds γ by
+    # differences itself: zero to ~1e-8
+    np.testing.assert_allclose(J_var, 0.0, atol=2e-8)
+    np.testing.assert_allclose(J_fd, 0.0, atol=1e-6)
+
+
+def test_return_through_a_sliding_contact_has_the_closed_form_jacobian():
+    """A ball bouncing (e = 0.5) along a frictionless floor completes its chattering and
+    slides; from x = 0 to the section x = 10 the horizontal motion is uniform (vₓ' = vₓ) and
+    y', v_y' are locked at 0 by the contact: J = [[0, 0, 0], [0, 1, 0], [0, 0, 0]] in the
+    chart (y, vₓ, v_y) of the section."""
+    floor = hybrid.Constraint(lambda t, q: q[1], lambda t, q: np.array([0.0, 1.0]),
+                              law=hybrid.Newton(0.5))
+    system = hybrid.MechanicalSystem(np.eye(2), lambda t, q, v: np.array([0.0, -9.81]), [floor])
+    section = hybrid.Section(lambda t, q, v: q[0] - 10.0 * np.round(q[0] / 10.0),
+                             hybrid.Direction.RISING)
+    pm = PoincareMap(system, section)
+    t0, q0, v0 = 0.0, np.array([0.0, 0.3]), np.array([1.0, 0.5])
+    ret = pm.run(t0, q0, v0)
+    assert ret.trajectory.contacts and ret.t_end == pytest.approx(10.0, rel=1e-12)
+    lin_var = pm.linearize(t0, q0, v0, method="variational")
+    lin_fd = pm.linearize(t0, q0, v0, method="fd")
+    np.testing.assert_allclose(lin_var.jacobian, lin_fd.jacobian, atol=1e-6)
+    assert list(lin_var.chart.labels) == ["q[1]", "v[0]", "v[1]"]
+    np.testing.assert_allclose(lin_var.jacobian, np.diag([0.0, 1.0, 0.0]), atol=1e-9)

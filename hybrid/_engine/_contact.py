@@ -213,6 +213,19 @@ class ContactDynamics:
         """q̈ of the mode, shape (n,)."""
         return self.solve(t, q, v)[0]
 
+    # the system interface of the variational equations (hybrid._saltation)
+    def cholesky(self, t, q):
+        """Cholesky factor of A(t, q) (the system's)."""
+        return self.system.cholesky(t, q)
+
+    def mass_matrix(self, t, q):
+        """A(t, q) (the system's)."""
+        return self.system.mass_matrix(t, q)
+
+    def generalized_force(self, t, q, v):
+        """A q̈ of the mode: the force that gives the constrained acceleration, shape (n,)."""
+        return self.system.mass_matrix(t, q) @ self.acceleration(t, q, v)
+
     # --------------------------------------------------------------- guards
     def guard_values(self, t, q, v):
         """Transition guards of the mode, each positive while the mode lasts.

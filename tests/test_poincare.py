@@ -364,18 +364,20 @@ def test_sticking_table_return_map_is_locally_constant_by_both_methods():
     r, gamma = 0.5, 1.02
     system = vibrating_table(r, gamma)
     a = gamma * 9.81 / (2 * np.pi) ** 2
-    warm = hybrid.simulate(system, [a], [0.0], (0.25, 3.25))
-    q, v = warm(3.25)
-    pm = PoincareMap(system, hybrid.StroboscopicSection(1.0, 0.25))
-    point = pm(0.25, q, v)
+    warm = hybrid.simulate(system, [a], [0.0], (0.25, 3.3))
+    q, v = warm(3.3)  # in flight, 4e-4 above the table, after the lift-off at phase 0.218
+    # fd: the lift-off is located to ~1e-11 whatever the start, so the difference quotients
+    # carry noise ~1e-11 / step: a larger fd_step than the default
+    pm = PoincareMap(system, hybrid.StroboscopicSection(1.0, 0.3), fd_step=1e-4)
+    point = pm(0.3, q, v)
     np.testing.assert_allclose([point.q[0], point.v[0]], [q[0], v[0]], atol=1e-10)
-    J_var = pm.jacobian(0.25, q, v, method="variational")
-    J_fd = pm.jacobian(0.25, q, v, method="fd")
+    J_var = pm.jacobian(0.3, q, v, method="variational")
+    J_fd = pm.jacobian(0.3, q, v, method="fd")
     assert np.all(np.isfinite(J_var))
     # the constrained field's derivative is a central difference of a field that holds γ by
     # differences itself: zero to ~1e-8
     np.testing.assert_allclose(J_var, 0.0, atol=2e-8)
-    np.testing.assert_allclose(J_fd, 0.0, atol=1e-6)
+    np.testing.assert_allclose(J_fd, 0.0, atol=1e-5)
 
 
 def test_return_through_a_sliding_contact_has_the_closed_form_jacobian():

@@ -125,16 +125,16 @@ def run_jacobian(system, traj, t0, q0, v0, t_end, *, time_scale, rtol, atol):
         Phi, _ = flow_jacobian(field, t, q, v, b, rtol=rtol, atol=atol)
         M = Phi @ M
         here = [imp for imp in impacts if imp.t == b]
-        q_b, v_b = (here[0].q, here[0].v_minus) if here else (np.asarray(a) for a in traj(b))
-        after = _mode(system, traj, b, _next(cuts, b, t_end), *traj(b), time_scale)
+        q_right, v_right = traj(b)  # the right limit: after the instant's jumps
+        q_b, v_b = (here[0].q, here[0].v_minus) if here else (q_right, v_right)
+        after = _mode(system, traj, b, _next(cuts, b, t_end), q_right, v_right, time_scale)
         field_after = _field(system, after, time_scale)
         if here:
             M = _impact_jump(system, traj, here, field, field_after, after) @ M
         else:
             M = _switch_jump(system, mode, after, field, field_after, b, q_b, v_b,
                              time_scale) @ M
-        t = b
-        q, v = (np.asarray(a) for a in traj(b))
+        t, q, v = b, np.asarray(q_right), np.asarray(v_right)
         prev = field_after
     if t_end > t:
         mode = _mode(system, traj, t, t_end, q, v, time_scale)

@@ -9,6 +9,7 @@ from __future__ import annotations
 import enum
 from collections.abc import Callable
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 from scipy.optimize import brentq
@@ -57,7 +58,7 @@ class Event:
     name : str
     """
 
-    function: Callable
+    function: Callable[..., Any]
     direction: Direction = Direction.EITHER
     terminal: int | None = None
     name: str = ""

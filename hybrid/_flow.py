@@ -12,6 +12,7 @@ from __future__ import annotations
 
 from abc import ABC, abstractmethod
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 from scipy.integrate import BDF, DOP853, LSODA, RK23, RK45, OdeSolver, Radau
@@ -127,11 +128,11 @@ class NumericFlow(Flow):
         Further keyword arguments for the solver.
     """
 
-    method: object = "DOP853"
+    method: str | type[OdeSolver] = "DOP853"
     rtol: float = 1e-10
     atol: float = 1e-12
     max_step: float = np.inf
-    options: dict = field(default_factory=dict, hash=False)
+    options: dict[str, Any] = field(default_factory=dict, hash=False)
 
     def __post_init__(self):
         m = self.method

@@ -10,8 +10,10 @@ from __future__ import annotations
 import math
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
+from typing import Any, cast
 
 import numpy as np
+import numpy.typing as npt
 
 from ._friction import Coulomb
 from ._laws import ImpactLaw, Newton
@@ -67,15 +69,15 @@ class Constraint:
         (relative error ~1e-12 for smooth callables).
     """
 
-    gap: Callable
-    gradient: Callable
-    velocity: Callable | None = None
+    gap: Callable[..., Any]
+    gradient: Callable[..., Any]
+    velocity: Callable[..., Any] | None = None
     law: ImpactLaw = field(default_factory=lambda: Newton(1.0))
     name: str = ""
     vectorized: bool = False
     friction: Coulomb | None = None
-    tangent: Callable | None = None
-    gamma: Callable | None = None
+    tangent: Callable[..., Any] | None = None
+    gamma: Callable[..., Any] | None = None
 
     def __post_init__(self):
         for arg in ("gap", "gradient"):
@@ -350,10 +352,13 @@ class MechanicalSystem:
         maps (stroboscopic sections, phases modulo the period).
     """
 
-    mass: object
-    force: Callable
+    mass: npt.ArrayLike | Callable[[float, np.ndarray], npt.ArrayLike]
+    force: Callable[[float, np.ndarray, np.ndarray], npt.ArrayLike]
     constraints: Sequence[Constraint] = ()
     period: float | None = None
+    #: Cholesky factor and inverse of a constant `mass` (None when `mass` is a callable)
+    _L: np.ndarray | None = field(init=False, repr=False, compare=False)
+    _Ainv: np.ndarray | None = field(init=False, repr=False, compare=False)
 
     def __post_init__(self):
         if callable(self.mass):
@@ -361,9 +366,10 @@ class MechanicalSystem:
             object.__setattr__(self, "_Ainv", None)
         else:
             L = check_mass_matrix(self.mass)
-            object.__setattr__(self, "mass", np.asarray(self.mass, dtype=float))
+            A = np.asarray(self.mass, dtype=float)
+            object.__setattr__(self, "mass", A)
             object.__setattr__(self, "_L", L)
-            object.__setattr__(self, "_Ainv", np.linalg.inv(self.mass))
+            object.__setattr__(self, "_Ainv", np.linalg.inv(A))
         if not callable(self.force):
             raise ValueError("`force` must be callable as force(t, q, v); "
                              f"got {type(self.force).__name__}.")
@@ -408,7 +414,9 @@ class MechanicalSystem:
             If a callable `mass` returns a matrix that is not finite, of shape (n, n),
             symmetric and positive definite.
         """
-        return self.mass if self._L is not None else self._evaluate_mass(t, q)[0]
+        if self._L is not None:
+            return cast(np.ndarray, self.mass)  # a float array after __post_init__
+        return self._evaluate_mass(t, q)[0]
 
     def cholesky(self, t: float, q: np.ndarray) -> np.ndarray:
         """Lower Cholesky factor of A(t, q) (validated).
@@ -433,10 +441,11 @@ class MechanicalSystem:
         """
         return self._L if self._L is not None else self._evaluate_mass(t, q)[1]
 
-    def _evaluate_mass(self, t, q):
+    def _evaluate_mass(self, t: float, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """(A, L) of a callable `mass` at (t, q), validated."""
+        mass = cast(Callable[[float, np.ndarray], npt.ArrayLike], self.mass)  # _L is None
         try:
-            A = np.asarray(self.mass(t, q), dtype=float)
+            A = np.asarray(mass(t, q), dtype=float)
         except (TypeError, ValueError) as err:
             raise ValueError(f"`mass` must return a matrix of real numbers; got {err} at "
                              f"t={t:.17g}.") from err

@@ -89,9 +89,9 @@ class GuardScan:
         resolve; the time is the last sample before.
     """
 
-    crossings: list = field(default_factory=list)
-    armed_at: dict = field(default_factory=dict)
-    contact: tuple | None = None
+    crossings: list[tuple[float, int]] = field(default_factory=list)
+    armed_at: dict[int, float] = field(default_factory=dict)
+    contact: tuple[float, int] | None = None
 
 
 def scan_guards(constraints, armed, nodes, Y, sol, n, floors=None, skip=()) -> GuardScan:
@@ -140,12 +140,9 @@ def _samples(c, nodes, Y, n):
     """Gap at the nodes, and ḟ: all of it (vectorized constraints) or lazily per node."""
     if c.vectorized:
         f, fd = c.sample(nodes, Y[:, :n], Y[:, n:])
-
-        def fdot(j):
-            return fd[j]
-        return f, fd, fdot
+        return f, fd, lambda j: fd[j]
     f = c.sample(nodes, Y[:, :n])
-    speed = {}
+    speed: dict[int, float] = {}
 
     def fdot(j):
         if j not in speed:

@@ -16,6 +16,7 @@ record.
 from __future__ import annotations
 
 import math
+from typing import Any
 
 import numpy as np
 
@@ -25,6 +26,7 @@ from .._trajectory import (
     Contact,
     ContactEnd,
     ContactStart,
+    Impact,
     ImpactKind,
     SimulationError,
     SlipInterval,
@@ -68,15 +70,17 @@ class Run:
         self.m = len(self.cons)
         self.zeno = [ZenoMonitor(options.zeno_impacts, options.zeno_speed_ratio)
                      for _ in self.cons]
-        self.impacts: list = []
+        self.impacts: list[Impact] = []
         self.n_impacts = 0
         self.rec_t: list[float] = []
         self.rec_y: list[np.ndarray] = []
         self.mode: list[ActiveContact] = []
-        self.open: dict[int, dict] = {}
+        #: open contact records by constraint: t_start, entered_by, slip, state, slip_t0
+        self.open: dict[int, dict[str, Any]] = {}
         self.contacts: list[Contact] = []
         self.force = PiecewiseChebyshev(self.m)
-        self.pending = None
+        #: the pre-impact sample while an impact is resolved (kept if resolving fails)
+        self.pending: tuple[float, np.ndarray] | None = None
         self.time_scale = (system.period / (2 * np.pi) if system.period is not None else 1.0)
         spacing = options.sample_spacing
         if spacing is None and system.period is not None:
@@ -129,7 +133,9 @@ class Run:
             raise
         except KeyboardInterrupt as err:
             self._flush_pending()
-            err.trajectory = self._trajectory(Status.FAILED, "interrupted (KeyboardInterrupt)")
+            # the user's own interrupt, re-raised with the record attached (documented)
+            err.trajectory = self._trajectory(  # type: ignore[attr-defined]
+                Status.FAILED, "interrupted (KeyboardInterrupt)")
             raise
         except Exception as err:  # a model or user-callback error: keep what was computed
             self._flush_pending()
@@ -524,7 +530,7 @@ class Run:
     def _user_events(self, nodes, Y, sol, t_end):
         """Record the flow events of one piece up to `t_end`; return a terminal stop time."""
         n = self.n
-        found = []
+        found: list[tuple[float, int]] = []
         for k, ev in enumerate(self.user_events):
             if isinstance(ev, Event):
                 found.extend((t, k) for t in ev.crossings(nodes, Y, sol, n) if t <= t_end)

@@ -142,29 +142,7 @@ class ContactDynamics:
         L = system.cholesky(t, q)
         F = system.generalized_force(t, q, v)
         geo = self._geometry(t, q, L)
-        rows, cols, bias, sizes = [], [], [], []
-        for ac, g in zip(self.contacts, geo):
-            c = system.constraints[ac.index]
-            gam = c.gamma_value(t, q, v, self.time_scale)
-            if ac.state is SlipState.STICK:
-                rows.extend([g.grad, *g.T])
-                cols.extend([g.grad, *g.T])
-                if g.default_tangent:
-                    gt = g.T @ directional_rate(c, t, q, v, self.time_scale,
-                                                rows=lambda ts, qs: np.eye(q.shape[0]))
-                else:
-                    gt = directional_rate(c, t, q, v, self.time_scale, rows=c.tangent_value)
-                bias.extend([gam, *np.atleast_1d(gt)])
-                sizes.append(1 + g.T.shape[0])
-            else:
-                rows.append(g.grad)
-                col = g.grad
-                if ac.state is SlipState.SLIP:
-                    d = self._slip_direction(ac, g, v)
-                    col = g.grad - c.friction.mu * (g.T.T @ d)
-                cols.append(col)
-                bias.append(gam)
-                sizes.append(1)
+        rows, cols, bias, sizes = self._equations(t, q, v, geo)
         J = np.array(rows)
         C = np.array(cols).T
         AinvC = _ainv(system, L, C)
@@ -178,20 +156,56 @@ class ContactDynamics:
         except np.linalg.LinAlgError:  # redundant contacts: the least-norm forces
             Lam = np.linalg.lstsq(M, rhs, rcond=None)[0]
         qdd = AinvF + AinvC @ Lam
+        lam, lam_t = self._split_forces(Lam, sizes, geo, v)
+        return qdd, lam, lam_t
+
+    def _equations(self, t, q, v, geo):
+        """Rows of J, columns of C, the bias γ and the number of rows of each contact.
+
+        A frictionless or slipping contact has the row ∇f (bias γ) and the column ∇f, or
+        ∇f − μTᵀĉ when slipping; a sticking one the rows and columns [∇f; T] (biases γ and
+        the tangent rate, :func:`_tangent_rate`).
+        """
+        rows, cols, bias, sizes = [], [], [], []
+        for ac, g in zip(self.contacts, geo):
+            c = self.system.constraints[ac.index]
+            gam = c.gamma_value(t, q, v, self.time_scale)
+            if ac.state is SlipState.STICK:
+                rows.extend([g.grad, *g.T])
+                cols.extend([g.grad, *g.T])
+                bias.extend([gam, *_tangent_rate(c, g, t, q, v, self.time_scale)])
+                sizes.append(1 + g.T.shape[0])
+            else:
+                rows.append(g.grad)
+                col = g.grad
+                if ac.state is SlipState.SLIP:
+                    d = self._slip_direction(ac, g, v)
+                    col = g.grad - c.friction.mu * (g.T.T @ d)
+                cols.append(col)
+                bias.append(gam)
+                sizes.append(1)
+        return rows, cols, bias, sizes
+
+    def _split_forces(self, Lam, sizes, geo, v):
+        """(λ, λ_t) of each contact from the solution Λ of the stacked system.
+
+        λ_t is the reaction in tangent coordinates of a sticking contact, −μλĉ of a slipping
+        one and None of a frictionless one.
+        """
         lam = np.empty(len(self.contacts))
-        lam_t: list = []
+        lam_t: list[np.ndarray | None] = []
         pos = 0
         for k, (ac, size) in enumerate(zip(self.contacts, sizes)):
             lam[k] = Lam[pos]
             if ac.state is SlipState.STICK:
                 lam_t.append(Lam[pos + 1: pos + size].copy())
             elif ac.state is SlipState.SLIP:
-                mu = system.constraints[ac.index].friction.mu
+                mu = self.system.constraints[ac.index].friction.mu
                 lam_t.append(-mu * Lam[pos] * self._slip_direction(ac, geo[k], v))
             else:
                 lam_t.append(None)
             pos += size
-        return qdd, lam, lam_t
+        return lam, lam_t
 
     @staticmethod
     def _slip_direction(ac, g, v):
@@ -420,9 +434,19 @@ def _slip_acceleration(dyn, k, t, q, v, qdd):
     c = dyn.system.constraints[dyn.contacts[k].index]
     L = dyn.system.cholesky(t, q)
     g = dyn._geometry(t, q, L)[k]
+    return g.T @ qdd + _tangent_rate(c, g, t, q, v, dyn.time_scale)
+
+
+def _tangent_rate(c, g, t, q, v, time_scale) -> np.ndarray:
+    """The terms of the slip acceleration d/dt T(q̇ − w) without q̈, shape (k,).
+
+    With a given `tangent`, the rate of T(q̇ − w) along (1, q̇) at q̇ held fixed
+    (:func:`directional_rate`); with the default tangent, its rows T held fixed times the
+    same rate of q̇ − w.
+    """
     if g.default_tangent:
-        rate = g.T @ directional_rate(c, t, q, v, dyn.time_scale,
+        rate = g.T @ directional_rate(c, t, q, v, time_scale,
                                       rows=lambda ts, qs: np.eye(q.shape[0]))
     else:
-        rate = directional_rate(c, t, q, v, dyn.time_scale, rows=c.tangent_value)
-    return g.T @ qdd + np.atleast_1d(rate)
+        rate = directional_rate(c, t, q, v, time_scale, rows=c.tangent_value)
+    return np.atleast_1d(rate)

@@ -76,7 +76,6 @@ def resolve(system, options, t, q, v_minus, hit, touching, capture=False):
     impacts : list of Impact
         In the order applied; grazing contacts of the fired constraints included.
     """
-    cons = system.constraints
     group = sorted(set(hit) | set(touching))
     if options.project:
         q = project_onto(system, t, q, group if len(group) > 1 else hit)
@@ -84,52 +83,77 @@ def resolve(system, options, t, q, v_minus, hit, touching, capture=False):
     v = v_minus.copy()
     new: list[Impact] = []
     pending_grazing = set(hit)
-
-    def approach(i, v):
-        frame = frames[i]
-        w = cons[i].surface_velocity(t, q)
-        v_rel = v - w
-        fdot = frame.normal_speed(v_rel)
-        return fdot, options.grazing_rtol * np.sqrt(frame.norm2 * frame.dot(v_rel, v_rel)), w
-
     settled = False
     for _ in range(10 * len(group)):
         changed = False
         for i in group:
-            fdot, threshold, w = approach(i, v)
+            fdot, threshold, w = _approach(system, options, t, q, frames[i], i, v)
             if fdot < -threshold:
-                frame = frames[i]
-                v_plus = cons[i].law.post_velocity(frame, v - w) + w
-                new.append(Impact(t, q, v.copy(), v_plus, i, cons[i].name, ImpactKind.IMPACT))
-                fdot_plus, thr_plus, _ = approach(i, v_plus)
-                if fdot_plus < -thr_plus:
-                    captured = v_plus - fdot_plus / frame.norm2 * frame.N
-                    new.append(Impact(t, q, v_plus, captured, i, cons[i].name,
-                                      ImpactKind.CAPTURE))
-                    v_plus = captured
-                v = v_plus
+                v = _law_impact(system, options, t, q, frames[i], i, v, w, new)
                 changed = True
                 pending_grazing.discard(i)
             elif i in pending_grazing and fdot <= threshold:
-                new.append(Impact(t, q, v.copy(), v.copy(), i, cons[i].name,
-                                  ImpactKind.GRAZING))
-                if capture and fdot < 0.0:  # the grazing motion would sink: remove ḟ < 0
-                    v_plus = v - fdot / frames[i].norm2 * frames[i].N
-                    new.append(Impact(t, q, v.copy(), v_plus, i, cons[i].name,
-                                      ImpactKind.CAPTURE))
-                    v = v_plus
+                v = _grazing(system, t, q, frames[i], i, v, fdot, capture, new)
             pending_grazing.discard(i)
         if not changed:
             settled = True
             break
     if not settled:
         v = _plastic_completion(system, t, q, v, group, frames, new)
+    return q, v, _simultaneous(new, hit)
+
+
+def _approach(system, options, t, q, frame, i, v):
+    """(ḟ, grazing threshold, w) of constraint `i` at velocity `v` (relative to its surface).
+
+    The threshold is ``grazing_rtol · |N| |v_rel|`` (metric of A): the impact is grazing when
+    |ḟ| is below it.
+    """
+    w = system.constraints[i].surface_velocity(t, q)
+    v_rel = v - w
+    fdot = frame.normal_speed(v_rel)
+    return fdot, options.grazing_rtol * np.sqrt(frame.norm2 * frame.dot(v_rel, v_rel)), w
+
+
+def _law_impact(system, options, t, q, frame, i, v, w, new):
+    """The velocity after the law's impact on constraint `i` (recorded in `new`).
+
+    A law output that still approaches the surface beyond the grazing threshold is captured:
+    its normal approach is removed by a plastic impulse (a second record, CAPTURE).
+    """
+    c = system.constraints[i]
+    v_plus = c.law.post_velocity(frame, v - w) + w
+    new.append(Impact(t, q, v.copy(), v_plus, i, c.name, ImpactKind.IMPACT))
+    fdot_plus, thr_plus, _ = _approach(system, options, t, q, frame, i, v_plus)
+    if fdot_plus < -thr_plus:
+        captured = v_plus - fdot_plus / frame.norm2 * frame.N
+        new.append(Impact(t, q, v_plus, captured, i, c.name, ImpactKind.CAPTURE))
+        v_plus = captured
+    return v_plus
+
+
+def _grazing(system, t, q, frame, i, v, fdot, capture, new):
+    """Record a grazing contact of constraint `i` (no impulse); return the velocity after.
+
+    With `capture`, a grazing motion that would sink (ḟ < 0) has ḟ removed (CAPTURE).
+    """
+    name = system.constraints[i].name
+    new.append(Impact(t, q, v.copy(), v.copy(), i, name, ImpactKind.GRAZING))
+    if capture and fdot < 0.0:  # the grazing motion would sink: remove ḟ < 0
+        v_plus = v - fdot / frame.norm2 * frame.N
+        new.append(Impact(t, q, v.copy(), v_plus, i, name, ImpactKind.CAPTURE))
+        return v_plus
+    return v
+
+
+def _simultaneous(new, hit):
+    """The records relabelled SIMULTANEOUS when several constraints fired or took impulses."""
     impulsive = {imp.constraint for imp in new if imp.kind is not ImpactKind.GRAZING}
     if len(impulsive) > 1 or len(hit) > 1:
-        new = [Impact(imp.t, imp.q, imp.v_minus, imp.v_plus, imp.constraint, imp.name,
-                      ImpactKind.SIMULTANEOUS) if imp.kind is ImpactKind.IMPACT else imp
-               for imp in new]
-    return q, v, new
+        return [Impact(imp.t, imp.q, imp.v_minus, imp.v_plus, imp.constraint, imp.name,
+                       ImpactKind.SIMULTANEOUS) if imp.kind is ImpactKind.IMPACT else imp
+                for imp in new]
+    return new
 
 
 def _plastic_completion(system, t, q, v, group, frames, new):

@@ -81,6 +81,8 @@ class Run:
         self.force = PiecewiseChebyshev(self.m)
         #: the pre-impact sample while an impact is resolved (kept if resolving fails)
         self.pending: tuple[float, np.ndarray] | None = None
+        #: armed state of the current mode's guards (None until the phase's first sample)
+        self.mode_armed: np.ndarray | None = None
         self.time_scale = (system.period / (2 * np.pi) if system.period is not None else 1.0)
         spacing = options.sample_spacing
         if spacing is None and system.period is not None:
@@ -193,14 +195,9 @@ class Run:
     # ------------------------------------------------------------------ phase
     def _phase(self, t, y, t1, first_step):
         """Integrate the current mode from (t, y) until a transition or the end."""
-        n = self.n
         dyn = ContactDynamics(self.system, self.mode, self.time_scale) if self.mode else None
         field = self.system if dyn is None else dyn
-        active = {ac.index for ac in self.mode}
-        mode_armed = None
-        m0 = self.flow.samples
-        degree = self.flow.dense_degree
-        keep = None if degree is None else degree + 1
+        self.mode_armed = None
         stepper = self.flow.start(field, t, y, t1, first_step)
         t_cur, y_cur = t, y
         while True:
@@ -209,51 +206,12 @@ class Run:
                 return outcome
             if stepper.status == "failed":
                 raise _Stop(Status.FAILED, f"solver failed at t={stepper.t:.17g}: {message}")
+            outcome = self._scan_step(stepper, dyn)
+            if outcome is not None:
+                return outcome
             ta, tb = stepper.t_old, stepper.t
-            sol = stepper.dense_output()
-            for pa, pb, nodes in self._pieces(ta, tb, m0):
-                Y = np.asarray(sol(nodes)).T.copy()
-                if pb == tb:
-                    Y[-1] = stepper.y
-                if dyn is not None:  # the record lies on the constraint manifold
-                    Y = np.array([dyn.project(tj, yj) for tj, yj in zip(nodes, Y)])
-                scan = scan_guards(self.cons, self.armed, nodes, Y, sol, n, self.floors,
-                                   skip=active)
-                t_star, what = pb, None
-                if scan.crossings:
-                    t_c = min(tc for tc, _ in scan.crossings)
-                    window = self.opt.simultaneity_rtol * max(1.0, abs(t_c))
-                    hit = sorted(i for tc, i in scan.crossings if tc - t_c <= window)
-                    t_star, what = t_c, ("impact", hit)
-                if scan.contact is not None and scan.contact[0] < t_star:
-                    t_star, what = scan.contact[0], ("penetration", [scan.contact[1]])
-                lam_nodes = None
-                if dyn is not None:
-                    values, labels, lam_nodes = self._mode_guards(dyn, nodes, Y)
-                    if mode_armed is None:
-                        mode_armed = values[0] > 0.0
-                    t_g, g_label, mode_armed = self._first_mode_crossing(
-                        dyn, values, labels, nodes, sol, mode_armed)
-                    if t_g is not None and t_g < t_star:
-                        t_star, what = t_g, ("mode", g_label)
-                if self.user_events:
-                    t_event = self._user_events(nodes, Y, sol, t_star)
-                    if t_event is not None:
-                        self._append(pa, pb, Y, t_event, keep, lam_nodes)
-                        self._record(t_event, np.asarray(sol(t_event)))
-                        raise _Stop(Status.EVENT, self.stop_message)
-                for i, ti in scan.armed_at.items():
-                    if ti <= t_star:
-                        self.armed[i] = True
-                if t_star > pa:
-                    self._append(pa, pb, Y, t_star, keep, lam_nodes)
-                if what is None:
-                    continue
-                y_star = Y[-1].copy() if t_star == pb == tb else np.asarray(sol(t_star), float)
-                return self._transition(t_star, y_star, what, tb - ta)
-            y_end = stepper.y
-            if dyn is not None:  # hold f = 0 and the mode's velocity constraints exactly
-                y_end = dyn.project(tb, stepper.y)
+            # in contact: hold f = 0 and the mode's velocity constraints exactly
+            y_end = stepper.y if dyn is None else dyn.project(tb, stepper.y)
             self._record(tb, y_end)
             if stepper.status == "finished":
                 raise _Stop(Status.COMPLETED, "reached the end of t_span.")
@@ -261,6 +219,90 @@ class Run:
                 h_next = getattr(stepper, "h_abs", None) or (tb - ta)
                 stepper = self.flow.restart(stepper, field, tb, y_end, t1, first_step=h_next)
             t_cur, y_cur = tb, y_end
+
+    def _scan_step(self, stepper, dyn):
+        """Scan one accepted step piece by piece and store it up to the first guard.
+
+        Returns the transition (``(t, y, first_step)`` of the next phase, as
+        :meth:`_transition`) of the first guard that fires in the step, or None when none
+        does (the whole step is stored). A terminal user event ends the run.
+        """
+        ta, tb = stepper.t_old, stepper.t
+        sol = stepper.dense_output()
+        degree = self.flow.dense_degree
+        keep = None if degree is None else degree + 1
+        for pa, pb, nodes in self._pieces(ta, tb, self.flow.samples):
+            Y = self._piece_states(sol, nodes, stepper.y if pb == tb else None, dyn)
+            t_star, what, lam_nodes = self._first_guard(dyn, nodes, Y, sol, pb)
+            if self.user_events:
+                t_event = self._user_events(nodes, Y, sol, t_star)
+                if t_event is not None:
+                    self._append(pa, pb, Y, t_event, keep, lam_nodes)
+                    self._record(t_event, np.asarray(sol(t_event)))
+                    raise _Stop(Status.EVENT, self.stop_message)
+            if t_star > pa:
+                self._append(pa, pb, Y, t_star, keep, lam_nodes)
+            if what is not None:
+                y_star = Y[-1].copy() if t_star == pb == tb else np.asarray(sol(t_star), float)
+                return self._transition(t_star, y_star, what, tb - ta)
+        return None
+
+    @staticmethod
+    def _piece_states(sol, nodes, y_end, dyn):
+        """States at the nodes of a piece, shape (m, 2n), from the dense output `sol`.
+
+        `y_end` (the step's own end state, when the piece ends the step) replaces the last
+        sample; in contact (`dyn` given) the samples are projected onto the constraint
+        manifold, where the record lies.
+        """
+        Y = np.asarray(sol(nodes)).T.copy()
+        if y_end is not None:
+            Y[-1] = y_end
+        if dyn is not None:
+            Y = np.array([dyn.project(tj, yj) for tj, yj in zip(nodes, Y)])
+        return Y
+
+    def _first_guard(self, dyn, nodes, Y, sol, pb):
+        """The earliest guard crossing of one piece ending at `pb`.
+
+        Scans the gaps of the inactive constraints (impacts, penetrations) and, in contact,
+        the mode's guards; re-arms the disarmed constraints that separated before the
+        crossing.
+
+        Returns
+        -------
+        t_star : float
+            Time of the first crossing, `pb` when there is none.
+        what : tuple or None
+            The transition, ``("impact", hit)``, ``("penetration", [i])`` or ``("mode",
+            label)``; None when no guard fires in the piece.
+        lam_nodes : ndarray, shape (m, m_constraints), or None
+            Normal forces at the nodes (in contact).
+        """
+        active = {ac.index for ac in self.mode}
+        scan = scan_guards(self.cons, self.armed, nodes, Y, sol, self.n, self.floors,
+                           skip=active)
+        t_star, what = pb, None
+        if scan.crossings:
+            t_c = min(tc for tc, _ in scan.crossings)
+            window = self.opt.simultaneity_rtol * max(1.0, abs(t_c))
+            hit = sorted(i for tc, i in scan.crossings if tc - t_c <= window)
+            t_star, what = t_c, ("impact", hit)
+        if scan.contact is not None and scan.contact[0] < t_star:
+            t_star, what = scan.contact[0], ("penetration", [scan.contact[1]])
+        lam_nodes = None
+        if dyn is not None:
+            values, labels, lam_nodes = self._mode_guards(dyn, nodes, Y)
+            if self.mode_armed is None:
+                self.mode_armed = values[0] > 0.0
+            t_g, g_label, self.mode_armed = self._first_mode_crossing(
+                dyn, values, labels, nodes, sol, self.mode_armed)
+            if t_g is not None and t_g < t_star:
+                t_star, what = t_g, ("mode", g_label)
+        for i, ti in scan.armed_at.items():
+            if ti <= t_star:
+                self.armed[i] = True
+        return t_star, what, lam_nodes
 
     def _step(self, stepper, field, t_cur, y_cur, t1):
         """One accepted step; a step whose stages fail is retried shorter (4× each time).
@@ -484,6 +526,28 @@ class Run:
         except ModeError as err:
             raise SimulationError(str(err), self._trajectory(Status.FAILED, str(err))) from None
         new = {ac.index: ac for ac in mode}
+        self._update_contacts(t, new, entered_by=entered_by, ended_by=ended_by,
+                              released=released, zeno=zeno)
+        self.mode = mode
+        if mode:
+            y_proj = ContactDynamics(self.system, mode, self.time_scale).project(t, y)
+            self.rec_y[-1] = y_proj
+        for i in candidates:
+            if i not in new:
+                self.armed[i] = False
+                self.floors[i] = self._floor(i, t, q)
+        for i in new:
+            self.armed[i] = False
+            self.zeno[i].reset()
+
+    def _update_contacts(self, t, new, *, entered_by, ended_by, released, zeno):
+        """Contact records at a mode change at `t` to the mode `new` (index -> ActiveContact).
+
+        Closes the open records of the constraints that leave (`ended_by`, or LIFT_OFF for
+        the `released` ones), opens one for each constraint that enters (`entered_by`; ZENO
+        and the accumulation time for the constraint of a Zeno completion ``zeno = (i,
+        t_acc)``), and notes a change of friction state as a slip interval.
+        """
         for i in list(self.open):
             if i not in new:
                 self.contacts.append(self._contact_record(i, t, ended_by if i not in released
@@ -500,17 +564,6 @@ class Run:
                 if t > rec["slip_t0"]:
                     rec["slip"].append(SlipInterval(rec["slip_t0"], t, rec["state"]))
                 rec["state"], rec["slip_t0"] = ac.state, t
-        self.mode = mode
-        if mode:
-            y_proj = ContactDynamics(self.system, mode, self.time_scale).project(t, y)
-            self.rec_y[-1] = y_proj
-        for i in candidates:
-            if i not in new:
-                self.armed[i] = False
-                self.floors[i] = self._floor(i, t, q)
-        for i in new:
-            self.armed[i] = False
-            self.zeno[i].reset()
 
     def _resting(self, i, t, q, v) -> bool:
         """Constraint i is at f = 0 with |ḟ| below the contact tolerance."""

@@ -39,6 +39,7 @@ from ._orbits import PeriodicOrbit, orbit_from_linearization
 from ._poincare import JacobianMethod, PoincareMap, _method
 from ._sections import SectionChart
 from ._trajectory import ImpactKind
+from ._validate import check_positive
 
 __all__ = ["Bifurcation", "BifurcationKind", "Branch", "ContinuationError", "continue_orbit",
            "switch_period_doubling"]
@@ -327,12 +328,6 @@ def _check_kinds(detect) -> frozenset:
     return frozenset(kinds)
 
 
-def _check_positive(value, name):
-    if not (np.isfinite(value) and value > 0):
-        raise ValueError(f"`{name}` must be positive; got {value!r}.")
-    return float(value)
-
-
 @dataclass(frozen=True)
 class _Settings:
     """The validated options of one continuation (see :func:`continue_orbit`)."""
@@ -358,18 +353,18 @@ class _Settings:
         """The options of :func:`continue_orbit`, validated (a ValueError naming the bad one)."""
         p0, p1 = _check_range(parameter_range)
         method = _method(method)
-        fd_parameter_step = _check_positive(fd_parameter_step, "fd_parameter_step")
+        fd_parameter_step = check_positive(fd_parameter_step, "fd_parameter_step")
         if direction is not None and direction not in (-1, 1):
             raise ValueError(f"`direction` must be +1, -1 or None; got {direction!r}.")
-        tol = _check_positive(tol, "tol")
-        locate_tol = _check_positive(locate_tol, "locate_tol")
+        tol = check_positive(tol, "tol")
+        locate_tol = check_positive(locate_tol, "locate_tol")
         if not (isinstance(max_points, (int, np.integer)) and max_points >= 2):
             raise ValueError(f"`max_points` must be an int >= 2; got {max_points!r}.")
         kinds = _check_kinds(detect)
         span = abs(p1 - p0) / _parameter_scale(p0, p1)
-        step = 0.01 * span if step is None else float(step)
-        max_step = 10 * step if max_step is None else float(max_step)
-        min_step = 1e-4 * step if min_step is None else float(min_step)
+        step = 0.01 * span if step is None else check_positive(step, "step")
+        max_step = 10 * step if max_step is None else check_positive(max_step, "max_step")
+        min_step = 1e-4 * step if min_step is None else check_positive(min_step, "min_step")
         if not (step > 0 and max_step >= step >= min_step > 0):
             raise ValueError(f"steps must satisfy max_step >= step >= min_step > 0; got "
                              f"{max_step!r}, {step!r}, {min_step!r}.")
@@ -773,7 +768,7 @@ def switch_period_doubling(make_map, bifurcation: Bifurcation, parameter_range, 
     if not callable(make_map):
         raise ValueError(f"`make_map` must be callable as make_map(p) -> PoincareMap; "
                          f"got {type(make_map).__name__}.")
-    amplitude = _check_positive(amplitude, "amplitude")
+    amplitude = check_positive(amplitude, "amplitude")
     s = dataclasses.replace(_Settings.check(parameter_range, **kwargs), switch_branches=False)
     orb = bifurcation.orbit
     cont = s.continuer(make_map, orb.chart, 2 * orb.map.iterates)

@@ -16,6 +16,8 @@ from dataclasses import dataclass, field
 import numpy as np
 from scipy.integrate import BDF, DOP853, LSODA, RK23, RK45, OdeSolver, Radau
 
+from ._validate import check_positive
+
 __all__ = ["Flow", "NumericFlow", "ParabolicFlow"]
 
 # Degree of each scipy method's dense-output polynomial (exactly representable by the
@@ -143,11 +145,9 @@ class NumericFlow(Flow):
             raise ValueError(f"`method` must be a solve_ivp method name or an OdeSolver "
                              f"subclass; got {m!r}.")
         for name in ("rtol", "atol"):
-            val = getattr(self, name)
-            if not (np.isfinite(val) and val > 0):
-                raise ValueError(f"`{name}` must be a positive finite number; got {val!r}.")
-        if not self.max_step > 0:
-            raise ValueError(f"`max_step` must be positive; got {self.max_step!r}.")
+            object.__setattr__(self, name, check_positive(getattr(self, name), name))
+        object.__setattr__(self, "max_step",
+                           check_positive(self.max_step, "max_step", allow_inf=True))
 
     @property
     def dense_degree(self) -> int | None:  # type: ignore[override]
@@ -232,8 +232,8 @@ class ParabolicFlow(Flow):
     dense_degree = 2
 
     def __post_init__(self):
-        if not self.max_step > 0:
-            raise ValueError(f"`max_step` must be positive; got {self.max_step!r}.")
+        object.__setattr__(self, "max_step",
+                           check_positive(self.max_step, "max_step", allow_inf=True))
 
     def _start(self, system, t0, y0, t_bound, first_step):
         if system.dim is None:

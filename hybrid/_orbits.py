@@ -16,6 +16,7 @@ from ._errors import ConvergenceError, NoReturnError
 from ._poincare import PoincareMap
 from ._sections import SectionChart, SectionPoint
 from ._trajectory import Impact, Trajectory
+from ._validate import check_int, check_positive
 
 __all__ = ["ConvergenceError", "PeriodicOrbit", "find_periodic_orbit", "newton_fixed_point",
            "orbit_from_linearization"]
@@ -240,10 +241,8 @@ def find_periodic_orbit(pm: PoincareMap, t, q, v, *, tol=1e-10, maxiter=50,
     ValueError
         Bad arguments.
     """
-    if not (np.isfinite(tol) and tol > 0):
-        raise ValueError(f"`tol` must be positive; got {tol!r}.")
-    if not (isinstance(maxiter, (int, np.integer)) and maxiter >= 1):
-        raise ValueError(f"`maxiter` must be a positive int; got {maxiter!r}.")
+    tol = check_positive(tol, "tol")
+    maxiter = check_int(maxiter, "maxiter", 1)
     if not isinstance(pm, PoincareMap):
         raise ValueError(f"`pm` must be a hybrid.PoincareMap; got {type(pm).__name__}.")
     q, v = np.asarray(q, dtype=float), np.asarray(v, dtype=float)

@@ -20,6 +20,7 @@ from hybrid import (
     check_int,
     check_nonnegative,
     check_positive,
+    check_real,
     check_restitution,
 )
 
@@ -56,9 +57,7 @@ def vibrating_table(restitution, gamma, omega=2 * np.pi, g=9.81, law=None):
         q = [height], constraint "table" f = q − a sin ωt, ``period = 2π/ω``.
     """
     r = check_restitution(restitution, "restitution")
-    gamma = float(gamma)
-    if not (np.isfinite(gamma) and gamma >= 0):
-        raise ValueError(f"`gamma` must be a finite number >= 0; got {gamma!r}.")
+    gamma = check_nonnegative(gamma, "gamma")
     omega = check_positive(omega, "omega")
     g = check_positive(g, "g")
     a = gamma * g / omega**2
@@ -123,6 +122,7 @@ def floor_impact_times(height, restitution, count, g=9.81, velocity=0.0, t0=0.0)
     height = check_nonnegative(height, "height")
     count = check_int(count, "count", 1)
     g = check_positive(g, "g")
+    velocity, t0 = check_real(velocity, "velocity"), check_real(t0, "t0")
     u1 = np.sqrt(velocity**2 + 2 * g * height)
     t1 = t0 + (velocity + u1) / g
     flights = 2 * u1 / g * r ** np.arange(1, count)
@@ -156,6 +156,7 @@ def exact_table_impacts(restitution, gamma, t0, z0, w0, count, omega=2 * np.pi, 
     count = check_int(count, "count", 1)
     gamma, omega, g = (check_nonnegative(gamma, "gamma"), check_positive(omega, "omega"),
                        check_positive(g, "g"))
+    t0, z0, w0 = check_real(t0, "t0"), check_real(z0, "z0"), check_real(w0, "w0")
     a = gamma * g / omega**2
     if z0 < a * np.sin(omega * t0) - 1e-12 * max(1.0, abs(z0)):
         raise ValueError(f"`z0` must be on or above the table (≥ {a * np.sin(omega * t0):.6g} "
@@ -313,6 +314,8 @@ def period_m_orbit(restitution, gamma, m=1, omega=2 * np.pi, g=9.81) -> Periodic
     r = check_restitution(restitution, "restitution")
     if not (isinstance(m, (int, np.integer)) and m >= 1):
         raise ValueError(f"`m` must be a positive int; got {m!r}.")
+    gamma = check_nonnegative(gamma, "gamma")
+    omega, g = check_positive(omega, "omega"), check_positive(g, "g")
     gm, gpd = period_m_stability_interval(r, m)
     c = gm / gamma if gamma > 0 else np.inf
     if not c < 1:

@@ -136,6 +136,7 @@ def energy(q, v, lengths=(1.0, 1.0), masses=(1.0, 1.0), g=9.81):
         raise ValueError(f"`q` and `v` must have the same shape; got {q.shape} and {v.shape}.")
     l1, l2 = _positive_pair(lengths, "lengths")
     m1, m2 = _positive_pair(masses, "masses")
+    g = check_positive(g, "g")
     x1v = l1 * np.cos(q[..., 0]) * v[..., 0]
     y1v = l1 * np.sin(q[..., 0]) * v[..., 0]
     x2v = x1v + l2 * np.cos(q[..., 1]) * v[..., 1]

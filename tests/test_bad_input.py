@@ -18,21 +18,6 @@ from systems import rough_plane as rp
 from systems import vibrating_bowl as vb
 
 NAN = math.nan
-LEAD_ENGINE = ()  # the engine validates these (was a strict xfail)
-LEAD_SYSTEM = ()
-
-
-def _owner(path):
-    return pytest.mark.xfail(strict=True, reason=f"owner of {path}: validate with hybrid._validate")
-
-
-FLOW = _owner("hybrid/_flow.py")
-ORBITS = _owner("hybrid/_orbits.py")
-CONTINUATION = _owner("hybrid/_continuation.py")
-RELIEF = _owner("hybrid/relief.py")
-BALL = _owner("systems/bouncing_ball.py")
-PENDULUM = _owner("systems/pendulum.py")
-BOWL = _owner("systems/vibrating_bowl.py")
 
 
 # --------------------------------------------------------------------------- building blocks
@@ -92,8 +77,8 @@ GOOD_GRAD = np.array([0.0, 1.0])
 GOOD_V = np.array([1.0, -1.0])
 
 
-def case(id, thunk, match, marks=()):
-    return pytest.param(thunk, match, id=id, marks=marks)
+def case(id, thunk, match):
+    return pytest.param(thunk, match, id=id)
 
 
 CASES = [
@@ -163,7 +148,7 @@ CASES = [
     case("sinusoid-max-slope-nan", lambda: relief.Profile.sinusoid(NAN), "`max_slope`"),
     case("gaussian-modes-bool", lambda: relief.Profile.gaussian(0.3, modes=True), "`modes`"),
     case("mean-jump-tan-beta-nan", lambda: SAW.mean_jump(NAN), "`tan_beta`"),
-    case("mean-jump-tan-beta-str", lambda: SAW.mean_jump("x"), "`tan_beta`", RELIEF),
+    case("mean-jump-tan-beta-str", lambda: SAW.mean_jump("x"), "`tan_beta`"),
     case("mean-jump-dim-1", lambda: SAW.mean_jump(0.5, dim=1), "`dim`"),
     case("mean-jump-dim-bool", lambda: SAW.mean_jump(0.5, dim=True), "`dim`"),
     case("moments-dim-fraction", lambda: SAW.moments(dim=2.5), "`dim`"),
@@ -180,9 +165,9 @@ CASES = [
          lambda: hybrid.Constraint(lambda t, q: q[0], lambda t, q: q, name=3), "`name`"),
     case("Constraint-vectorized-str",
          lambda: hybrid.Constraint(lambda t, q: q[0], lambda t, q: q, vectorized="no"),
-         "`vectorized`", LEAD_SYSTEM),
+         "`vectorized`"),
     case("System-mass-0x0", lambda: hybrid.MechanicalSystem(np.zeros((0, 0)), lambda t, q, v: q),
-         "`mass`", LEAD_SYSTEM),
+         "`mass`"),
     case("System-mass-not-square",
          lambda: hybrid.MechanicalSystem(np.ones((2, 3)), lambda t, q, v: q), "`mass`"),
     case("System-mass-not-symmetric",
@@ -244,18 +229,17 @@ CASES = [
     case("simulate-t-span-nan", lambda: run(t_span=(0.0, NAN)), "`t_span`"),
     case("simulate-t-span-str", lambda: run(t_span="ab"), "`t_span`"),
     case("simulate-t-span-triple", lambda: run(t_span=(0.0, 1.0, 2.0)), "`t_span`"),
-    case("simulate-t-span-bool", lambda: run(t_span=(False, True)), "`t_span`", LEAD_ENGINE),
+    case("simulate-t-span-bool", lambda: run(t_span=(False, True)), "`t_span`"),
     case("simulate-t-span-beyond-resolution", lambda: run(t_span=(1e16, 1e16 + 10.0)),
-         "`t_span`", LEAD_ENGINE),
-    case("simulate-max-impacts-bool", lambda: run(max_impacts=True), "`max_impacts`",
-         LEAD_ENGINE),
+         "`t_span`"),
+    case("simulate-max-impacts-bool", lambda: run(max_impacts=True), "`max_impacts`"),
     case("simulate-max-impacts-zero", lambda: run(max_impacts=0), "`max_impacts`"),
     case("simulate-max-impacts-fraction", lambda: run(max_impacts=2.5), "`max_impacts`"),
     case("simulate-method-unknown", lambda: run(method="Euler"), "`method`"),
-    case("simulate-rtol-str", lambda: run(rtol="x"), "`rtol`", FLOW),
+    case("simulate-rtol-str", lambda: run(rtol="x"), "`rtol`"),
     case("simulate-rtol-negative", lambda: run(rtol=-1e-8), "`rtol`"),
     case("simulate-atol-nan", lambda: run(atol=NAN), "`atol`"),
-    case("simulate-rtol-bool", lambda: run(rtol=True), "`rtol`", FLOW),
+    case("simulate-rtol-bool", lambda: run(rtol=True), "`rtol`"),
     case("simulate-events-single", lambda: run(events=hybrid.ImpactEvent(0)), "`events`"),
     case("simulate-events-item-int", lambda: run(events=[3]), "`events"),
     case("simulate-events-impact-index", lambda: run(events=[hybrid.ImpactEvent(4)]),
@@ -264,7 +248,7 @@ CASES = [
     case("simulate-options-dict", lambda: run(options={"project": False}), "`options`"),
     case("NumericFlow-method-int", lambda: hybrid.NumericFlow(method=4), "`method`"),
     case("NumericFlow-max-step-zero", lambda: hybrid.NumericFlow(max_step=0.0), "`max_step`"),
-    case("NumericFlow-atol-str", lambda: hybrid.NumericFlow(atol="x"), "`atol`", FLOW),
+    case("NumericFlow-atol-str", lambda: hybrid.NumericFlow(atol="x"), "`atol`"),
     case("ParabolicFlow-max-step-negative", lambda: hybrid.ParabolicFlow(max_step=-1.0),
          "`max_step`"),
     case("ParabolicFlow-callable-mass",
@@ -272,11 +256,11 @@ CASES = [
                                                          lambda t, q, v: -q), [1.0], [0.0],
                                  (0.0, 1.0), flow=hybrid.ParabolicFlow()), "`mass`"),
     case("EngineOptions-sample-spacing-str", lambda: hybrid.EngineOptions(sample_spacing="x"),
-         "`sample_spacing`", LEAD_ENGINE),
+         "`sample_spacing`"),
     case("EngineOptions-sample-spacing-negative",
          lambda: hybrid.EngineOptions(sample_spacing=-1.0), "`sample_spacing`"),
     case("EngineOptions-grazing-rtol-str", lambda: hybrid.EngineOptions(grazing_rtol="x"),
-         "`grazing_rtol`", LEAD_ENGINE),
+         "`grazing_rtol`"),
     case("EngineOptions-grazing-rtol-one", lambda: hybrid.EngineOptions(grazing_rtol=1.0),
          "`grazing_rtol`"),
     case("EngineOptions-zeno-impacts-bool", lambda: hybrid.EngineOptions(zeno_impacts=True),
@@ -365,13 +349,12 @@ CASES = [
     case("find-orbit-pm-str", lambda: hybrid.find_periodic_orbit("map", 0.0, [0.1], [3.0]),
          "`pm`"),
     case("find-orbit-tol-str",
-         lambda: hybrid.find_periodic_orbit(table_map(), 0.1, [0.1], [3.0], tol="x"), "`tol`",
-         ORBITS),
+         lambda: hybrid.find_periodic_orbit(table_map(), 0.1, [0.1], [3.0], tol="x"), "`tol`"),
     case("find-orbit-tol-negative",
          lambda: hybrid.find_periodic_orbit(table_map(), 0.1, [0.1], [3.0], tol=-1.0), "`tol`"),
     case("find-orbit-maxiter-bool",
          lambda: hybrid.find_periodic_orbit(table_map(), 0.1, [0.1], [3.0], maxiter=True),
-         "`maxiter`", ORBITS),
+         "`maxiter`"),
     case("find-orbit-method",
          lambda: hybrid.find_periodic_orbit(table_map(), 0.1, [0.1], [3.0], method="newton"),
          "`method`"),
@@ -379,15 +362,15 @@ CASES = [
     case("continue-range-nan", lambda: continuation(parameter_range=(2.0, NAN)),
          "`parameter_range`"),
     case("continue-orbit-none", lambda: continuation(orbit=None), "`orbit`"),
-    case("continue-tol-str", lambda: continuation(tol="x"), "`tol`", CONTINUATION),
+    case("continue-tol-str", lambda: continuation(tol="x"), "`tol`"),
     case("continue-max-points-bool", lambda: continuation(max_points=True), "`max_points`"),
     case("continue-detect-unknown", lambda: continuation(detect=["cusp"]), "`detect`"),
-    case("continue-step-str", lambda: continuation(step="x"), "`step`", CONTINUATION),
+    case("continue-step-str", lambda: continuation(step="x"), "`step`"),
 
     # ------------------------------------------------------------------ systems
     case("table-restitution-bool", lambda: bb.vibrating_table(True, 2.0), "`restitution`"),
     case("table-restitution-str", lambda: bb.vibrating_table("x", 2.0), "`restitution`"),
-    case("table-gamma-str", lambda: bb.vibrating_table(0.5, "x"), "`gamma`", BALL),
+    case("table-gamma-str", lambda: bb.vibrating_table(0.5, "x"), "`gamma`"),
     case("table-gamma-nan", lambda: bb.vibrating_table(0.5, NAN), "`gamma`"),
     case("table-gamma-negative", lambda: bb.vibrating_table(0.5, -1.0), "`gamma`"),
     case("table-omega-bool", lambda: bb.vibrating_table(0.5, 2.0, omega=True), "`omega`"),
@@ -398,24 +381,23 @@ CASES = [
     case("floor-times-height-negative", lambda: bb.floor_impact_times(-1.0, 0.5, 3), "`height`"),
     case("floor-times-count-bool", lambda: bb.floor_impact_times(1.0, 0.5, True), "`count`"),
     case("floor-times-velocity-str",
-         lambda: bb.floor_impact_times(1.0, 0.5, 3, velocity="x"), "`velocity`", BALL),
-    case("floor-times-t0-nan", lambda: bb.floor_impact_times(1.0, 0.5, 3, t0=NAN), "`t0`", BALL),
+         lambda: bb.floor_impact_times(1.0, 0.5, 3, velocity="x"), "`velocity`"),
+    case("floor-times-t0-nan", lambda: bb.floor_impact_times(1.0, 0.5, 3, t0=NAN), "`t0`"),
     case("exact-impacts-t0-str",
-         lambda: bb.exact_table_impacts(0.5, 2.0, "x", 1.0, 0.0, 3), "`t0`", BALL),
+         lambda: bb.exact_table_impacts(0.5, 2.0, "x", 1.0, 0.0, 3), "`t0`"),
     case("exact-impacts-z0-nan",
-         lambda: bb.exact_table_impacts(0.5, 2.0, 0.0, NAN, 0.0, 3), "`z0`", BALL),
+         lambda: bb.exact_table_impacts(0.5, 2.0, 0.0, NAN, 0.0, 3), "`z0`"),
     case("exact-impacts-w0-inf",
-         lambda: bb.exact_table_impacts(0.5, 2.0, 0.0, 1.0, math.inf, 3), "`w0`", BALL),
+         lambda: bb.exact_table_impacts(0.5, 2.0, 0.0, 1.0, math.inf, 3), "`w0`"),
     case("exact-impacts-count-zero",
          lambda: bb.exact_table_impacts(0.5, 2.0, 0.0, 1.0, 0.0, 0), "`count`"),
     case("exact-impacts-z0-below", lambda: bb.exact_table_impacts(0.5, 2.0, 0.0, -1.0, 0.0, 3),
          "`z0`"),
     case("period-orbit-m-bool", lambda: bb.period_m_orbit(0.5, 2.0, m=True), "`m`"),
-    case("period-orbit-gamma-str", lambda: bb.period_m_orbit(0.5, "x"), "`gamma`", BALL),
+    case("period-orbit-gamma-str", lambda: bb.period_m_orbit(0.5, "x"), "`gamma`"),
     case("period-orbit-gamma-nan", lambda: bb.period_m_orbit(0.5, NAN), "`gamma`"),
     case("period-orbit-gamma-too-small", lambda: bb.period_m_orbit(0.5, 0.5), "`gamma`"),
-    case("period-orbit-omega-zero", lambda: bb.period_m_orbit(0.5, 2.0, omega=0.0), "`omega`",
-         BALL),
+    case("period-orbit-omega-zero", lambda: bb.period_m_orbit(0.5, 2.0, omega=0.0), "`omega`"),
     case("stability-interval-m-zero", lambda: bb.period_m_stability_interval(0.5, 0), "`m`"),
     case("pendulum-restitution-above-1", lambda: pe.pendulum_wall(2.0), "`restitution`"),
     case("pendulum-wall-str", lambda: pe.pendulum_wall(wall="x"), "`wall`"),
@@ -426,8 +408,7 @@ CASES = [
     case("pendulum-law-str", lambda: pe.pendulum_wall(law="newton"), "`law`"),
     case("pendulum-tip-q-scalar", lambda: pe.tip_position(1.0), "`q`"),
     case("pendulum-energy-v-shape", lambda: pe.energy([0.1, 0.2], [0.1]), "`v`"),
-    case("pendulum-energy-g-str", lambda: pe.energy([0.1, 0.2], [0.1, 0.0], g="x"), "`g`",
-         PENDULUM),
+    case("pendulum-energy-g-str", lambda: pe.energy([0.1, 0.2], [0.1, 0.0], g="x"), "`g`"),
     case("rough-plane-law-str", lambda: rp.impact_coefficients("rough", 0.5), "`law`"),
     case("rough-plane-tan-beta-nan",
          lambda: rp.impact_coefficients(hybrid.RoughImpact(SAW, 0.5), NAN), "`tan_beta`"),
@@ -454,18 +435,18 @@ CASES = [
     case("centered-gamma-m-zero", lambda: vb.centered_gamma(0.5, 0), "`m`"),
     case("stability-bound-lam-str", lambda: vb.stability_bound("x", 0.5, 1), "`lam`"),
     case("stability-bound-kappa-zero", lambda: vb.stability_bound(0.5, 0.0, 1), "`kappa`"),
-    case("vertical-band-kappa-nan", lambda: vb.vertical_band(NAN, 1), "`kappa`", BOWL),
+    case("vertical-band-kappa-nan", lambda: vb.vertical_band(NAN, 1), "`kappa`"),
     case("impact-parameters-relief-str", lambda: vb.impact_parameters("saw", 0.5), "`relief`"),
     case("impact-parameters-e-bool", lambda: vb.impact_parameters(SAW, True), "`e`"),
     case("law-parameters-law-str", lambda: vb.law_parameters("newton"), "`law`"),
     case("transverse-matrix-inv-rho-str",
          lambda: vb.transverse_matrix(0.5, 0.5, 1, "x"), "`inv_rho`"),
     case("transverse-matrix-g-zero",
-         lambda: vb.transverse_matrix(0.5, 0.5, 1, 1.0, g=0.0), "`g`", BOWL),
-    case("vertical-matrix-gamma-str", lambda: vb.vertical_matrix(0.5, "x", 1), "`gamma`", BOWL),
+         lambda: vb.transverse_matrix(0.5, 0.5, 1, 1.0, g=0.0), "`g`"),
+    case("vertical-matrix-gamma-str", lambda: vb.vertical_matrix(0.5, "x", 1), "`gamma`"),
     case("vertical-matrix-omega-nan",
-         lambda: vb.vertical_matrix(0.5, 3.0, 1, omega=NAN), "`omega`", BOWL),
-    case("critical-curvature-bowl-str", lambda: vb.critical_curvature("bowl", 1), "`bowl`", BOWL),
+         lambda: vb.vertical_matrix(0.5, 3.0, 1, omega=NAN), "`omega`"),
+    case("critical-curvature-bowl-str", lambda: vb.critical_curvature("bowl", 1), "`bowl`"),
     case("critical-curvature-start-negative",
          lambda: vb.critical_curvature(bowl(gamma=3.0), 1, start=-1.0), "`start`"),
 ]

@@ -72,7 +72,7 @@ def test_exact_reference_finds_a_hop_shorter_than_its_grid():
 
 @pytest.mark.parametrize("kwargs, match", [
     ({"restitution": 1.5, "gamma": 1.0}, r"`restitution` must lie in \[0, 1\]"),
-    ({"restitution": 0.5, "gamma": -1.0}, r"`gamma` must be a finite number >= 0"),
+    ({"restitution": 0.5, "gamma": -1.0}, r"`gamma` must be >= 0"),
     ({"restitution": 0.5, "gamma": 1.0, "omega": 0.0}, r"`omega` must be positive"),
 ])
 def test_bad_table_parameters_are_named(kwargs, match):

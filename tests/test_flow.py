@@ -57,7 +57,7 @@ def test_parabolic_flow_is_exact_in_one_step():
 @pytest.mark.parametrize("kwargs, match", [
     ({"method": "Euler"}, "`method` must be one of"),
     ({"method": 3}, "`method` must be a solve_ivp method name"),
-    ({"atol": 0.0}, "`atol` must be a positive finite number"),
+    ({"atol": 0.0}, "`atol` must be positive"),
     ({"max_step": -1.0}, "`max_step` must be positive"),
 ])
 def test_bad_flow_options_are_named(kwargs, match):

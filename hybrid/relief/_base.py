@@ -10,6 +10,7 @@ not reach — into the average (2.8) of smooth impacts, in the plane Π(v) of n�
 from __future__ import annotations
 
 import math
+import reprlib
 from abc import ABC, abstractmethod
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
@@ -53,9 +54,14 @@ def check_tan_beta(tan_beta) -> np.ndarray:
     Raises
     ------
     ValueError
-        Naming `tan_beta` and the first bad entry.
+        Naming `tan_beta` and the first bad entry (or its type: strings and booleans are not
+        numbers here).
     """
-    t = np.asarray(tan_beta, dtype=float)
+    raw = np.asarray(tan_beta)
+    if raw.dtype.kind not in "iuf":
+        raise ValueError(f"`tan_beta` must be real numbers >= 0; got "
+                         f"{reprlib.repr(tan_beta)} (of dtype {raw.dtype}).")
+    t = raw.astype(float)
     if not np.all(np.isfinite(t)) or np.any(t < 0):
         bad = t[~(np.isfinite(t) & (t >= 0))].flat[0]
         raise ValueError(f"`tan_beta` must be finite and >= 0; got {bad!r}.")

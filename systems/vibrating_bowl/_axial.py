@@ -181,8 +181,12 @@ def critical_curvature(bowl: VibratingBowl, m: int, *, start: float = 0.02,
     ------
     ValueError
         If no stable 1/ρ is found down to 2⁻¹⁶·`start` (e.g. for 1 + κ < λ, where (4.3) has
-        B < 0), or no unstable one up to 2²⁰·`start`.
+        B < 0), or no unstable one up to 2²⁰·`start`; or if `bowl` is not a VibratingBowl.
     """
+    from ._system import VibratingBowl  # here: _system imports this module
+
+    if not isinstance(bowl, VibratingBowl):
+        raise ValueError(f"`bowl` must be a VibratingBowl; got {type(bowl).__name__}.")
     m = check_m(m)
     start = check_positive(start, "start")
     unit = bowl.omega**2 / bowl.g

@@ -14,6 +14,8 @@ from hybrid import (
     ImpactLaw,
     check_int,
     check_interval,
+    check_nonnegative,
+    check_positive,
     check_real,
     check_restitution,
 )
@@ -179,12 +181,14 @@ def transverse_matrix(lam, kappa, m, inv_rho, *, g=1.0, omega=1.0) -> np.ndarray
     Raises
     ------
     ValueError
-        If `m` is not an int ≥ 1.
+        If `m` is not an int ≥ 1, `lam` not in [0, 2], `kappa` not in [0, 1], `inv_rho` not a
+        finite number, or `g` or `omega` not positive.
     """
     m = check_m(m)
     lam = check_interval(lam, "lam", 0.0, 2.0)
     kappa = check_interval(kappa, "kappa", 0.0, 1.0)
     inv_rho = check_real(inv_rho, "inv_rho")
+    g, omega = check_positive(g, "g"), check_positive(omega, "omega")
     T = 2.0 * math.pi * m / omega
     U = math.pi * m * g / omega
     c = 2.0 * U * (1.0 + kappa - lam) / (1.0 + kappa) * inv_rho
@@ -219,9 +223,13 @@ def vertical_matrix(kappa, gamma, m, *, g=1.0, omega=1.0) -> np.ndarray:
     Raises
     ------
     ValueError
-        If `kappa` is not in [0, 1], `m` is not an int ≥ 1, or Γ ≤ Γ_m (no orbit).
+        If `kappa` is not in [0, 1], `m` is not an int ≥ 1, `g` or `omega` is not positive,
+        or Γ ≤ Γ_m (no orbit).
     """
     m = check_m(m)
+    kappa = check_interval(kappa, "kappa", 0.0, 1.0)
+    gamma = check_nonnegative(gamma, "gamma")
+    g, omega = check_positive(g, "g"), check_positive(omega, "omega")
     gm = period_m_stability_interval(kappa, m)[0]
     if not gamma > gm:
         raise ValueError(f"`gamma` must exceed Γ_m = {gm:.6g}; got {gamma!r}.")
@@ -253,6 +261,7 @@ def vertical_band(kappa: float, m: int) -> tuple[float, float]:
     ValueError
         If `kappa` is not in [0, 1] or `m` is not an int ≥ 1.
     """
+    kappa = check_interval(kappa, "kappa", 0.0, 1.0)
     return period_m_stability_interval(kappa, check_m(m))
 
 

@@ -276,6 +276,91 @@ class Constraint:
             return float(value.reshape(()))
         return float(directional_rate(self, t, q, v, time_scale))
 
+    def check_consistency(self, t: float, q: np.ndarray, time_scale: float, *,
+                          index: int | None = None) -> None:
+        """Check `gradient` and `velocity` against finite differences of `gap` near (t, q).
+
+        Two checks, each a ValueError naming the constraint when it fails:
+
+        * ∇f against central differences of f along each coordinate axis, step
+          hⱼ = 1e-6·max(1, |qⱼ|) (a wrong sign or a wrong component of the gradient lets the
+          motion pass through the surface unseen);
+        * ∂f/∂t (central differences in t, step 1e-6·`time_scale`) against −∇f·w at t,
+          t + `time_scale`/8 and t + `time_scale`/4, so that a moving surface without
+          `velocity` is caught even when it happens to be at rest at t (for a harmonic
+          motion of period `time_scale`, its velocity vanishes at no two of these times).
+
+        It costs 2n + 6 evaluations of `gap`, and is meant for the start of a run.
+
+        Parameters
+        ----------
+        t : float
+            Time.
+        q : ndarray, shape (n,)
+            Configuration.
+        time_scale : float
+            Time scale of the surface motion: the system's period when it has one.
+        index : int, optional
+            Position of the constraint in its system, for the message.
+
+        Raises
+        ------
+        ValueError
+            If ∇f or ∂f/∂t = −∇f·w disagrees with the finite differences of f, or if a
+            callable returns a wrong shape or a non-finite value at (t, q).
+        """
+        label = f" {index}" if index is not None else ""
+        label += f" ({self.name!r})" if self.name else ""
+        self._check_gradient(t, q, self.gradient_value(t, q), label)
+        for k, shift in enumerate((0.0, time_scale / 8, time_scale / 4)):
+            self._check_time_derivative(t + shift, q, time_scale, label, required=k == 0)
+
+    def _check_gradient(self, t, q, grad, label):
+        """∇f against central differences of f along the coordinate axes."""
+        n = q.shape[0]
+        fd, noise = np.empty(n), np.empty(n)
+        for j in range(n):
+            h = 1e-6 * max(1.0, abs(q[j]))
+            qp, qm = q.copy(), q.copy()
+            qp[j] += h
+            qm[j] -= h
+            fp, fm = self.gap_value(t, qp), self.gap_value(t, qm)
+            fd[j] = (fp - fm) / (qp[j] - qm[j])
+            # round-off of the two gaps (the truncation error h²·f‴/6 is far below the bound)
+            noise[j] = 16 * np.finfo(float).eps * max(abs(fp), abs(fm)) / (qp[j] - qm[j])
+        scale = max(np.max(np.abs(fd)), np.max(np.abs(grad)))
+        if np.any(np.abs(fd - grad) > 1e-4 * scale + noise):
+            raise ValueError(
+                f"`gradient` of constraint{label} disagrees with the finite differences of "
+                f"`gap` at t={t:.17g}, q={_fmt(q)}: gradient = {_fmt(grad)}, differences = "
+                f"{_fmt(fd)}; `gradient(t, q)` must return ∂f/∂q (check its sign).")
+
+    def _check_time_derivative(self, t, q, time_scale, label, *, required):
+        """∂f/∂t (central difference) must equal −∇f·w: a moving surface needs `velocity`.
+
+        Away from the start time (not `required`) a non-finite gap skips the check.
+        """
+        tp, tm = t + 1e-6 * time_scale, t - 1e-6 * time_scale
+        try:
+            fp, fm = self.gap_value(tp, q), self.gap_value(tm, q)
+            grad, w = self.gradient_value(t, q), self.surface_velocity(t, q)
+        except ValueError:
+            if required:
+                raise
+            return
+        dt = tp - tm
+        if abs(dt - 2e-6 * time_scale) > 2e-9 * time_scale:  # |t| too large to resolve the step
+            return
+        dfdt = (fp - fm) / dt
+        claimed = -float(grad @ w) + 0.0  # no −0
+        noise = 16 * np.finfo(float).eps * max(abs(fp), abs(fm)) / dt  # round-off of the gaps
+        if abs(dfdt - claimed) > 1e-5 * (abs(dfdt) + abs(claimed)) + 1e-8 * (
+                1.0 + np.linalg.norm(grad)) + noise:
+            raise ValueError(
+                f"constraint{label}: ∂f/∂t = {dfdt:.6g} (by finite differences) but "
+                f"−∇f·velocity = {claimed:.6g} at t={t:.17g}; a moving surface needs "
+                "`velocity(t, q)`, its generalized velocity w with ∂f/∂t = −∇f·w.")
+
     def sample(self, t: np.ndarray, Q: np.ndarray, V: np.ndarray | None = None):
         """Gap (and relative normal speed when V is given) at m sample points, validated.
 
@@ -578,34 +663,23 @@ class MechanicalSystem:
         ValueError
             If `q` or `v` has the wrong shape or is not finite; if the mass matrix or the
             force fails validation at (t, q, v); if `q` violates a constraint; or if a
-            constraint's ∂f/∂t disagrees with −∇f·w (a moving surface without `velocity`).
+            constraint's `gradient` or ∂f/∂t = −∇f·w disagrees with the finite differences
+            of its `gap` (see :meth:`Constraint.check_consistency`).
         """
         q = check_vector(q, "q0", self.dim)
         n = q.shape[0]
         v = check_vector(v, "v0", n)
         self.cholesky(t, q)
         self.generalized_force(t, q, v)
+        time_scale = self.period if self.period is not None else max(1.0, abs(t))
         for i, c in enumerate(self.constraints):
-            label = f"{i} ({c.name!r})" if c.name else f"{i}"
             gap = c.gap_value(t, q)
             grad = c.gradient_value(t, q)
-            w = c.surface_velocity(t, q)
             # a start on the surface up to round-off (e.g. a recorded impact point) is allowed
             roundoff = 64 * np.finfo(float).eps * (1.0 + np.linalg.norm(grad) * np.linalg.norm(q))
             if gap < -roundoff:
+                label = f"{i} ({c.name!r})" if c.name else f"{i}"
                 raise ValueError(f"`q0` violates constraint {label}: gap = {gap:.6g} < 0 "
                                  f"at t={t:.17g}; start on the admissible side (gap >= 0).")
-            self._check_surface_velocity(c, label, t, q, grad, w)
+            c.check_consistency(t, q, time_scale, index=i)
         return q, v
-
-    def _check_surface_velocity(self, c, label, t, q, grad, w):
-        """∂f/∂t (central difference) must equal −∇f·w: a moving surface needs `velocity`."""
-        h = 1e-6 * (self.period if self.period is not None else max(1.0, abs(t)))
-        dfdt = (c.gap_value(t + h, q) - c.gap_value(t - h, q)) / (2 * h)
-        claimed = -float(grad @ w) + 0.0  # no −0
-        if abs(dfdt - claimed) > 1e-5 * (abs(dfdt) + abs(claimed)) + 1e-8 * (
-                1.0 + np.linalg.norm(grad)):
-            raise ValueError(
-                f"constraint {label}: ∂f/∂t = {dfdt:.6g} (by finite differences) but "
-                f"−∇f·velocity = {claimed:.6g} at t={t:.17g}; a moving surface needs "
-                "`velocity(t, q)`, its generalized velocity w with ∂f/∂t = −∇f·w.")

@@ -273,7 +273,7 @@ def _ball():
     ({"t_span": (0.0, np.inf)}, r"`t_span` must be finite"),
     ({"max_impacts": 0}, r"`max_impacts` must be a positive int or None; got 0"),
     ({"method": "Euler"}, r"`method` must be one of"),
-    ({"rtol": -1.0}, r"`rtol` must be a positive finite number"),
+    ({"rtol": -1.0}, r"`rtol` must be positive"),
 ])
 def test_bad_simulate_input_is_named(kwargs, match):
     args = {"q0": [1.0], "v0": [0.0], "t_span": (0.0, 1.0)}
@@ -336,7 +336,9 @@ def test_moving_surface_without_velocity_is_rejected():
 
 
 def test_zero_gradient_at_impact_is_a_clear_error_with_the_pre_impact_state():
-    floor = Constraint(lambda t, q: q[0], lambda t, q: np.zeros(1), name="flat")
+    # right at the start (where it is checked against the gap), zero below q = 1/2
+    floor = Constraint(lambda t, q: q[0], lambda t, q: np.array([float(q[0] > 0.5)]),
+                       name="flat")
     system = MechanicalSystem(np.eye(1), lambda t, q, v: np.array([-G]), [floor])
     t_hit = np.sqrt(2 / G)
     with pytest.raises(SimulationError, match=r"constraint 0 \('flat'\).*`grad_f` must be "

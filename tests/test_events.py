@@ -145,8 +145,8 @@ def test_unresolved_fine_relief_is_refined_not_tunnelled(flow, A, k, y0, vx):
 
 @pytest.mark.filterwarnings("ignore:invalid value encountered in sqrt")
 def test_gap_turning_nan_mid_run_is_an_error_with_the_record():
-    floor = Constraint(lambda t, q: np.sqrt(q[0] + 1.0) - 1.0, lambda t, q: np.array([1.0]),
-                       name="floor")
+    floor = Constraint(lambda t, q: np.sqrt(q[0] + 1.0) - 1.0,
+                       lambda t, q: 0.5 / np.sqrt(q[:1] + 1.0), name="floor")
     system = MechanicalSystem(np.eye(1), lambda t, q, v: np.array([-G]), [floor])
     with pytest.raises(SimulationError, match=r"`gap` of constraint 'floor' must return a "
                                               r"finite value; got nan") as info:

@@ -1,11 +1,14 @@
-"""MechanicalSystem and Constraint: validation at every evaluation, vectorized sampling."""
+"""MechanicalSystem and Constraint: validation at every evaluation, vectorized sampling, the
+consistency of `gradient` and `velocity` with `gap` checked at the start."""
 
 import numpy as np
 import pytest
 
+import hybrid
 from hybrid import Constraint, MechanicalSystem
 from systems import bouncing_ball as bb
 from systems import pendulum
+from systems import vibrating_bowl as vb
 
 
 def test_callable_mass_is_validated_at_every_evaluation():
@@ -82,3 +85,79 @@ def test_pendulum_helpers_name_bad_shapes():
         pendulum.tip_position([1.0, 2.0], lengths=(1.0,))
     with pytest.raises(ValueError, match=r"`v` must have shape"):
         pendulum.energy([1.0, 2.0], [1.0])
+
+
+# --------------------------------------------------------------------------- consistency checks
+G = 9.81
+
+
+def _ball(constraint, period=None, dim=1):
+    force = np.zeros(dim)
+    force[-1] = -G
+    return MechanicalSystem(np.eye(dim), lambda t, q, v: force, [constraint], period=period)
+
+
+def test_wrong_sign_gradient_is_rejected_at_the_start():
+    """∇f = −1 for f = y: the ball would fall through the floor unseen (issue 9 item 5)."""
+    floor = Constraint(lambda t, q: q[0], lambda t, q: -np.ones(1), name="floor")
+    with pytest.raises(ValueError, match=r"`gradient` of constraint 0 \('floor'\) disagrees "
+                                         r"with the finite differences of `gap` at t=0, "
+                                         r"q=\[1\.\]: gradient = \[-1\.\], differences = \[1\.\]"):
+        hybrid.simulate(_ball(floor), [1.0], [0.0], (0.0, 3.0))
+
+
+def test_gradient_with_one_wrong_component_is_rejected():
+    """A tilted floor f = y − x/2 whose gradient forgets the x term."""
+    floor = Constraint(lambda t, q: q[1] - 0.5 * q[0], lambda t, q: np.array([0.0, 1.0]))
+    with pytest.raises(ValueError, match=r"`gradient` of constraint 0 disagrees .*"
+                                         r"differences = \[-0\.5,  1\. \]"):
+        _ball(floor, dim=2).validate_state(0.0, [0.3, 2.0], [0.0, 0.0])
+
+
+@pytest.mark.parametrize("t0", [0.25, 0.75], ids=["top", "bottom"])
+def test_table_without_velocity_started_at_rest_is_rejected(t0):
+    """s = a sin 2πt has ṡ = 0 at t0 = 1/4, 3/4: ∂f/∂t is also checked a quarter period on."""
+    table = Constraint(lambda t, q: q[0] - 0.2 * np.sin(2 * np.pi * t), lambda t, q: np.ones(1),
+                       name="table")
+    with pytest.raises(ValueError, match=r"constraint 0 \('table'\): ∂f/∂t = .* \(by finite "
+                                         r"differences\) but −∇f·velocity = 0 at t=.*needs "
+                                         r"`velocity\(t, q\)`"):
+        hybrid.simulate(_ball(table, period=1.0), [0.5], [0.0], (t0, t0 + 1.0))
+
+
+def test_second_harmonic_without_velocity_started_at_rest_is_rejected():
+    """s = a sin 4πt is at rest at t = 1/8 and at 3/8 = t + T/4: the point t + T/8 catches it."""
+    table = Constraint(lambda t, q: q[0] - 0.2 * np.sin(4 * np.pi * t), lambda t, q: np.ones(1))
+    with pytest.raises(ValueError, match=r"∂f/∂t = .* but −∇f·velocity = 0 at t=0\.25"):
+        _ball(table, period=1.0).validate_state(0.125, [0.5], [0.0])
+
+
+def _far_floor():
+    """A floor at height 1e6, the ball 1 above it (round-off of f = y − 1e6 is ~1e-10)."""
+    return _ball(Constraint(lambda t, q: q[0] - 1e6, lambda t, q: np.ones(1))), [1e6 + 1.0]
+
+
+def _curved_wall():
+    """The circle |q| ≤ 1 seen from inside, f = 1 − |q|, near its edge."""
+    wall = Constraint(lambda t, q: 1.0 - np.hypot(q[0], q[1]),
+                      lambda t, q: -np.asarray(q) / np.hypot(q[0], q[1]))
+    return _ball(wall, dim=2), [0.6, 0.79]
+
+
+def _table_at_rest():
+    return bb.vibrating_table(0.5, 2.0), [0.5]  # started at t = 1/4 below
+
+
+@pytest.mark.parametrize("make, t0", [
+    (lambda: (bb.fixed_floor(0.5), [1.0]), 0.0),
+    (_table_at_rest, 0.25),
+    (lambda: (pendulum.pendulum_wall(0.8), [0.2, -0.1]), 0.0),
+    (lambda: (vb.VibratingBowl(2.0, 1.5, hybrid.Newton(0.5), dim=3).system,
+              [0.05, -0.02, 0.4]), 0.1),
+    (_far_floor, 0.0),
+    (_curved_wall, 0.0),
+], ids=["floor", "table-at-rest", "pendulum-wall", "bowl-3d", "far-floor", "curved-wall"])
+def test_consistent_constraints_are_accepted(make, t0):
+    system, q0 = make()
+    q, v = system.validate_state(t0, q0, np.zeros(len(q0)))
+    np.testing.assert_array_equal(q, q0)

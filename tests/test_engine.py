@@ -1,7 +1,11 @@
 """The event-driven engine: impact location, re-arming, chattering, bad input."""
 
+import time
+import tracemalloc
+
 import numpy as np
 import pytest
+from scipy.integrate import solve_ivp
 
 import hybrid
 from hybrid import (
@@ -770,3 +774,110 @@ def test_sweep_in_a_narrow_wedge_runs_until_the_particle_leaves():
     traj = simulate(_wedge(phi), d, -d, (0.0, 1.5))
     assert len(traj.impacts) == 41
     np.testing.assert_allclose(traj.impacts[-1].v_plus, d, atol=1e-12)
+
+
+# ------------------------------------------------------------------ issue 9 reproducers
+# The minimal cases of issue 9 items 1–3, each against a reference computed without the engine.
+_CHATTER = (0.24129589050267924, 2.8455185427628944)  # (r, Γ) found by a property test
+_CHATTER_START = (0.051081219356087684, 0.35827706213125066, 0.0)  # (t0, z0, v0)
+
+
+def _min_gap_of_dense_output(traj, gap):
+    """Smallest f over the dense output: a uniform grid and 64 points in each inter-impact
+    interval (so that no flight, however short, falls between samples)."""
+    edges = np.unique(np.concatenate(([traj.t[0]], traj.impact_times, [traj.t[-1]])))
+    t = np.concatenate([np.linspace(traj.t[0], traj.t[-1], 100_000)]
+                       + [np.linspace(a, b, 64) for a, b in zip(edges, edges[1:])])
+    q, _ = traj(t)
+    return float(np.min(gap(t, q.T)))
+
+
+@pytest.fixture(scope="module", params=["follow", "stop"])
+def chatter_run(request):
+    """Issue 9 item 1: after impact 27 (relative speed 1.45e-5) the ball lands again 2.58e-4 s
+    later and chatters; the engine once went 2.9e-8 deep into the table for 2 ms instead."""
+    options = None if request.param == "follow" else _STOP
+    t0, z0, v0 = _CHATTER_START
+    system = bb.vibrating_table(*_CHATTER)
+    return system, simulate(system, [z0], [v0], (t0, 1e3), max_impacts=150, options=options)
+
+
+def test_chattering_reproducer_flights_are_the_exact_parabolas(chatter_run):
+    _, traj = chatter_run
+    r, gamma = _CHATTER
+    t0, z0, v0 = _CHATTER_START
+    first, _, _ = bb.exact_table_impacts(r, gamma, t0, z0, v0, 1)
+    assert traj.impacts[0].t == pytest.approx(first[0], abs=1e-9)
+    assert len(list(_free_flights(traj))) >= 25  # most of the record is checked
+    _flights_agree_with_parabola(traj, r, gamma)
+
+
+def test_chattering_reproducer_dense_output_does_not_penetrate(chatter_run):
+    system, traj = chatter_run
+    assert _min_gap_of_dense_output(traj, system.constraints[0].gap) > -1e-11
+
+
+_LOG_C, _LOG_D, _LOG_E = 0.01, 0.1, 0.5  # F = −g − c log(y + d) for y ≥ 0; restitution
+
+
+def _log_force(t, q, v):
+    """Finite on the whole admissible side y ≥ 0, NaN inside the floor (y < 0)."""
+    if q[0] < 0.0:
+        return np.array([np.nan])
+    return np.array([-G - _LOG_C * np.log(q[0] + _LOG_D)])
+
+
+def _log_force_impacts(h0, t_end):
+    """Impact times and pre-impact speeds by solve_ivp with a terminal event, from each
+    post-impact state; the force continued analytically below y = 0 (valid down to −d, the
+    step kept below 0.01 s so that no stage gets there)."""
+    def rhs(t, y):
+        return [y[1], -G - _LOG_C * np.log(y[0] + _LOG_D)]
+
+    def floor(t, y):
+        return y[0]
+    floor.terminal, floor.direction = True, -1
+    times, speeds, t, y = [], [], 0.0, [h0, 0.0]
+    while True:
+        sol = solve_ivp(rhs, (t, t + 10.0), y, method="DOP853", rtol=1e-13, atol=1e-15,
+                        events=floor, max_step=0.01)
+        t, w = sol.t_events[0][0], sol.y_events[0][0][1]
+        if t > t_end:
+            return np.array(times), np.array(speeds)
+        times.append(t)
+        speeds.append(w)
+        y = [0.0, -_LOG_E * w]
+
+
+def test_force_defined_only_on_the_admissible_side_is_never_needed_inside():
+    """Issue 9 item 2: Runge–Kutta stages beyond the floor get NaN forces; the failing steps
+    are retried shorter and every impact is found. (−0.01 log y itself, as in the issue, is
+    infinite on the floor, where every post-impact state lies: no integrator starts there.)"""
+    floor = Constraint(lambda t, q: q[0], lambda t, q: np.ones(1), law=Newton(_LOG_E))
+    system = MechanicalSystem(np.eye(1), _log_force, [floor])
+    traj = simulate(system, [1.0], [0.0], (0.0, 1.3))
+    times, speeds = _log_force_impacts(1.0, 1.3)
+    assert traj.status is Status.COMPLETED and len(times) == 5
+    np.testing.assert_allclose(traj.impact_times, times, rtol=0, atol=1e-9)
+    np.testing.assert_allclose([i.v_minus[0] for i in traj.impacts], speeds, rtol=1e-8)
+
+
+@pytest.mark.parametrize("system", [bb.fixed_floor(0.5), bb.vibrating_table(0.5, 0.0)],
+                         ids=["fixed-floor", "table-at-rest-period-1"])
+def test_very_fast_launch_has_its_two_impacts_in_bounded_memory(system, record_property):
+    """Issue 9 item 3: 2000 m/s upward, flights 2v/g and 2ev/g (408 s and 204 s: solver steps
+    of hundreds of periods T/8 of guard spacing for the table at rest); once 1.08 GB."""
+    v, e = 2000.0, 0.5
+    t1, t2 = 2 * v / G, 2 * v / G * (1 + e)
+    tracemalloc.start()
+    start = time.perf_counter()
+    try:
+        traj = simulate(system, [0.0], [v], (0.0, t2 + e * e * v / G))
+    finally:
+        peak = tracemalloc.get_traced_memory()[1]
+        tracemalloc.stop()
+    record_property("seconds", time.perf_counter() - start)  # measured, never asserted
+    record_property("peak_bytes", peak)
+    assert traj.status is Status.COMPLETED
+    np.testing.assert_allclose(traj.impact_times, [t1, t2], rtol=1e-13)
+    assert peak < 50e6

@@ -5,6 +5,8 @@ import tracemalloc
 
 import numpy as np
 import pytest
+from hypothesis import given
+from hypothesis import strategies as st
 from scipy.integrate import solve_ivp
 
 import hybrid
@@ -58,13 +60,23 @@ def test_table_stays_on_stable_period_one_orbit():
 
 
 def _flights_agree_with_parabola(traj, r, gamma):
-    """Each recorded flight ends at the exact next impact of its own post-impact state."""
-    a = gamma * G / (2 * np.pi) ** 2
+    """Each recorded flight ends at the exact next impact of its own post-impact state, to
+    1e-9 s or, for a slow landing, to the gap's resolution over the landing speed |ḟ₋|: the
+    engine's round-off floor 64ε(1 + |q|) of the gap plus the table's own a·ulp(ωt) ≈ aωtε.
+    (Issue 9 item 1 lands at 3e-6 m/s at t = 19 s: found to 9.8e-10 s; a micro-flight
+    whose apex, 1e-14 m, is below that floor ends 5e-8 s late, at 2e-7 m/s.)"""
+    a, omega = gamma * G / (2 * np.pi) ** 2, 2 * np.pi
     for k, (first, second) in enumerate(_free_flights(traj)):
         t_k, w_k = first.t, first.v_plus[0]
-        t_exact, _, _ = bb.exact_table_impacts(r, gamma, t_k, a * np.sin(2 * np.pi * t_k), w_k, 1)
+        t_exact, w_minus, _ = bb.exact_table_impacts(r, gamma, t_k, a * np.sin(omega * t_k),
+                                                     w_k, 1)
         assert t_exact.size == 1
-        assert second.t == pytest.approx(t_exact[0], abs=1e-9), f"flight {k}"
+        t_e = t_exact[0]
+        landing = abs(w_minus[0] - a * omega * np.cos(omega * t_e))
+        resolution = 64 * np.finfo(float).eps * (1 + abs(a * np.sin(omega * t_e))
+                                                 + a * omega * abs(t_e))
+        tol = max(1e-9, resolution / landing)
+        assert second.t == pytest.approx(t_e, abs=tol), f"flight {k}"
 
 
 def _free_flights(traj):
@@ -782,12 +794,17 @@ _CHATTER = (0.24129589050267924, 2.8455185427628944)  # (r, Γ) found by a prope
 _CHATTER_START = (0.051081219356087684, 0.35827706213125066, 0.0)  # (t0, z0, v0)
 
 
-def _min_gap_of_dense_output(traj, gap):
-    """Smallest f over the dense output: a uniform grid and 64 points in each inter-impact
-    interval (so that no flight, however short, falls between samples)."""
-    edges = np.unique(np.concatenate(([traj.t[0]], traj.impact_times, [traj.t[-1]])))
-    t = np.concatenate([np.linspace(traj.t[0], traj.t[-1], 100_000)]
-                       + [np.linspace(a, b, 64) for a, b in zip(edges, edges[1:])])
+def _min_gap_of_dense_output(traj, gap, t_end=None):
+    """Smallest f over the dense output up to `t_end` (default: the end of the run), sampled
+    uniformly and, in each interval between impacts and contact ends, at 64 even and 64
+    geometric points from its start (1e-9 of its length on), where a flight leaves."""
+    t_end = traj.t[-1] if t_end is None else t_end
+    ends = [c.t_end for c in traj.contacts] + list(traj.impact_times)
+    edges = np.unique(np.clip([traj.t[0], *ends, t_end], traj.t[0], t_end))
+    grids = [np.linspace(traj.t[0], t_end, 20_000)]
+    for a, b in zip(edges, edges[1:]):
+        grids += [np.linspace(a, b, 64), a + np.geomspace(1e-9, 1.0, 64) * (b - a)]
+    t = np.concatenate(grids)
     q, _ = traj(t)
     return float(np.min(gap(t, q.T)))
 
@@ -814,6 +831,36 @@ def test_chattering_reproducer_flights_are_the_exact_parabolas(chatter_run):
 
 def test_chattering_reproducer_dense_output_does_not_penetrate(chatter_run):
     system, traj = chatter_run
+    assert _min_gap_of_dense_output(traj, system.constraints[0].gap) > -1e-11
+
+
+@pytest.mark.slow
+@given(r=st.floats(0.1, 0.95), gamma=st.floats(0.5, 8.0), phase=st.floats(0.0, 1.0),
+       height=st.floats(0.0, 1.0), w0=st.floats(-3.0, 3.0))
+def test_random_tables_fly_exact_parabolas_and_never_penetrate(r, gamma, phase, height, w0):
+    """Issue 9's property test (its budget from the hypothesis profile: a few examples in CI,
+    many with HYPOTHESIS_PROFILE=nightly): every free flight of a random table run against
+    the exact parabola, every sample of its dense output against penetration — up to its
+    first contact phase: a lift-off inside a step starts off the surface (the strict xfail
+    below); once fixed, check the whole run."""
+    system = bb.vibrating_table(r, gamma)
+    z0 = gamma * G / (2 * np.pi) ** 2 * np.sin(2 * np.pi * phase) + height
+    traj = simulate(system, [z0], [w0], (phase, phase + 10.0), max_impacts=60)
+    _flights_agree_with_parabola(traj, r, gamma)
+    t_end = traj.contacts[0].t_start if traj.contacts else None
+    assert _min_gap_of_dense_output(traj, system.constraints[0].gap, t_end) > -1e-11
+
+
+@pytest.mark.xfail(strict=True, reason="lead (hybrid/_engine/_run.py): a mode transition "
+                   "inside a step (here the lift-off) takes its state from the unprojected "
+                   "dense output, np.asarray(sol(t_star)), 3.8e-11 off f = 0 after a long "
+                   "contact step; fix: y_star = dyn.project(t_star, y_star) when dyn is not None")
+def test_flight_after_a_lift_off_starts_on_the_surface():
+    """Found by the property test: r = 1/4, Γ = 2 started on the table at rest chatters,
+    sticks, lifts off at sin ωt = 1/Γ; the flight after the third lift-off dipped to −3.8e-11."""
+    system = bb.vibrating_table(0.25, 2.0)
+    traj = simulate(system, [0.0], [0.0], (0.0, 10.0), max_impacts=60)
+    assert len(traj.contacts) >= 3
     assert _min_gap_of_dense_output(traj, system.constraints[0].gap) > -1e-11
 
 

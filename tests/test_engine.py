@@ -909,6 +909,20 @@ def test_force_defined_only_on_the_admissible_side_is_never_needed_inside():
     np.testing.assert_allclose([i.v_minus[0] for i in traj.impacts], speeds, rtol=1e-8)
 
 
+def test_force_infinite_on_the_surface_stops_at_the_impact_with_the_record():
+    """The limit of item 2: −0.01 log y is +inf at y = 0, the post-impact state, where no
+    integrator can start; the run stops there with a SimulationError naming `force`."""
+    def force(t, q, v):
+        with np.errstate(divide="ignore", invalid="ignore"):
+            return np.array([-G - _LOG_C * np.log(q[0])])
+
+    floor = Constraint(lambda t, q: q[0], lambda t, q: np.ones(1), law=Newton(_LOG_E))
+    with pytest.raises(SimulationError, match=r"`force` returned a non-finite value at "
+                                              r"t=0\.45157.*q=\[0\.\]") as info:
+        simulate(MechanicalSystem(np.eye(1), force, [floor]), [1.0], [0.0], (0.0, 1.3))
+    assert len(info.value.trajectory.impacts) == 1
+
+
 @pytest.mark.parametrize("system", [bb.fixed_floor(0.5), bb.vibrating_table(0.5, 0.0)],
                          ids=["fixed-floor", "table-at-rest-period-1"])
 def test_very_fast_launch_has_its_two_impacts_in_bounded_memory(system, record_property):

@@ -2,7 +2,8 @@
 
 The table height is s(t) = a sin ωt with a = Γ g / ω² (Γ: dimensionless acceleration). The ball
 has q = [height], A = [[1]], F = [−g] and the constraint f = q − s(t) ≥ 0 with surface velocity
-ṡ(t) = aω cos ωt. Between impacts the flight is an exact parabola, which gives an impact
+ṡ(t) = aω cos ωt; in contact f̈ = q̈ + aω² sin ωt (the exact γ = aω² sin ωt is given to the
+constraint). Between impacts the flight is an exact parabola, which gives an impact
 sequence independent of any integrator (:func:`exact_table_impacts`).
 """
 
@@ -53,7 +54,8 @@ def vibrating_table(restitution, gamma, omega=2 * np.pi, g=9.81, law=None):
     Returns
     -------
     MechanicalSystem
-        q = [height], constraint "table" f = q − a sin ωt, ``period = 2π/ω``.
+        q = [height], constraint "table" f = q − a sin ωt (with its surface velocity and the
+        exact γ = aω² sin ωt of f̈ = q̈ + γ), ``period = 2π/ω``.
     """
     r = check_restitution(restitution, "restitution")
     gamma = float(gamma)
@@ -67,6 +69,7 @@ def vibrating_table(restitution, gamma, omega=2 * np.pi, g=9.81, law=None):
         gap=lambda t, q: q[0] - a * np.sin(omega * t),
         gradient=lambda t, q: np.ones_like(q),
         velocity=lambda t, q: np.reshape(a * omega * np.cos(omega * t), np.shape(q)),
+        gamma=lambda t, q, v: a * omega**2 * np.sin(omega * t),
         law=law,
         name="table",
         vectorized=True,

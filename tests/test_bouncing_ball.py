@@ -1,8 +1,11 @@
 """The bouncing ball: analytic orbit data and the exact parabolic reference."""
 
+import dataclasses
+
 import numpy as np
 import pytest
 
+import hybrid
 from systems import bouncing_ball as bb
 
 
@@ -83,3 +86,42 @@ def test_bad_table_parameters_are_named(kwargs, match):
 def test_no_orbit_below_threshold():
     with pytest.raises(ValueError, match="`gamma` must exceed Γ_m"):
         bb.period_m_orbit(0.5, 0.5, 1)
+
+
+# ------------------------------------------------------------------ the table's contact term γ
+@pytest.mark.parametrize("gamma, t", [(1.3, 0.1), (4.0, 0.37), (0.5, 0.8)])
+def test_table_gamma_is_the_second_derivative_of_the_gap_at_rest(gamma, t):
+    """For q̈ = 0 (a ball held still), f̈ = γ: the second difference of f = q − a sin ωt."""
+    table = bb.vibrating_table(0.5, gamma).constraints[0]
+    q, v, h = np.array([2.0]), np.array([0.0]), 1e-4
+    f = [table.gap_value(t + k * h, q) for k in (-1, 0, 1)]
+    assert table.gamma_value(t, q, v) == pytest.approx((f[0] - 2 * f[1] + f[2]) / h**2,
+                                                       rel=1e-6)
+
+
+@pytest.mark.parametrize("gamma, t", [(1.3, 0.1), (4.0, 0.37)])
+def test_table_gamma_derived_from_the_surface_velocity_agrees(gamma, t):
+    """Without the exact γ the engine differentiates `velocity`: the same aω² sin ωt."""
+    table = bb.vibrating_table(0.5, gamma).constraints[0]
+    derived = dataclasses.replace(table, gamma=None)
+    q, v = np.array([0.3]), np.array([1.7])
+    a = gamma * 9.81 / (2 * np.pi) ** 2
+    assert derived.gamma_value(t, q, v) == pytest.approx(
+        a * (2 * np.pi) ** 2 * np.sin(2 * np.pi * t), rel=1e-9)
+
+
+@pytest.mark.parametrize("gamma", [1.4, 2.6])
+def test_flight_after_a_lift_off_is_the_exact_parabola(gamma):
+    """The sticking orbits of Fig. 8: after the ball lifts off the table at sin ωt = 1/Γ
+    (on the table, with its velocity), the next impacts of the engine's run are those of the
+    exact parabolic flight (an independent root finder, :func:`exact_table_impacts`)."""
+    omega, g = 2 * np.pi, 9.81
+    a = gamma * g / omega**2
+    traj = hybrid.simulate(bb.vibrating_table(0.5, gamma), [a + 0.25], [0.0], (0.0, 40.0),
+                           max_impacts=160)
+    t0 = [c.t_end for c in traj.contacts if c.ended_by is hybrid.ContactEnd.LIFT_OFF][0]
+    assert np.sin(omega * t0) == pytest.approx(1 / gamma, rel=1e-9)
+    exact, _, _ = bb.exact_table_impacts(0.5, gamma, t0, a * np.sin(omega * t0),
+                                         a * omega * np.cos(omega * t0), 6)
+    np.testing.assert_allclose(traj.impact_times[traj.impact_times > t0][:6], exact,
+                               rtol=0, atol=1e-9)

@@ -851,10 +851,6 @@ def test_random_tables_fly_exact_parabolas_and_never_penetrate(r, gamma, phase, 
     assert _min_gap_of_dense_output(traj, system.constraints[0].gap, t_end) > -1e-11
 
 
-@pytest.mark.xfail(strict=True, reason="lead (hybrid/_engine/_run.py): a mode transition "
-                   "inside a step (here the lift-off) takes its state from the unprojected "
-                   "dense output, np.asarray(sol(t_star)), 3.8e-11 off f = 0 after a long "
-                   "contact step; fix: y_star = dyn.project(t_star, y_star) when dyn is not None")
 def test_flight_after_a_lift_off_starts_on_the_surface():
     """Found by the property test: r = 1/4, Γ = 2 started on the table at rest chatters,
     sticks, lifts off at sin ωt = 1/Γ; the flight after the third lift-off dipped to −3.8e-11."""

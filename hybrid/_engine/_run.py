@@ -244,6 +244,8 @@ class Run:
                 self._append(pa, pb, Y, t_star, keep, lam_nodes)
             if what is not None:
                 y_star = Y[-1].copy() if t_star == pb == tb else np.asarray(sol(t_star), float)
+                if dyn is not None:  # a transition in contact starts on the manifold
+                    y_star = dyn.project(t_star, y_star)
                 return self._transition(t_star, y_star, what, tb - ta)
         return None
 

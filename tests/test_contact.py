@@ -126,6 +126,36 @@ def test_particle_on_a_rough_incline_stops_and_stays(theta, mu):
     np.testing.assert_allclose(v[1:], 0.0, atol=1e-12)
 
 
+def test_spatial_slide_across_an_incline_with_mu_tan_alpha_keeps_v_plus_v_down_constant():
+    """3-D, plane z = 0 with gravity tilted by α (downhill +y), μ = tan α, launched across the
+    slope at v₀: with φ the angle between the velocity and the downhill direction,
+    dv/dt = g sin α (cos φ − 1) and v dφ/dt = −g sin α sin φ, so v (1 + cos φ) = v + v_y stays
+    v₀ while the slip direction turns downhill (k = 2: the friction follows the slip)."""
+    alpha, m, v0 = 0.3, 2.0, 1.5
+    plane = Constraint(lambda t, q: q[2], lambda t, q: np.array([0.0, 0.0, 1.0]),
+                       law=hybrid.Newton(0.0), friction=hybrid.Coulomb(np.tan(alpha)))
+    gravity = m * G * np.array([0.0, np.sin(alpha), -np.cos(alpha)])
+    system = MechanicalSystem(m * np.eye(3), lambda t, q, v: gravity, [plane])
+    traj = simulate(system, [0.0, 0.0, 0.0], [v0, 0.0, 0.0], (0.0, 1.0))
+    _, v = traj(np.linspace(0.0, 1.0, 41))
+    np.testing.assert_allclose(np.hypot(v[:, 0], v[:, 1]) + v[:, 1], v0, rtol=1e-9)
+
+
+def test_block_dropped_on_a_conveyor_belt_is_dragged_up_to_the_belt_speed():
+    """Belt y = 0 moving at u (surface velocity w = (u, 0)), μ: from rest the block slips,
+    accelerated by μg, until t* = u/(μg), then sticks and moves with the belt:
+    x = μg t²/2, then x(t*) + u (t − t*)."""
+    m, u, mu = 2.0, 0.8, 0.4
+    belt = Constraint(lambda t, q: q[1], lambda t, q: np.array([0.0, 1.0]),
+                      velocity=lambda t, q: np.array([u, 0.0]), law=hybrid.Newton(0.0),
+                      friction=hybrid.Coulomb(mu))
+    traj = simulate(_particle(m, [belt]), [0.0, 0.0], [0.0, 0.0], (0.0, 0.5))
+    t_stick = u / (mu * G)
+    t = np.linspace(0.0, 0.5, 26)
+    x = np.where(t < t_stick, 0.5 * mu * G * t**2, 0.5 * mu * G * t_stick**2 + u * (t - t_stick))
+    np.testing.assert_allclose(traj(t)[0][:, 0], x, rtol=1e-9, atol=1e-12)
+
+
 def test_sticking_particle_slips_when_the_pull_leaves_the_cone():
     """A horizontal pull P(t) = k t on a particle at rest on a floor with μ: it sticks until
     k t = μ m g, then slides with m ẍ = k t − μ m g."""
@@ -203,17 +233,51 @@ def test_block_resting_flat_on_two_corners_carries_half_its_weight_on_each():
     assert traj(1.0)[0] == pytest.approx([0.7, h, 0.0], abs=1e-12)
 
 
-def test_newtons_cradle_passes_the_momentum_to_the_last_ball():
-    """Three unit masses, gaps q₁ − q₀ and q₂ − q₁, q₀ = (−1, 0, 0), v₀ = (1, 0, 0), e = 1:
-    the textbook (sequential) outcome is v = (0, 0, 1)."""
+def _cradle():
+    """Three unit masses, gaps q₁ − q₀ and q₂ − q₁, q₀ = (−1, 0, 0), v₀ = (1, 0, 0), e = 1."""
     gaps = [Constraint(lambda t, q, i=i: q[i + 1] - q[i],
                        lambda t, q, i=i: np.eye(3)[i + 1] - np.eye(3)[i], law=hybrid.Newton(1.0))
             for i in range(2)]
     system = MechanicalSystem(np.eye(3), lambda t, q, v: np.zeros(3), gaps)
-    traj = simulate(system, [-1.0, 0.0, 0.0], [1.0, 0.0, 0.0], (0.0, 2.0))
+    return simulate(system, [-1.0, 0.0, 0.0], [1.0, 0.0, 0.0], (0.0, 2.0))
+
+
+def test_newtons_cradle_passes_the_momentum_to_the_last_ball():
+    """The textbook (sequential) outcome is v = (0, 0, 1)."""
+    traj = _cradle()
     assert traj.status is hybrid.Status.COMPLETED
     np.testing.assert_allclose(traj(2.0)[1], [0.0, 0.0, 1.0], atol=1e-14)
     assert [imp.constraint for imp in traj.impacts] == [0, 1]
+
+
+def test_newtons_cradle_impacts_are_recorded_as_simultaneous():
+    """One gap fires, the other touches: both take impulses at the same instant."""
+    assert [imp.kind for imp in _cradle().impacts] == [hybrid.ImpactKind.SIMULTANEOUS] * 2
+
+
+def test_newtons_cradle_propagates_by_pairwise_exchanges():
+    """Sequential impacts of equal elastic masses exchange the pair's velocities: (1, 0, 0) →
+    (0, 1, 0) → (0, 0, 1), each impact starting from the velocity the previous one left."""
+    first, second = _cradle().impacts
+    np.testing.assert_allclose([first.v_minus, first.v_plus, second.v_minus, second.v_plus],
+                               [[1, 0, 0], [0, 1, 0], [0, 1, 0], [0, 0, 1]], atol=1e-15)
+
+
+def test_fast_slide_with_a_hop_below_round_off_is_captured_onto_the_floor():
+    """m = 2, ẋ = 100 along the floor, ẏ = 5e-7 up: the hop (height ẏ²/2g ≈ 1e-14) stays below
+    the gap's round-off floor, so the floor never re-arms; the particle returns at t = 2ẏ/g
+    sinking at −ẏ, a sub-grazing approach (|ḟ| < grazing_rtol |v|): it is captured, the normal
+    approach removed by a plastic impulse, v₊ = (100, 0), and slides on in contact."""
+    vy = 5e-7
+    traj = simulate(_particle(constraints=[_floor()]), [0.0, 0.0], [100.0, vy], (0.0, 1.0))
+    capture = traj.impacts[-1]
+    t_back = 2 * vy / G
+    assert (capture.kind, capture.name, capture.constraint) == (hybrid.ImpactKind.CAPTURE,
+                                                                "floor", 0)
+    assert capture.t == pytest.approx(t_back, rel=1e-9)
+    np.testing.assert_allclose(capture.q, [100.0 * t_back, 0.0], rtol=1e-9, atol=1e-20)
+    np.testing.assert_allclose(capture.v_minus, [100.0, -vy], rtol=1e-9)
+    np.testing.assert_allclose(capture.v_plus, [100.0, 0.0], rtol=0.0, atol=1e-20)
 
 
 def test_contacts_survive_a_save_and_load(tmp_path):
@@ -251,5 +315,6 @@ def test_tangent_of_the_wrong_shape_is_named():
 
 
 def test_contact_handling_must_be_the_enum():
-    with pytest.raises(ValueError, match="`contact`"):
+    with pytest.raises(ValueError, match=r"`contact` must be a hybrid\.ContactHandling "
+                       r"\(FOLLOW or STOP\); got 'stop'\."):
         hybrid.EngineOptions(contact="stop")

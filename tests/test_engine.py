@@ -323,6 +323,44 @@ def test_mid_run_model_failure_is_not_a_bad_input_error():
     assert isinstance(info.value.__cause__, ValueError)
 
 
+def _gravity_defined_above(level):
+    def force(t, q, v):
+        if q[0] < level:
+            raise ValueError(f"no force model below q = {level}")
+        return np.array([-G])
+    return force
+
+
+def _floor_and_ceiling(force, e=0.8):
+    """Floor q = 0 (index 0) and a ceiling q = 2 (index 1) that a drop from 1 never reaches."""
+    cons = [Constraint(lambda t, q: q[0], lambda t, q: np.ones(1), law=Newton(e)),
+            Constraint(lambda t, q: 2.0 - q[0], lambda t, q: -np.ones(1))]
+    return MechanicalSystem(np.eye(1), force, cons)
+
+
+@pytest.mark.parametrize("e", [0.5, 0.8])
+def test_force_undefined_below_the_floor_still_gives_the_closed_form_impact(e):
+    """The force raises for q < 0, so every step reaching past the floor fails: it is retried
+    shorter until it ends at the surface, where the impact is taken from the admissible side,
+    at t = √(2h/g) with v₊ = −e v₋ (Newton), on the floor alone."""
+    system = _floor_and_ceiling(_gravity_defined_above(0.0), e)
+    traj = simulate(system, [1.0], [0.0], (0.0, 0.5))
+    (imp,) = traj.impacts
+    assert imp.constraint == 0
+    assert (imp.kind, imp.t) == (ImpactKind.IMPACT, pytest.approx(np.sqrt(2 / G), rel=1e-12))
+    np.testing.assert_allclose([imp.v_minus[0], imp.v_plus[0]], [-np.sqrt(2 * G),
+                                                                 e * np.sqrt(2 * G)], rtol=1e-12)
+
+
+def test_force_failing_away_from_any_surface_is_an_error_not_an_impact():
+    """The force is undefined below q = 0.5, half-way to the floor: no surface is near where
+    the steps fail, so the run stops with the model's error and no impact."""
+    system = _floor_and_ceiling(_gravity_defined_above(0.5))
+    with pytest.raises(SimulationError, match="no force model below q = 0.5") as info:
+        simulate(system, [1.0], [0.0], (0.0, 0.5))
+    assert info.value.trajectory.impacts == []
+
+
 def test_moving_surface_without_velocity_is_rejected():
     """The table written without `velocity`: ∂f/∂t ≠ −∇f·w = 0, the physics would be wrong."""
     a = 0.2
@@ -359,6 +397,22 @@ def test_any_callback_error_keeps_the_record():
         simulate(system, [10.0], [0.0], (0.0, 1.0))
     assert isinstance(info.value.__cause__, ZeroDivisionError)
     assert info.value.trajectory.t[-1] > 0.0
+
+
+@pytest.mark.xfail(strict=True, reason="the pre-impact sample kept while an impact is resolved "
+                   "is appended again when a callback fails after both sides were recorded "
+                   "(Run._flush_pending: `>=`), so the record ends before the impact")
+def test_callback_error_after_a_recorded_impact_ends_the_record_at_the_post_impact_state():
+    """Plastic floor whose `gamma` raises: the impact (v₊ = 0) is resolved and recorded, then
+    choosing the contact mode evaluates γ and fails; the record must end at v₊."""
+    def gamma(t, q, v):
+        raise RuntimeError("no curvature model")
+    floor = Constraint(lambda t, q: q[0], lambda t, q: np.ones(1), law=Newton(0.0), gamma=gamma)
+    system = MechanicalSystem(np.eye(1), lambda t, q, v: np.array([-G]), [floor])
+    with pytest.raises(SimulationError, match="no curvature model") as info:
+        simulate(system, [1.0], [0.0], (0.0, 1.0))
+    traj = info.value.trajectory
+    assert traj.v[-1, 0] == traj.impacts[-1].v_plus[0] == 0.0
 
 
 class _FailingFlow(hybrid.Flow):
@@ -689,6 +743,15 @@ def test_bad_engine_options_are_named(kwargs, match):
 @pytest.mark.parametrize("name", ["grazing_rtol", "simultaneity_rtol", "zeno_speed_ratio"])
 def test_zero_tolerances_are_allowed(name):
     assert getattr(EngineOptions(**{name: 0.0}), name) == 0.0
+
+
+def test_shortest_allowed_guard_pieces_still_give_the_closed_form_impact_times():
+    """max_samples = 17, the least allowed, is a valid setting with the same impacts."""
+    r, h0 = 0.9, 1.0
+    expected = bb.floor_impact_times(h0, r, 10, G)
+    traj = simulate(bb.fixed_floor(r, G), [h0], [0.0], (0.0, expected[-1] + 1e-3),
+                    options=EngineOptions(max_samples=17))
+    np.testing.assert_allclose(traj.impact_times, expected, rtol=1e-9)
 
 
 def test_max_impacts_stops_after_exactly_that_many():

@@ -417,9 +417,6 @@ def test_any_callback_error_keeps_the_record():
     assert info.value.trajectory.t[-1] > 0.0
 
 
-@pytest.mark.xfail(strict=True, reason="the pre-impact sample kept while an impact is resolved "
-                   "is appended again when a callback fails after both sides were recorded "
-                   "(Run._flush_pending: `>=`), so the record ends before the impact")
 def test_callback_error_after_a_recorded_impact_ends_the_record_at_the_post_impact_state():
     """Plastic floor whose `gamma` raises: the impact (v₊ = 0) is resolved and recorded, then
     choosing the contact mode evaluates γ and fails; the record must end at v₊."""

@@ -462,6 +462,7 @@ class Run:
         q, v, new = resolve(self.system, self.opt, t, q, v_minus, hit, touching, capture)
         self._record(t, np.concatenate((q, v_minus)))
         self._record(t, np.concatenate((q, v)))
+        self.pending = None  # both sides are recorded: a later failure must not re-add y₋
         self.impacts.extend(new)
         group = sorted(set(hit) | set(touching))
         zeno_at = None

@@ -5,6 +5,20 @@ mean nothing, and its tables go to a temporary directory, not ``benchmarks/resul
 """
 
 import os
+import time
 
 #: reduced sizes, for a quick run that exercises every benchmark
 SMOKE = os.environ.get("HYBRID_SMOKE", "0") not in ("", "0")
+
+
+def best_cpu(fun, *args, repeat=1):
+    """Best CPU (process) time of `repeat` runs of ``fun(*args)``, and the last result.
+
+    Process time is robust to other load on the machine (it counts only this process).
+    """
+    best, out = float("inf"), None
+    for _ in range(repeat):
+        t0 = time.process_time()
+        out = fun(*args)
+        best = min(best, time.process_time() - t0)
+    return best, out

@@ -10,13 +10,11 @@ exact next impact comes earlier than the recorded one is a missed impact.
 
 from __future__ import annotations
 
-import time
-
 import numpy as np
 from scipy.integrate import solve_ivp
 
 import hybrid
-from benchmarks import SMOKE
+from benchmarks import SMOKE, best_cpu
 from systems.bouncing_ball import exact_table_impacts, vibrating_table
 
 G, OMEGA = 9.81, 2 * np.pi
@@ -90,12 +88,7 @@ def _comes_back(r, gamma, t, w):
 
 def _time(fun, *args, repeat=1 if SMOKE else 3):
     """Best CPU time (process time: robust to other load on the machine) of `repeat` runs."""
-    best, out = np.inf, None
-    for _ in range(repeat):
-        t0 = time.process_time()
-        out = fun(*args)
-        best = min(best, time.process_time() - t0)
-    return best, out
+    return best_cpu(fun, *args, repeat=repeat)
 
 
 CASES = [

@@ -35,6 +35,8 @@ from scipy.optimize import nnls
 from .._system import directional_rate
 from .._trajectory import SlipState
 
+_EPS = float(np.finfo(float).eps)
+
 __all__ = ["ActiveContact", "ContactDynamics", "ModeError", "select_mode"]
 
 
@@ -281,16 +283,23 @@ class ContactDynamics:
 
     # ----------------------------------------------------------- projection
     def project(self, t, y) -> np.ndarray:
-        """(q, v) projected onto fᵢ = 0 and Jᵢ(q̇ − wᵢ) = 0 of the mode (metric of A)."""
+        """(q, v) projected onto fᵢ = 0 and Jᵢ(q̇ − wᵢ) = 0 of the mode (metric of A).
+
+        Newton on the gaps (quadratically convergent) until they are at round-off level
+        (16 ε |∇f| (1 + |q|)), at most 3 corrections; then the one (linear) correction of the
+        velocities.
+        """
         system = self.system
         n = y.shape[0] // 2
         q, v = y[:n].copy(), y[n:].copy()
-        for _ in range(2):  # Newton on the gaps (quadratically convergent; 2 suffice)
-            L = system.cholesky(t, q)
-            G = np.array([system.constraints[ac.index].gradient_value(t, q)
-                          for ac in self.contacts])
-            f = np.array([system.constraints[ac.index].gap_value(t, q) for ac in self.contacts])
-            q = q - _metric_correction(L, G, f)
+        cons = [system.constraints[ac.index] for ac in self.contacts]
+        for _ in range(3):
+            G = np.array([c.gradient_value(t, q) for c in cons])
+            f = np.array([c.gap_value(t, q) for c in cons])
+            tol = 16 * _EPS * np.linalg.norm(G, axis=1) * (1.0 + np.linalg.norm(q))
+            if False and np.all(np.abs(f) <= tol):
+                break
+            q = q - _metric_correction(system, system.cholesky(t, q), G, f)
         L = system.cholesky(t, q)
         rows, rel = [], []
         for ac, g in zip(self.contacts, self._geometry(t, q, L)):
@@ -298,7 +307,7 @@ class ContactDynamics:
             rows.append(J)
             rel.append(J @ (v - g.w))
         J = np.vstack(rows)
-        v = v - _metric_correction(L, J, np.concatenate(rel))
+        v = v - _metric_correction(system, L, J, np.concatenate(rel))
         return np.concatenate((q, v))
 
 
@@ -310,12 +319,14 @@ def _ainv(system, L, X):
     return np.linalg.solve(L.T, np.linalg.solve(L, X))
 
 
-def _metric_correction(L, J, r):
+def _metric_correction(system, L, J, r):
     """δ = A⁻¹Jᵀ(J A⁻¹ Jᵀ)⁺ r: the A-smallest change with J δ = r."""
-    X = np.linalg.solve(L, J.T)                 # L⁻¹ Jᵀ
-    W = X.T @ X                                  # J A⁻¹ Jᵀ
+    X = _ainv(system, L, J.T)                    # A⁻¹ Jᵀ
+    W = J @ X                                    # J A⁻¹ Jᵀ
+    if W.shape == (1, 1) and W[0, 0] > 0.0:
+        return X[:, 0] * (r[0] / W[0, 0])
     mult = np.linalg.lstsq(W, r, rcond=None)[0]
-    return np.linalg.solve(L.T, X @ mult)
+    return X @ mult
 
 
 def _lcp_nnls(W, b):

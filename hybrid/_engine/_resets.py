@@ -44,7 +44,7 @@ def project_onto(system, t, q, indices, iterations: int = 2) -> np.ndarray:
         f = np.array([system.constraints[i].gap_value(t, q) for i in indices])
         if not np.any(f):
             break
-        q = q - _metric_correction(system.cholesky(t, q), G, f)
+        q = q - _metric_correction(system, system.cholesky(t, q), G, f)
     return q
 
 

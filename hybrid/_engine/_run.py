@@ -153,11 +153,18 @@ class Run:
         self.pending = None
 
     def _floor(self, i, t, q) -> float:
-        """Round-off floor of gap i near (t, q): 64 ε (|f| + |∇f| |q|)."""
+        """Round-off floor of gap i near (t, q): 64 ε (|f| + |∇f| (1 + |q|) + |t| |∇f| |w|).
+
+        The last term is the round-off of a moving surface's gap carried by t itself: f(t, q)
+        evaluates the surface at a rounded t (e.g. sin ωt with ωt rounded to ε ω |t|), so its
+        error grows like ε |t| |∂f/∂t|, and a floor without it makes the guard refine, at
+        large t, gaps that are at round-off level (just after each lift-off) for ever.
+        """
         c = self.cons[i]
-        grad = c.gradient_value(t, q)
-        return 64 * _EPS * (abs(c.gap_value(t, q)) + float(np.linalg.norm(grad))
-                            * (1.0 + float(np.linalg.norm(q))))
+        grad = float(np.linalg.norm(c.gradient_value(t, q)))
+        w = float(np.linalg.norm(c.surface_velocity(t, q)))
+        return 64 * _EPS * (abs(c.gap_value(t, q)) + grad * (1.0 + float(np.linalg.norm(q))
+                                                               + abs(t) * w))
 
     # ------------------------------------------------------------------- loop
     def _loop(self, t0, t1, y):

@@ -1,5 +1,6 @@
 """The event-driven engine: impact location, re-arming, chattering, bad input."""
 
+import dataclasses
 import time
 import tracemalloc
 
@@ -998,3 +999,32 @@ def test_very_fast_launch_has_its_two_impacts_in_bounded_memory(system, record_p
     assert traj.status is Status.COMPLETED
     np.testing.assert_allclose(traj.impact_times, [t1, t2], rtol=1e-13)
     assert peak < 50e6
+
+
+def _counting_table(r, gamma):
+    """The vibrating table whose gap counts its evaluations (in `calls`)."""
+    system = bb.vibrating_table(r, gamma)
+    table = system.constraints[0]
+    calls = [0]
+
+    def gap(t, q):
+        calls[0] += 1
+        return table.gap(t, q)
+
+    return dataclasses.replace(system, constraints=(dataclasses.replace(table, gap=gap),)), calls
+
+
+def test_guard_work_does_not_grow_with_the_time_origin():
+    """The same sticking motion (r = 0.5, Γ = 1.02: lift-off, chatter, contact every period)
+    started at t = 0 and 300 periods later costs the same gap evaluations: the gap's round-off
+    grows like ε |t| |∂f/∂t|, and a round-off floor without that term refined the gap after
+    each lift-off down to the deepest level (10× the work at t = 300)."""
+    counts = []
+    for t0 in (0.0, 300.0):
+        system, calls = _counting_table(0.5, 1.02)
+        a = 1.02 * 9.81 / (2 * np.pi) ** 2
+        traj = simulate(system, [a * np.sin(2 * np.pi * t0)], [a * 2 * np.pi * np.cos(2 * np.pi * t0)],
+                        (t0, t0 + 3.0))
+        assert traj.status is Status.COMPLETED and len(traj.contacts) == 4
+        counts.append(calls[0])
+    assert counts[1] < 1.3 * counts[0]

@@ -149,23 +149,14 @@ def _pushed_block(push):
     return simulate(system, [0.0, H, 0.0], [0.0, 0.0, 0.0], (0.0, 1.0))
 
 
-_SPLIT_BUG = (
-    "engine bug: two sticking corners with the same tangent row (a flat block) get the "
-    "least-norm friction split P/2 each; the lightly loaded rear corner then leaves its cone "
-    "as soon as P > μmg/(1 + μh/w) (0.893 μmg here) although the total friction P < μ(λ₁ + λ₂) "
-    "is admissible, so it is recorded as SLIP with zero slip velocity, and its slip guard, "
-    "identically 0, fires on round-off until select_mode raises 'Painlevé's paradox'. "
-    "Reproducer: simulate(block(0.5, 0.1, 2.0, 0.0, mu=0.6, load=[0.99 * 0.6 * 2.0 * 9.81, "
-    "0, 0]), [0, 0.1, 0], [0, 0, 0], (0, 1)) raises SimulationError at t = 0.2213.")
-
-
-@pytest.mark.parametrize("ratio", [0.2, 0.5, 0.85,
-                                   pytest.param(0.95, marks=pytest.mark.xfail(
-                                       strict=True, reason=_SPLIT_BUG)),
-                                   pytest.param(0.99, marks=pytest.mark.xfail(
-                                       strict=True, reason=_SPLIT_BUG))])
+@pytest.mark.parametrize("ratio", [0.2, 0.5, 0.85, 0.95, 0.99, 0.999])
 def test_block_pushed_inside_the_friction_cone_sticks(ratio):
-    """P < μ m g: the total friction needed, P, is inside the total cone μ(λ₁ + λ₂) = μ m g."""
+    """P < μ m g: the total friction needed, P, is inside the total cone μ(λ₁ + λ₂) = μ m g.
+
+    Both corners stick for every P below μ m g, up to 0.999 μ m g: the friction is split in
+    proportion to the corners' loads (an equal split would put the lightly loaded rear corner
+    out of its cone from P = μ m g / (1 + μ h / w) = 0.893 μ m g on, and make it slip).
+    """
     traj = _pushed_block(ratio * MU * M * G)
     assert [[iv.state for iv in c.slip] for c in traj.contacts] == [[SlipState.STICK]] * 2
     q, v = traj(np.linspace(0.0, 1.0, 11))

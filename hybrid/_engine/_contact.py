@@ -36,6 +36,8 @@ from .._system import directional_rate
 from .._trajectory import SlipState
 
 _EPS = float(np.finfo(float).eps)
+#: relative singular value below which contacts count as redundant
+_REDUNDANT = 1e-10
 
 __all__ = ["ActiveContact", "ContactDynamics", "ModeError", "select_mode"]
 
@@ -151,12 +153,11 @@ class ContactDynamics:
         AinvF = _ainv(system, L, F)
         M = J @ AinvC
         rhs = -(J @ AinvF + np.array(bias))
-        try:
+        sv = np.linalg.svd(M, compute_uv=False)
+        if sv[-1] > _REDUNDANT * sv[0]:
             Lam = np.linalg.solve(M, rhs)
-            if not np.all(np.isfinite(Lam)):
-                raise np.linalg.LinAlgError
-        except np.linalg.LinAlgError:  # redundant contacts: the least-norm forces
-            Lam = np.linalg.lstsq(M, rhs, rcond=None)[0]
+        else:  # redundant contacts: a force distribution that the cones admit
+            Lam = self._distribute(np.linalg.lstsq(M, rhs, rcond=_REDUNDANT)[0], C, sizes)
         qdd = AinvF + AinvC @ Lam
         lam, lam_t = self._split_forces(Lam, sizes, geo, v)
         return qdd, lam, lam_t
@@ -187,6 +188,33 @@ class ContactDynamics:
                 bias.append(gam)
                 sizes.append(1)
         return rows, cols, bias, sizes
+
+    def _distribute(self, Lam, C, sizes):
+        """Redundant contacts: the forces Λ + z, z ∈ null(C), of least weighted norm.
+
+        Forces z with C z = 0 do not change the motion, so the mode's forces are determined
+        only up to them (a flat block on two sticking corners: equal and opposite friction
+        forces). Of those, the one minimizing Σ λₙ²/S + Σ |λ_t,k|²/(μₖ λₙ,ₖ) is taken
+        (λₙ,ₖ from the least-norm Λ, S = Σ λₙ): it splits the friction of sticking contacts
+        in proportion to their capacity μₖλₙ,ₖ, so that every contact lies inside its cone
+        whenever the total demand lies inside the total cone (the least-norm split, equal
+        shares, puts a lightly loaded contact out of its cone and makes it slip falsely).
+        """
+        _, s, Vt = np.linalg.svd(C)
+        rank = int(np.sum(s > _REDUNDANT * s[0])) if s.size else 0
+        null = Vt[rank:].T
+        if null.shape[1] == 0:
+            return Lam
+        normal = np.cumsum([0, *sizes[:-1]])
+        total = max(float(np.sum(np.maximum(Lam[normal], 0.0))), np.finfo(float).tiny)
+        weight = np.full(Lam.shape[0], 1.0 / total)
+        for ac, pos, size in zip(self.contacts, normal, sizes):
+            if ac.state is SlipState.STICK:
+                mu = self.system.constraints[ac.index].friction.mu
+                weight[pos + 1: pos + size] = 1.0 / max(mu * Lam[pos], 1e-12 * total)
+        D = np.sqrt(weight)
+        z = np.linalg.lstsq(D[:, None] * null, -D * Lam, rcond=None)[0]
+        return Lam + null @ z
 
     def _split_forces(self, Lam, sizes, geo, v):
         """(λ, λ_t) of each contact from the solution Λ of the stacked system.
@@ -297,7 +325,7 @@ class ContactDynamics:
             G = np.array([c.gradient_value(t, q) for c in cons])
             f = np.array([c.gap_value(t, q) for c in cons])
             tol = 16 * _EPS * np.linalg.norm(G, axis=1) * (1.0 + np.linalg.norm(q))
-            if False and np.all(np.abs(f) <= tol):
+            if np.all(np.abs(f) <= tol):
                 break
             q = q - _metric_correction(system, system.cholesky(t, q), G, f)
         L = system.cholesky(t, q)

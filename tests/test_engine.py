@@ -1023,7 +1023,8 @@ def test_guard_work_does_not_grow_with_the_time_origin():
     for t0 in (0.0, 300.0):
         system, calls = _counting_table(0.5, 1.02)
         a = 1.02 * 9.81 / (2 * np.pi) ** 2
-        traj = simulate(system, [a * np.sin(2 * np.pi * t0)], [a * 2 * np.pi * np.cos(2 * np.pi * t0)],
+        phase = 2 * np.pi * t0
+        traj = simulate(system, [a * np.sin(phase)], [a * 2 * np.pi * np.cos(phase)],
                         (t0, t0 + 3.0))
         assert traj.status is Status.COMPLETED and len(traj.contacts) == 4
         counts.append(calls[0])

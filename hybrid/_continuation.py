@@ -34,6 +34,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from scipy.optimize import minimize_scalar
 
+from ._bracket import IllinoisBracket
 from ._errors import ContinuationError, ConvergenceError, NoReturnError
 from ._orbits import PeriodicOrbit, orbit_from_linearization
 from ._poincare import JacobianMethod, PoincareMap, _method
@@ -696,30 +697,19 @@ class _Chord:
 
     def illinois(self, fa, fb):
         """The zero of the smooth test function, by the Illinois method."""
-        sa, sb, side, best = 0.0, self.L, 0, None
+        bracket, best = IllinoisBracket(0.0, self.L, fa, fb), None
         for _ in range(100):
-            s = sb - fb * (sb - sa) / (fb - fa) if fb != fa else 0.5 * (sa + sb)
-            if not sa < s < sb:
-                s = 0.5 * (sa + sb)
+            s = bracket.secant()
             trial = self.at(s)
             if trial is None:
-                s = 0.5 * (sa + sb)
+                s = 0.5 * (bracket.lo + bracket.hi)
                 trial = self.at(s)
                 if trial is None:
                     return None
             val = trial[2]
-            if val * fa > 0:
-                sa, fa = s, val
-                if side == -1:
-                    fb *= 0.5
-                side = -1
-            else:
-                sb, fb = s, val
-                if side == 1:
-                    fa *= 0.5
-                side = 1
+            bracket.update(s, val)
             best = trial
-            if self.narrow(sa, sb) or val == 0.0:
+            if self.narrow(bracket.lo, bracket.hi) or val == 0.0:
                 break
         return best
 

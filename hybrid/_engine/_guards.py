@@ -18,6 +18,7 @@ from functools import lru_cache
 
 import numpy as np
 
+from .._bracket import IllinoisBracket
 from .._dense import _fit_matrix, lobatto_nodes
 from .._events import locate_root
 
@@ -286,8 +287,7 @@ def _extremum(c, sol, n, a, b, fa, fb, da, db, maximum=False):
     c3 = 2 * fa + h * da - 2 * fb + h * db
     x = _quadratic_root_in_unit_interval(3 * c3, 2 * c2, c1)
     t = a + h * x if x is not None else a - h * da / (db - da)
-    lo, hi, dlo, dhi = a, b, da, db
-    side = 0
+    bracket = IllinoisBracket(a, b, da, db)
     f = fa
     for _ in range(60):
         y = sol(t)
@@ -297,21 +297,12 @@ def _extremum(c, sol, n, a, b, fa, fb, da, db, maximum=False):
         d = c.normal_speed(t, y[:n], y[n:])
         if d == 0.0:
             return t, f
-        if (d < 0) == (dlo < 0):
-            lo, dlo = t, d
-            if side == -1:
-                dhi *= 0.5
-            side = -1
-        else:
-            hi, dhi = t, d
-            if side == 1:
-                dlo *= 0.5
-            side = 1
-        width = hi - lo
-        margin = abs(dhi - dlo) * width  # k (hi − lo)² with k = |Δḟ|/(hi − lo)
+        bracket.update(t, d)
+        width = bracket.width
+        margin = abs(bracket.fhi - bracket.flo) * width  # k (hi − lo)² with k = |Δḟ|/(hi − lo)
         if abs(f) > margin or width <= 1e-7 * h:
             return t, f
-        t_new = lo - dlo * width / (dhi - dlo)
+        t_new = bracket.secant()
         if abs(t_new - t) <= 1e-9 * h:
             return t, f
         t = t_new

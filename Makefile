@@ -6,7 +6,11 @@ PYTHON ?= python3
 VENV   ?= .venv
 BIN    := $(VENV)/bin
 
-.PHONY: install test figures bench lint clean
+.PHONY: install test test-nightly mutation figures bench lint clean
+
+# `make mutation`: a seeded random sample of N mutants of the engine (N=0: all of them).
+N    ?= 200
+SEED ?= 1
 
 $(BIN)/python:
 	$(PYTHON) -m venv $(VENV)
@@ -25,6 +29,13 @@ install: $(VENV)/.installed-dev
 test: $(VENV)/.installed-dev
 	MPLBACKEND=Agg $(BIN)/python -m pytest -q -n 2
 
+# the whole suite with the property tests' nightly budget (10,000 fresh examples each)
+test-nightly: $(VENV)/.installed-dev
+	MPLBACKEND=Agg HYPOTHESIS_PROFILE=nightly $(BIN)/python -m pytest -q -n 2
+
+mutation: $(VENV)/.installed-dev
+	MPLBACKEND=Agg $(BIN)/python .ci/mutation.py $(N) $(SEED)
+
 figures: $(VENV)/.installed-figures
 	MPLBACKEND=Agg $(BIN)/python -m figures
 
@@ -36,4 +47,4 @@ lint: $(VENV)/.installed-dev
 	$(BIN)/mypy
 
 clean:
-	rm -rf $(VENV) build *.egg-info .pytest_cache .mypy_cache
+	rm -rf $(VENV) build *.egg-info .pytest_cache .mypy_cache mutants

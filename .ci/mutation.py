@@ -1,0 +1,90 @@
+"""A seeded random sample of the engine's mutants, run with mutmut: an unbiased kill rate.
+
+``make mutation`` (``N=200 SEED=1`` by default) runs this. The whole population (``[tool.mutmut]``
+in ``pyproject.toml``: ``hybrid/_engine/*``, ``hybrid/_events.py``, ``hybrid/_bracket.py``) has
+about 4000 mutants, and a surviving mutant costs a run of every selected test that reaches its
+function, so the whole population does not fit a CI budget (a nightly job can run it with
+``N=0``: every mutant). A uniform sample estimates the kill rate of the whole population with
+a binomial standard error √(p(1 − p)/N) (about 2.5 points at N = 200, p = 0.85).
+
+Steps: ``mutmut run`` with a filter that matches nothing generates the mutants (the
+``mutants/*.meta`` files list them) and fails; the sample is drawn from the sorted names
+with ``random.Random(SEED)``; ``mutmut run`` on the sample; the statuses are read back from
+``mutmut results --all true`` and summarized per module (killed and timeout count as detected:
+a timeout is a mutant that loops).
+"""
+
+from __future__ import annotations
+
+import collections
+import json
+import random
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parent.parent
+MUTMUT = [sys.executable, "-m", "mutmut"]
+DETECTED = {"killed", "timeout"}
+
+
+def population() -> list[str]:
+    """Every mutant name, sorted (generates the mutants when they are not there)."""
+    if not list((ROOT / "mutants").rglob("*.meta")):
+        subprocess.run([*MUTMUT, "run", "--max-children", "1", "no-such-mutant*"], cwd=ROOT,
+                       capture_output=True, check=False)
+    names = []
+    for meta in sorted((ROOT / "mutants").rglob("*.meta")):
+        names += json.loads(meta.read_text()).get("exit_code_by_key", {}).keys()
+    if not names:
+        raise SystemExit("mutmut generated no mutants: see `mutmut run` in the project root.")
+    return sorted(names)
+
+
+def statuses() -> dict[str, str]:
+    """Status of every mutant mutmut knows, from ``mutmut results --all true``."""
+    out = subprocess.run([*MUTMUT, "results", "--all", "true"], cwd=ROOT, capture_output=True,
+                         text=True, check=True).stdout
+    result = {}
+    for line in out.splitlines():
+        name, sep, status = line.strip().rpartition(": ")
+        if sep:
+            result[name] = status.strip()
+    return result
+
+
+def module_of(name: str) -> str:
+    """``hybrid._engine._run`` of ``hybrid._engine._run.x_name__mutmut_3``."""
+    return name.split(".x", 1)[0]
+
+
+def main(argv: list[str]) -> int:
+    """Run ``N`` sampled mutants (all with N = 0) with seed ``SEED``; print the summary."""
+    n = int(argv[0]) if argv else 200
+    seed = int(argv[1]) if len(argv) > 1 else 1
+    if (ROOT / "mutants").exists() and "--keep" not in argv:
+        shutil.rmtree(ROOT / "mutants")
+    names = population()
+    sample = names if n == 0 else sorted(random.Random(seed).sample(names, min(n, len(names))))
+    subprocess.run([*MUTMUT, "run", "--max-children", "1", *sample], cwd=ROOT, check=False)
+    status = statuses()
+    table = collections.defaultdict(collections.Counter)
+    for name in sample:
+        table[module_of(name)][status.get(name, "not run")] += 1
+    print(f"{len(sample)} of {len(names)} mutants (seed {seed}):")
+    total = collections.Counter()
+    for module in sorted(table):
+        counts = table[module]
+        total += counts
+        detected = sum(counts[s] for s in DETECTED)
+        print(f"  {module}: {detected} of {sum(counts.values())} detected {dict(counts)}")
+    detected = sum(total[s] for s in DETECTED)
+    print(f"detected: {detected} of {len(sample)} ({detected / len(sample):.1%})")
+    survivors = [s for s in sample if status.get(s) not in DETECTED]
+    print("survivors (inspect with `mutmut show NAME`):", *survivors, sep="\n  ")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main(sys.argv[1:]))

@@ -49,27 +49,46 @@ def handwritten_loop(r, gamma, z0, w0, n_impacts, method, rtol, atol, t_max=1e4)
     return np.array(ts), np.array(ws)
 
 
-def engine_run(r, gamma, z0, w0, n_impacts, method, rtol, atol, t_max=1e4):
-    """Impact times and post-impact velocities of :func:`hybrid.simulate` on the table."""
+class FreshSolverFlow(hybrid.NumericFlow):
+    """The default flow without solver reuse: a new scipy solver after every reset."""
+
+    def restart(self, stepper, system, t0, y0, t_bound, first_step=None):
+        """Start a new solver (:meth:`hybrid.Flow.restart`), never reuse `stepper`."""
+        return hybrid.Flow.restart(self, stepper, system, t0, y0, t_bound, first_step)
+
+
+def engine_run(r, gamma, z0, w0, n_impacts, method, rtol, atol, t_max=1e4, reuse=True):
+    """Impact times and post-impact velocities of :func:`hybrid.simulate` on the table.
+
+    Also records, in ``_LAST_STATUS["free"]``, which consecutive pairs of impacts are a free
+    flight (no contact phase between them).
+    """
     system = vibrating_table(r, gamma, OMEGA, G)
-    traj = hybrid.simulate(system, [z0], [w0], (0.0, t_max), max_impacts=n_impacts,
-                           method=method, rtol=rtol, atol=atol)
-    ts = np.array([i.t for i in traj.impacts if i.kind is not hybrid.ImpactKind.GRAZING])
-    ws = np.array([i.v_plus[0] for i in traj.impacts if i.kind is not hybrid.ImpactKind.GRAZING])
+    flow = (hybrid.NumericFlow if reuse else FreshSolverFlow)(method, rtol=rtol, atol=atol)
+    traj = hybrid.simulate(system, [z0], [w0], (0.0, t_max), max_impacts=n_impacts, flow=flow)
+    imps = [i for i in traj.impacts if i.kind is not hybrid.ImpactKind.GRAZING]
+    ts = np.array([i.t for i in imps])
+    ws = np.array([i.v_plus[0] for i in imps])
     _LAST_STATUS["engine"] = traj.status
+    _LAST_STATUS["free"] = np.array([not any(ta <= c.t_start < tb for c in traj.contacts)
+                                     for ta, tb in zip(ts, ts[1:])], dtype=bool)
+    _LAST_STATUS["contacts"] = len(traj.contacts)
     return ts, ws
 
 
-def flight_errors(r, gamma, ts, ws, tol=1e-7):
+def flight_errors(r, gamma, ts, ws, tol=1e-7, free=None):
     """Count the missed and spurious impacts of a run against the exact flights.
 
     Returns (missed, spurious): flights whose exact next impact, computed from the recorded
     post-impact state, comes earlier than the recorded one (an impact flown through) or later
-    (an impact that did not happen, e.g. a re-fire at the restart instant).
+    (an impact that did not happen, e.g. a re-fire at the restart instant). Only the pairs
+    marked in `free` (all by default) are free flights; the others contain a contact phase.
     """
     a = gamma * G / OMEGA**2
     missed = spurious = 0
     for k in range(len(ts) - 1):
+        if free is not None and not free[k]:
+            continue
         t_exact, _, _ = exact_table_impacts(r, gamma, ts[k], a * np.sin(OMEGA * ts[k]), ws[k], 1,
                                             OMEGA, G)
         if not t_exact.size or t_exact[0] > ts[k + 1] + tol:
@@ -101,37 +120,54 @@ CASES = [
 
 def main() -> str:
     """The markdown table of the engine against the hand-written loop."""
-    rows = ["| r, Γ | method | impacts (engine / loop) | engine impacts/s | loop impacts/s "
-            "| speed ratio | missed / spurious / zero-length flights: engine | ... loop |",
-            "|---|---|---|---|---|---|---|---|"]
+    rows = ["| r, Γ | method | impacts (engine / loop) | contact phases (engine) "
+            "| engine impacts/s | loop impacts/s "
+            "| speed ratio "
+            "| missed / spurious / zero-length flights: engine | ... loop |",
+            "|---|---|---|---|---|---|---|---|---|"]
     for r, gamma, z0, w0, n in CASES:
         n = min(n, 60) if SMOKE else n
         for method in ("DOP853", "RK45"):
             args = (r, gamma, z0, w0, n, method, 1e-10, 1e-12)
             te, (ts_e, ws_e) = _time(engine_run, *args)
+            free, contacts = _LAST_STATUS["free"], _LAST_STATUS["contacts"]
             tl, (ts_l, ws_l) = _time(handwritten_loop, *args)
-            me, se = flight_errors(r, gamma, ts_e, ws_e)
+            me, se = flight_errors(r, gamma, ts_e, ws_e, free=free)
             ml, sl = flight_errors(r, gamma, ts_l, ws_l)
-            # a run that stops short of n impacts without Zeno has flown through the table
-            # if the exact flight from its last impact comes back to it
-            for ts, ws, who in ((ts_e, ws_e, "engine"), (ts_l, ws_l, "loop")):
-                zeno = who == "engine" and _LAST_STATUS["engine"] is hybrid.Status.ZENO
-                if len(ts) < n and not zeno and _comes_back(r, gamma, ts[-1], ws[-1]):
-                    if who == "engine":
-                        me += 1
-                    else:
-                        ml += 1
+            # a run that stops short of n impacts has flown through the table if the exact
+            # flight from its last impact comes back to it
+            if len(ts_l) < n and _comes_back(r, gamma, ts_l[-1], ws_l[-1]):
+                ml += 1
             ze, zl = (int(np.sum(np.diff(ts) < 1e-12)) for ts in (ts_e, ts_l))
             rate_e, rate_l = len(ts_e) / te, len(ts_l) / tl
-            chatter = _LAST_STATUS["engine"] is hybrid.Status.ZENO or ze or zl
+            chatter = contacts or ze or zl
             ratio = "n/a (chattering)" if chatter else f"{rate_e / rate_l:.2f}"
-            rows.append(f"| {r}, {gamma} | {method} | {len(ts_e)} / {len(ts_l)} | {rate_e:,.0f} | "
-                        f"{rate_l:,.0f} | {ratio} | {me} / {se} / {ze} | {ml} / {sl} / {zl} |")
-    rows.append("")
-    rows.append("Impacts/s from CPU time, best of 3. On the chattering case the engine stops "
-                "with status ZENO (and the accumulation time) after the real impacts; the loop "
-                "either keeps re-firing at the restart instant (zero-length flights) or misses "
-                "an impact and falls through the table, so rates mean nothing there.")
+            rows.append(f"| {r}, {gamma} | {method} | {len(ts_e)} / {len(ts_l)} | {contacts} | "
+                        f"{rate_e:,.0f} | {rate_l:,.0f} | {ratio} | {me} / {se} / {ze} "
+                        f"| {ml} / {sl} / {zl} |")
+    rows += ["", "Impacts/s from CPU time, best of 3. Where the ball chatters the engine "
+             "completes the accumulation and continues in contact (the contact phases column; "
+             "flights across a contact phase are not compared with a free parabola); the loop "
+             "either keeps re-firing at the restart instant (zero-length flights) or misses "
+             "an impact and falls through the table, so rates mean nothing there.", "",
+             reuse_table()]
+    return "\n".join(rows)
+
+
+def reuse_table() -> str:
+    """The engine with and without reuse of scipy's solver across resets, same run."""
+    rows = ["| r, Γ | method | impacts | impacts/s: reusing the solver | a new solver per flight "
+            "| ratio | identical records |", "|---|---|---|---|---|---|---|"]
+    r, gamma, z0, w0, n = CASES[0]
+    n = min(n, 60) if SMOKE else n
+    for method in ("DOP853", "RK45"):
+        args = (r, gamma, z0, w0, n, method, 1e-10, 1e-12)
+        t_new, (ts_new, ws_new) = _time(lambda *a: engine_run(*a, reuse=False), *args)
+        t_re, (ts_re, ws_re) = _time(engine_run, *args)
+        same = np.array_equal(ts_new, ts_re) and np.array_equal(ws_new, ws_re)
+        rows.append(f"| {r}, {gamma} | {method} | {len(ts_re)} | {len(ts_re) / t_re:,.0f} | "
+                    f"{len(ts_new) / t_new:,.0f} | {t_new / t_re:.2f} | {same} |")
+    return "\n".join(rows)
     return "\n".join(rows)
 
 

@@ -10,6 +10,7 @@ parabola, a linear oscillator) plugs in by returning its own stepper.
 
 from __future__ import annotations
 
+import weakref
 from abc import ABC, abstractmethod
 from dataclasses import dataclass, field
 from typing import Any
@@ -25,6 +26,9 @@ __all__ = ["Flow", "NumericFlow", "ParabolicFlow"]
 # engine's piecewise Chebyshev storage with degree + 1 samples).
 _DENSE_DEGREE = {"RK23": 3, "RK45": 4, "DOP853": 7, "Radau": 3, "BDF": 5, "LSODA": 12}
 _MIN_SAMPLES = 8
+#: the vector field each scipy solver started by a NumericFlow integrates (scipy wraps the
+#: function it is given, so the solver's own attributes cannot tell which field it runs)
+_FIELD_OF: weakref.WeakKeyDictionary[OdeSolver, Any] = weakref.WeakKeyDictionary()
 #: the solve_ivp methods by name (scipy's public solver classes)
 METHODS: dict[str, type[OdeSolver]] = {"RK23": RK23, "RK45": RK45, "DOP853": DOP853,
                                        "Radau": Radau, "BDF": BDF, "LSODA": LSODA}
@@ -193,7 +197,7 @@ class NumericFlow(Flow):
             If a new solver is started and `t_bound` does not exceed `t0`.
         """
         if (type(stepper) in (RK23, RK45, DOP853) and first_step is not None
-                and stepper.t_bound == t_bound and stepper.fun_single == system.vector_field
+                and stepper.t_bound == t_bound and _FIELD_OF.get(stepper) == system.vector_field
                 and t_bound > t0):
             y0 = np.array(y0, dtype=float)
             stepper.t, stepper.y, stepper.t_old, stepper.y_old = float(t0), y0, None, None
@@ -210,8 +214,10 @@ class NumericFlow(Flow):
         lsoda = solver is METHODS["LSODA"]
         if first_step is not None and "first_step" not in options and not lsoda:
             options["first_step"] = min(first_step, self.max_step)
-        return solver(system.vector_field, t0, y0, t_bound, rtol=self.rtol, atol=self.atol,
-                      max_step=self.max_step, vectorized=False, **options)
+        stepper = solver(system.vector_field, t0, y0, t_bound, rtol=self.rtol, atol=self.atol,
+                         max_step=self.max_step, vectorized=False, **options)
+        _FIELD_OF[stepper] = system.vector_field
+        return stepper
 
 
 @dataclass(frozen=True)

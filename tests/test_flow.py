@@ -27,8 +27,6 @@ def _recording_reuse(method, record):
     return Recording(method)
 
 
-@pytest.mark.xfail(strict=True, reason="reuse branch never taken (issue 14): "
-                   "`stepper.fun_single == system.vector_field` is always false")
 @pytest.mark.parametrize("method", ["DOP853", "RK45", "RK23"])
 def test_explicit_runge_kutta_solver_is_reused_and_bitwise_a_fresh_start(method):
     """README: scipy's explicit Runge–Kutta solvers are reused across resets, bitwise the same

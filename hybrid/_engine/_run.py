@@ -61,6 +61,7 @@ class Run:
     def __init__(self, system, flow, options, max_impacts, events=()):
         self.system = system
         self.flow = flow
+        self.stepper = None  # the last phase's solver, which the flow may reuse
         self.opt = options
         self.max_impacts = max_impacts
         self.user_events = tuple(events)
@@ -205,10 +206,14 @@ class Run:
         dyn = ContactDynamics(self.system, self.mode, self.time_scale) if self.mode else None
         field = self.system if dyn is None else dyn
         self.mode_armed = None
-        stepper = self.flow.start(field, t, y, t1, first_step)
+        if self.stepper is None or first_step is None:
+            stepper = self.flow.start(field, t, y, t1, first_step)
+        else:  # the flow may reuse the previous phase's solver (NumericFlow.restart)
+            stepper = self.flow.restart(self.stepper, field, t, y, t1, first_step)
         t_cur, y_cur = t, y
         while True:
             stepper, message, outcome = self._step(stepper, field, t_cur, y_cur, t1)
+            self.stepper = stepper
             if outcome is not None:
                 return outcome
             if stepper.status == "failed":

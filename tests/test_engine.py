@@ -1029,3 +1029,28 @@ def test_guard_work_does_not_grow_with_the_time_origin():
         assert traj.status is Status.COMPLETED and len(traj.contacts) == 4
         counts.append(calls[0])
     assert counts[1] < 1.3 * counts[0]
+
+
+def _sticking_table_run(t0, span=3.0):
+    a = 1.02 * 9.81 / (2 * np.pi) ** 2
+    phase = 2 * np.pi * t0
+    return simulate(bb.vibrating_table(0.5, 1.02), [a * np.sin(phase)],
+                    [a * 2 * np.pi * np.cos(phase)], (t0, t0 + span))
+
+
+@pytest.mark.parametrize("t0", [4500.0, 20000.0])
+def test_chattering_late_in_a_long_run_ends_as_early_in_it(t0):
+    """The table's sticking motion (r = 0.5, Γ = 1.02) started 4500 or 20000 periods later:
+    at large t the table's gap carries a round-off ε |t| |∂f/∂t| (1e-11 m at t = 4500), the
+    hops of the chattering sequence fall below it after about 11 impacts, and without
+    ending the sequence there the ball went on hopping at noise level (55 more impacts per
+    period at t = 4500). The sequence ends when its hop is below the gap's round-off floor:
+    no more impacts than at t = 0, the same contact phases (lift-offs to 1e-11 s, the
+    accumulation times to 1e-6 s: the last flights are below the gap's resolution)."""
+    early, late = _sticking_table_run(0.0), _sticking_table_run(t0)
+    assert len(late.impacts) <= len(early.impacts)
+    spans = [np.array([(c.t_start - s, c.t_end - s) for c in traj.contacts])
+             for traj, s in ((early, 0.0), (late, t0))]
+    assert spans[0].shape == spans[1].shape == (4, 2)
+    np.testing.assert_allclose(spans[1][:, 1], spans[0][:, 1], atol=1e-11)
+    np.testing.assert_allclose(spans[1][:, 0], spans[0][:, 0], atol=1e-6)

@@ -42,6 +42,7 @@ from ._zeno import ZenoMonitor
 __all__ = ["Run"]
 
 _EPS = np.finfo(float).eps
+_TINY = np.finfo(float).tiny
 #: a step whose stages fail (e.g. the force is undefined beyond a surface) is retried this
 #: many times, each 4× shorter
 _RETRIES = 40
@@ -467,6 +468,22 @@ class Run:
                 h = min(h, 0.25 * u / -a_n)  # an eighth of the predicted flight 2u/|a_n|
         return h
 
+    def _hop_below_floor(self, i, t, q, v) -> bool:
+        """The flight after an impact on constraint i rises no higher than the gap's round-off.
+
+        The hop height u²/(2|f̈|) (u = ḟ₊, f̈ = ∇f·q̈ + γ < 0) at most the round-off floor of
+        the gap: the flight cannot be resolved (late in a long run on a moving surface, whose
+        gap carries an error ε|t||∂f/∂t|, chattering would otherwise go on at noise level);
+        it is the end of the accumulating sequence.
+        """
+        c = self.cons[i]
+        u = c.normal_speed(t, q, v)
+        if u <= 0.0:
+            return False
+        acc = self.system.acceleration(t, q, v)
+        a_n = float(c.gradient_value(t, q) @ acc) + c.gamma_value(t, q, v, self.time_scale)
+        return a_n < 0.0 and u * u <= 2.0 * -a_n * self._floor(i, t, q)
+
     def _impact(self, t, y, hit, touching, capture=False):
         """Resolve an impact at (t, y₋); record both sides; then select the next mode."""
         n = self.n
@@ -485,7 +502,11 @@ class Run:
             c = self.cons[imp.constraint]
             if imp.kind is not ImpactKind.CAPTURE:
                 speed = c.normal_speed(t, q, imp.v_plus)
-                t_acc = self.zeno[imp.constraint].update(t, speed)
+                landing = abs(c.normal_speed(t, q, imp.v_minus))
+                resolution = self._floor(imp.constraint, t, q) / max(landing, _TINY)
+                t_acc = self.zeno[imp.constraint].update(t, speed, resolution)
+                if t_acc is None and self._hop_below_floor(imp.constraint, t, q, imp.v_plus):
+                    t_acc = self.zeno[imp.constraint].accumulation()
                 if t_acc is not None and zeno_at is None:
                     zeno_at = (imp.constraint, t_acc)
             self._impact_events(t, q, imp)

@@ -3,8 +3,8 @@
 Data flows one way: a system (:class:`MechanicalSystem`, :class:`Constraint`) → the engine
 (:func:`simulate`) → a trajectory (:class:`Trajectory`, :class:`Impact`) → return maps and
 orbits (:class:`PoincareMap`, :func:`find_periodic_orbit`, :func:`continue_orbit`). Impact laws
-(:class:`Newton`, :class:`RoughImpact`, :class:`KelvinVoigt`, ...) and micro-reliefs
-(:mod:`hybrid.relief`) are leaves that the engine calls.
+(:class:`Newton`, :class:`RoughImpact`, :class:`CoulombImpact`, :class:`KelvinVoigt`, ...) and
+micro-reliefs (:mod:`hybrid.relief`) are leaves that the engine calls.
 
 One layout convention: private modules for singletons (``_engine``, ``_orbits``, ...), private
 subpackages for families (``_laws``), and the public API re-exported explicitly here, grouped by
@@ -22,9 +22,12 @@ from ._system import MechanicalSystem as MechanicalSystem
 # --- impact laws and reliefs (leaves) ---
 from . import relief as relief
 from ._laws import ContactResult as ContactResult
+from ._laws import CoulombImpact as CoulombImpact
 from ._laws import ImpactLaw as ImpactLaw
+from ._laws import ImpactResult as ImpactResult
 from ._laws import KelvinVoigt as KelvinVoigt
 from ._laws import Newton as Newton
+from ._laws import Restitution as Restitution
 from ._laws import RoughImpact as RoughImpact
 from ._laws import ViscousFriction as ViscousFriction
 from ._laws import kelvin_voigt_damping as kelvin_voigt_damping
@@ -46,6 +49,7 @@ from ._trajectory import ContactEnd as ContactEnd
 from ._trajectory import ContactStart as ContactStart
 from ._trajectory import Impact as Impact
 from ._trajectory import ImpactKind as ImpactKind
+from ._trajectory import ImpactRegime as ImpactRegime
 from ._trajectory import SlipInterval as SlipInterval
 from ._trajectory import SlipState as SlipState
 from ._trajectory import Status as Status

@@ -47,7 +47,7 @@ class _Plastic(ImpactLaw):
 
     def _jacobian(self, frame, v):
         P = np.eye(v.shape[0]) - np.outer(frame.N, frame.grad) / frame.norm2
-        return P @ self.inner.jacobian(frame.A, frame.grad, v)
+        return P @ self.inner.frame_jacobian(frame, v)
 
 
 def _entry(traj, contact) -> float:

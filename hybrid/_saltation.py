@@ -120,7 +120,7 @@ def reset(system, constraint, t, q, v, law=None) -> np.ndarray:
     c = system.constraints[constraint]
     w = c.surface_velocity(t, q)
     law = c.law if law is None else law
-    return w + law(system.mass_matrix(t, q), c.gradient(t, q), v - w)
+    return w + law(system.mass_matrix(t, q), c.gradient(t, q), v - w, c.tangent_value(t, q))
 
 
 def guard_saltation(field_minus, field_plus, t, q, v, guard) -> np.ndarray:
@@ -200,7 +200,7 @@ def saltation_matrix(system, constraint, t, q, v_minus, v_plus=None, *, law=None
                          f"(ḟ₋ = {fdot:.3g}): the return map is not differentiable there.")
     DR = np.eye(m)
     A = system.mass_matrix(t, q)
-    DR[n + 1:, n + 1:] = law.jacobian(A, grad, vm - w)
+    DR[n + 1:, n + 1:] = law.jacobian(A, grad, vm - w, c.tangent_value(t, q))
     x = np.concatenate(([t], q))
     for i in range(n + 1):  # ∂R_v/∂(t, q): fourth-order central differences
         h = _H4 * max(1.0, abs(x[i]))

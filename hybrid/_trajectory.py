@@ -12,7 +12,8 @@ from ._dense import PiecewiseChebyshev, validate_times
 from ._errors import SimulationError
 from ._validate import check_index, check_int, check_real, check_str
 
-__all__ = ["Contact", "ContactEnd", "ContactStart", "Impact", "ImpactKind", "SimulationError",
+__all__ = ["Contact", "ContactEnd", "ContactStart", "Impact", "ImpactKind", "ImpactRegime",
+           "SimulationError",
            "SlipInterval", "SlipState", "Status", "Trajectory"]
 
 
@@ -51,6 +52,19 @@ class ImpactKind(enum.Enum):
     CAPTURE = "capture"
 
 
+class ImpactRegime(enum.Enum):
+    """The tangential regime of a frictional impact (laws with regimes, e.g. CoulombImpact)."""
+
+    #: the contact point slipped during the whole impact (its direction may rotate in 3-D)
+    SLIP = "slip"
+    #: the contact point ends the impact stuck: the slip stopped (or there was none) and the
+    #: impulse stayed inside the friction cone from then on
+    STICK = "stick"
+    #: the slip stopped, sticking was impossible (the stick impulse lies outside the cone),
+    #: and the contact point slipped again in another direction (planar: reversed)
+    REVERSAL = "reversal"
+
+
 @dataclass(frozen=True)
 class Impact:
     """One impact (or grazing contact).
@@ -68,6 +82,18 @@ class Impact:
     name : str
         The constraint's name.
     kind : ImpactKind
+    impulse : ndarray, shape (n,), or None
+        Generalized impulse A(q)(v_plus − v_minus), in generalized coordinates (None in a
+        record loaded from a file of format version ≤ 2).
+    impulse_normal : float or None
+        Its normal contact component P_n (along ∇f; see
+        :meth:`ContactFrame.impulse_components`).
+    impulse_tangent : ndarray, shape (k,), or None
+        Its tangential components P_t along the rows of the constraint's `tangent` (None when
+        the constraint has no `tangent`).
+    regime : ImpactRegime or None
+        The tangential regime reported by the law (None for laws without regimes, grazing
+        contacts and plastic captures).
     """
 
     t: float
@@ -77,6 +103,10 @@ class Impact:
     constraint: int
     name: str
     kind: ImpactKind = ImpactKind.IMPACT
+    impulse: np.ndarray | None = None
+    impulse_normal: float | None = None
+    impulse_tangent: np.ndarray | None = None
+    regime: ImpactRegime | None = None
 
 
 class ContactStart(enum.Enum):

@@ -32,6 +32,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.optimize import nnls
 
+from .._metric import householder_complement as _householder_complement
 from .._system import directional_rate
 from .._trajectory import SlipState
 
@@ -70,17 +71,6 @@ class _Geometry:
     w: np.ndarray           # (n,)
     T: np.ndarray | None    # (k, n) tangent rows, for frictional contacts
     default_tangent: bool
-
-
-def _householder_complement(u: np.ndarray) -> np.ndarray:
-    """Orthonormal basis, shape (n, n−1), of the complement of the unit vector `u`."""
-    n = u.shape[0]
-    e = np.zeros(n)
-    k = int(np.argmax(np.abs(u)))
-    e[k] = 1.0
-    h = u + np.copysign(1.0, u[k]) * e
-    H = np.eye(n) - 2.0 * np.outer(h, h) / (h @ h)
-    return np.delete(H, k, axis=1)
 
 
 class ContactDynamics:

@@ -16,6 +16,8 @@ plastic impulse LCP (also CAPTURE).
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 import numpy as np
 
 from .._metric import ContactFrame
@@ -32,7 +34,8 @@ def frame_of(system, i, t, q) -> ContactFrame:
     grad = c.gradient_value(t, q)
     try:
         check_vector(grad, "gradient", q.shape[0])
-        return ContactFrame.from_cholesky(system.mass_matrix(t, q), system.cholesky(t, q), grad)
+        return ContactFrame.from_cholesky(system.mass_matrix(t, q), system.cholesky(t, q), grad,
+                                          c.tangent_value(t, q))
     except ValueError as err:
         raise ValueError(f"constraint {i} ({c.name!r}) at t={t:.17g}: {err}") from None
 
@@ -122,12 +125,14 @@ def _law_impact(system, options, t, q, frame, i, v, w, new):
     its normal approach is removed by a plastic impulse (a second record, CAPTURE).
     """
     c = system.constraints[i]
-    v_plus = c.law.post_velocity(frame, v - w) + w
-    new.append(Impact(t, q, v.copy(), v_plus, i, c.name, ImpactKind.IMPACT))
+    result = c.law.resolve(frame, v - w)
+    v_plus = result.v_plus + w
+    new.append(_record(frame, t, q, v.copy(), v_plus, i, c.name, ImpactKind.IMPACT,
+                       result.regime))
     fdot_plus, thr_plus, _ = _approach(system, options, t, q, frame, i, v_plus)
     if fdot_plus < -thr_plus:
         captured = v_plus - fdot_plus / frame.norm2 * frame.N
-        new.append(Impact(t, q, v_plus, captured, i, c.name, ImpactKind.CAPTURE))
+        new.append(_record(frame, t, q, v_plus, captured, i, c.name, ImpactKind.CAPTURE))
         v_plus = captured
     return v_plus
 
@@ -138,10 +143,10 @@ def _grazing(system, t, q, frame, i, v, fdot, capture, new):
     With `capture`, a grazing motion that would sink (ḟ < 0) has ḟ removed (CAPTURE).
     """
     name = system.constraints[i].name
-    new.append(Impact(t, q, v.copy(), v.copy(), i, name, ImpactKind.GRAZING))
+    new.append(_record(frame, t, q, v.copy(), v.copy(), i, name, ImpactKind.GRAZING))
     if capture and fdot < 0.0:  # the grazing motion would sink: remove ḟ < 0
         v_plus = v - fdot / frame.norm2 * frame.N
-        new.append(Impact(t, q, v.copy(), v_plus, i, name, ImpactKind.CAPTURE))
+        new.append(_record(frame, t, q, v.copy(), v_plus, i, name, ImpactKind.CAPTURE))
         return v_plus
     return v
 
@@ -150,9 +155,8 @@ def _simultaneous(new, hit):
     """The records relabelled SIMULTANEOUS when several constraints fired or took impulses."""
     impulsive = {imp.constraint for imp in new if imp.kind is not ImpactKind.GRAZING}
     if len(impulsive) > 1 or len(hit) > 1:
-        return [Impact(imp.t, imp.q, imp.v_minus, imp.v_plus, imp.constraint, imp.name,
-                       ImpactKind.SIMULTANEOUS) if imp.kind is ImpactKind.IMPACT else imp
-                for imp in new]
+        return [replace(imp, kind=ImpactKind.SIMULTANEOUS) if imp.kind is ImpactKind.IMPACT
+                else imp for imp in new]
     return new
 
 
@@ -167,5 +171,13 @@ def _plastic_completion(system, t, q, v, group, frames, new):
     v_new = v + np.linalg.solve(L.T, X @ P)
     for i, p in zip(group, P):
         if p > 0.0:
-            new.append(Impact(t, q, v.copy(), v_new, i, cons[i].name, ImpactKind.CAPTURE))
+            tangent = None if frames[i].tangent is None else np.zeros(frames[i].tangent.shape[0])
+            new.append(Impact(t, q, v.copy(), v_new, i, cons[i].name, ImpactKind.CAPTURE,
+                              p * frames[i].grad, float(p), tangent))
     return v_new
+
+
+def _record(frame, t, q, v_minus, v_plus, i, name, kind, regime=None) -> Impact:
+    """An Impact record with its impulse A(v⁺ − v⁻) and contact components from `frame`."""
+    impulse, normal, tangent = frame.impulse_components(v_plus - v_minus)
+    return Impact(t, q, v_minus, v_plus, i, name, kind, impulse, normal, tangent, regime)

@@ -3,31 +3,52 @@
 An impact law maps the pre-impact velocity relative to the constraint surface to the
 post-impact one, at fixed configuration, in the metric of the mass matrix:
 
-    v_rel_plus = law(A, grad_f, v_rel)
+    v_rel_plus = law(A, grad_f, v_rel, tangent=None)
 
 The public template method :meth:`ImpactLaw.__call__` validates the arguments, builds the
-:class:`~hybrid._metric.ContactFrame` (N = A⁻¹∇f, |N|²) and calls the abstract hook
-:meth:`ImpactLaw._post_velocity`. Laws are leaves: they import nothing from the engine.
+:class:`~hybrid._metric.ContactFrame` (N = A⁻¹∇f, |N|², the optional tangent rows T) and calls
+the abstract hook :meth:`ImpactLaw._post_velocity`. :meth:`ImpactLaw.resolve` also reports the
+tangential regime of laws that have regimes (hook :meth:`ImpactLaw._resolve`). Laws are
+leaves: they import nothing from the engine.
 """
 
 from __future__ import annotations
 
 from abc import ABC, abstractmethod
+from dataclasses import dataclass
 
 import numpy as np
 
 from .._metric import ContactFrame, check_vector
+from .._trajectory import ImpactRegime
 from .._validate import check_int
 
-__all__ = ["ImpactLaw"]
+__all__ = ["ImpactLaw", "ImpactResult"]
+
+
+@dataclass(frozen=True)
+class ImpactResult:
+    """The outcome of one application of an impact law.
+
+    Attributes
+    ----------
+    v_plus : ndarray, shape (n,)
+        Post-impact relative velocity.
+    regime : ImpactRegime or None
+        Tangential regime (slip, stick, reversal) for laws that have regimes, else None.
+    """
+
+    v_plus: np.ndarray
+    regime: ImpactRegime | None = None
 
 
 class ImpactLaw(ABC):
     """Base class of impact laws ``v_rel_plus = law(A, grad_f, v_rel)``.
 
     Subclasses implement :meth:`_post_velocity`; they may override :meth:`_jacobian` with an
-    exact derivative (the default is a central finite difference), and
-    :meth:`check_dimension` when they need a minimum number of degrees of freedom.
+    exact derivative (the default is a central finite difference), :meth:`_resolve` when they
+    report a tangential regime (the default reports None), and :meth:`check_dimension` when
+    they need a minimum number of degrees of freedom.
     """
 
     def check_dimension(self, n) -> None:
@@ -49,7 +70,7 @@ class ImpactLaw(ABC):
         """
         check_int(n, "n", 1)
 
-    def __call__(self, A, grad_f, v_rel) -> np.ndarray:
+    def __call__(self, A, grad_f, v_rel, tangent=None) -> np.ndarray:
         """Post-impact relative velocity.
 
         Parameters
@@ -60,21 +81,50 @@ class ImpactLaw(ABC):
             Gradient of the constraint f at the impact, nonzero.
         v_rel : array_like, shape (n,)
             Pre-impact generalized velocity relative to the constraint surface.
+        tangent : array_like, shape (n,) or (k, n), optional
+            Contact geometry: the Jacobian of the contact point's tangential displacement
+            (k = 1 planar, 2 spatial), as ``Constraint.tangent`` returns it. Laws that work in
+            the A-metric ignore it; :class:`~hybrid.CoulombImpact` uses it.
 
         Returns
         -------
         v_rel_plus : ndarray, shape (n,)
             Post-impact relative velocity.
         """
-        frame = ContactFrame.from_metric(A, grad_f)
-        v = check_vector(v_rel, "v_rel", frame.grad.shape[0])
+        frame, v = self._frame(A, grad_f, v_rel, tangent)
         return self.post_velocity(frame, v)
+
+    @staticmethod
+    def _frame(A, grad_f, v_rel, tangent) -> tuple[ContactFrame, np.ndarray]:
+        frame = ContactFrame.from_metric(A, grad_f, tangent)
+        return frame, check_vector(v_rel, "v_rel", frame.grad.shape[0])
+
+    def resolve(self, frame: ContactFrame, v_rel: np.ndarray) -> ImpactResult:
+        """Post-impact relative velocity and tangential regime for a validated frame.
+
+        The engine calls this with the frame it has built once per impact.
+
+        Parameters
+        ----------
+        frame : ContactFrame
+        v_rel : ndarray, shape (n,)
+
+        Returns
+        -------
+        ImpactResult
+        """
+        self.check_dimension(v_rel.shape[0])
+        result = self._resolve(frame, v_rel)
+        out = np.asarray(result.v_plus, dtype=float)
+        if out.shape != v_rel.shape or not np.all(np.isfinite(out)):
+            raise ValueError(f"impact law {type(self).__name__} returned an invalid velocity "
+                             f"{out!r} for v_rel={v_rel!r}.")
+        return ImpactResult(out, result.regime)
 
     def post_velocity(self, frame: ContactFrame, v_rel: np.ndarray) -> np.ndarray:
         """Post-impact relative velocity for an already built (validated) contact frame.
 
-        The engine calls this with the frame it has built once per impact; user code normally
-        calls the law itself, ``law(A, grad_f, v_rel)``.
+        User code normally calls the law itself, ``law(A, grad_f, v_rel)``.
 
         Parameters
         ----------
@@ -85,35 +135,49 @@ class ImpactLaw(ABC):
         -------
         ndarray, shape (n,)
         """
-        self.check_dimension(v_rel.shape[0])
-        out = np.asarray(self._post_velocity(frame, v_rel), dtype=float)
-        if out.shape != v_rel.shape or not np.all(np.isfinite(out)):
-            raise ValueError(f"impact law {type(self).__name__} returned an invalid velocity "
-                             f"{out!r} for v_rel={v_rel!r}.")
-        return out
+        return self.resolve(frame, v_rel).v_plus
 
-    def jacobian(self, A, grad_f, v_rel) -> np.ndarray:
-        """Derivative ∂v_rel_plus / ∂v_rel at fixed A and ∇f.
+    def jacobian(self, A, grad_f, v_rel, tangent=None) -> np.ndarray:
+        """Derivative ∂v_rel_plus / ∂v_rel at fixed A, ∇f (and tangent rows).
 
         Parameters
         ----------
         A : array_like, shape (n, n)
         grad_f : array_like, shape (n,)
         v_rel : array_like, shape (n,)
+        tangent : array_like, shape (n,) or (k, n), optional
+            As in :meth:`__call__`.
 
         Returns
         -------
         J : ndarray, shape (n, n)
             ``J[i, j] = ∂(v_rel_plus)_i / ∂(v_rel)_j``.
         """
-        frame = ContactFrame.from_metric(A, grad_f)
-        v = check_vector(v_rel, "v_rel", frame.grad.shape[0])
-        self.check_dimension(v.shape[0])
-        return np.asarray(self._jacobian(frame, v), dtype=float)
+        frame, v = self._frame(A, grad_f, v_rel, tangent)
+        return self.frame_jacobian(frame, v)
+
+    def frame_jacobian(self, frame: ContactFrame, v_rel: np.ndarray) -> np.ndarray:
+        """∂v_rel_plus / ∂v_rel for an already built (validated) contact frame, shape (n, n).
+
+        Parameters
+        ----------
+        frame : ContactFrame
+        v_rel : ndarray, shape (n,)
+
+        Returns
+        -------
+        ndarray, shape (n, n)
+        """
+        self.check_dimension(v_rel.shape[0])
+        return np.asarray(self._jacobian(frame, v_rel), dtype=float)
 
     @abstractmethod
     def _post_velocity(self, frame: ContactFrame, v: np.ndarray) -> np.ndarray:
         """Hook: the post-impact relative velocity for a validated frame and velocity."""
+
+    def _resolve(self, frame: ContactFrame, v: np.ndarray) -> ImpactResult:
+        """Hook: velocity and regime; the default has no regime (None)."""
+        return ImpactResult(self._post_velocity(frame, v), None)
 
     def _jacobian(self, frame: ContactFrame, v: np.ndarray) -> np.ndarray:
         """Hook: ∂v₊/∂v₋; default central differences with a relative step (error ~1e-10)."""

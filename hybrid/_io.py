@@ -13,6 +13,14 @@ Format versions
     contact_entered_by, contact_slip_count`` with their slip intervals concatenated in
     ``slip_t_start, slip_t_end, slip_state``, and the contact forces
     ``force_a, force_b, force_end, force_c`` (a piecewise Chebyshev output of dimension m).
+3
+    Version 2 (with ``format_version`` = 3) plus the impulse of every impact record:
+    ``impact_impulse`` (p, n), ``impact_impulse_normal`` (p,), ``impact_impulse_known`` (p,)
+    (1 when the record has an impulse, 0 for one loaded from an older file: its impulse
+    entries are zeros), ``impact_impulse_tangent`` (p, k_max) with ``impact_tangent_dim``
+    (p,) (k of each record, 0 when it has no tangential components; the rows are padded with
+    zeros) and ``impact_regime`` (p,) (the ImpactRegime value, "" for None). Version-2 files
+    load with impulses and regimes None.
 
 :func:`load_trajectory` reads every version up to :data:`FORMAT_VERSION` and validates what it
 reads: anything it cannot use raises one :class:`ValueError` that names the file.
@@ -21,6 +29,7 @@ reads: anything it cannot use raises one :class:`ValueError` that names the file
 from __future__ import annotations
 
 import os
+from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
@@ -34,6 +43,7 @@ from ._trajectory import (
     ContactStart,
     Impact,
     ImpactKind,
+    ImpactRegime,
     SlipInterval,
     SlipState,
     Status,
@@ -43,7 +53,7 @@ from ._trajectory import (
 __all__ = ["FORMAT_VERSION", "load_trajectory", "save_trajectory"]
 
 #: the version :func:`save_trajectory` writes
-FORMAT_VERSION = 2
+FORMAT_VERSION = 3
 
 # key -> (dtype kind, ndim) per format version; "f" float, "i" integer, "U" text
 _V1 = {
@@ -65,7 +75,13 @@ _V2 = {
     "slip_t_start": ("f", 1), "slip_t_end": ("f", 1), "slip_state": ("U", 1),
     "force_a": ("f", 1), "force_b": ("f", 1), "force_end": ("f", 1), "force_c": ("f", 3),
 }
-_KEYS = {1: _V1, 2: _V2}
+_V3 = {
+    **_V2,
+    "impact_impulse": ("f", 2), "impact_impulse_normal": ("f", 1),
+    "impact_impulse_known": ("i", 1), "impact_impulse_tangent": ("f", 2),
+    "impact_tangent_dim": ("i", 1), "impact_regime": ("U", 1),
+}
+_KEYS = {1: _V1, 2: _V2, 3: _V3}
 
 
 class _Unusable(Exception):
@@ -102,7 +118,8 @@ def save_trajectory(traj: Trajectory, path) -> Path:
     m = traj.n_constraints
     force = traj._force if traj._force is not None else PiecewiseChebyshev(0)
     slips = [s for c in cons for s in c.slip]
-    pieces: dict[str, Any] = {**traj._dense.to_arrays("dense"), **force.to_arrays("force")}
+    pieces: dict[str, Any] = {**traj._dense.to_arrays("dense"), **force.to_arrays("force"),
+                              **_impulse_arrays(imp, n)}
     np.savez_compressed(
         path, format_version=np.array(FORMAT_VERSION),
         t=traj.t, q=traj.q, v=traj.v,
@@ -136,9 +153,31 @@ def save_trajectory(traj: Trajectory, path) -> Path:
     return path if path.suffix == ".npz" else path.with_name(path.name + ".npz")
 
 
+def _impulse_arrays(imp, n: int) -> dict[str, np.ndarray]:
+    """The version-3 impulse keys of the impact records `imp` (absent entries as zeros)."""
+    dims = [0 if i.impulse_tangent is None else len(i.impulse_tangent) for i in imp]
+    k_max = max(dims, default=0)
+    tangent = np.zeros((len(imp), k_max))
+    for row, (i, k) in enumerate(zip(imp, dims)):
+        if k:
+            tangent[row, :k] = i.impulse_tangent
+    known = [i.impulse is not None and i.impulse_normal is not None for i in imp]
+    return {
+        "impact_impulse": np.array([i.impulse if ok else np.zeros(n)
+                                    for i, ok in zip(imp, known)], dtype=float).reshape(-1, n),
+        "impact_impulse_normal": np.array([i.impulse_normal if ok else 0.0
+                                           for i, ok in zip(imp, known)], dtype=float),
+        "impact_impulse_known": np.array(known, dtype=np.int64),
+        "impact_impulse_tangent": tangent,
+        "impact_tangent_dim": np.array(dims, dtype=np.int64),
+        "impact_regime": np.array(["" if i.regime is None else i.regime.value for i in imp],
+                                  dtype=str).reshape(-1),
+    }
+
+
 # ------------------------------------------------------------------------------------ load
 def load_trajectory(path) -> Trajectory:
-    """Read and validate a file written by :func:`save_trajectory` (any version ≤ 2).
+    """Read and validate a file written by :func:`save_trajectory` (any version ≤ 3).
 
     Parameters
     ----------
@@ -189,7 +228,7 @@ def _read(name: str) -> dict[str, np.ndarray]:
 
 def _version(data) -> int:
     if "format_version" not in data:
-        later = sorted(set(data) & (set(_V2) - set(_V1)))
+        later = sorted(set(data) & (set(_V3) - set(_V1)))
         if later:
             raise _Unusable(f"it has no `format_version` (version 1) but holds key(s) of a "
                             f"later version {later[:4]}; the file was altered.")
@@ -305,6 +344,8 @@ def _build(data) -> Trajectory:
     _indices(d["impact_constraint"], m, "impact_constraint")
     impacts = [Impact(float(ti), qi, vm, vp, int(c), str(nm), _enum(ImpactKind, k, "impact_kind"))
                for ti, qi, vm, vp, c, nm, k in zip(*(d[key] for key in keys))]
+    if version >= 3:
+        impacts = _with_impulses(d, impacts, n)
 
     # --- event records
     keys = ["event_t", "event_q", "event_v", "event_index", "event_name"]
@@ -357,6 +398,31 @@ def _build(data) -> Trajectory:
                 f"the contact forces must lie in the record span [{lo!r}, {hi!r}].")
     return Trajectory(t, q, v, impacts, status, message, dense, events=events,
                       contacts=contacts, contact_force=force)
+
+
+def _with_impulses(d, impacts, n: int) -> list[Impact]:
+    """The records with the impulses, contact components and regimes of a version-3 file."""
+    keys = ["impact_t", "impact_impulse", "impact_impulse_normal", "impact_impulse_known",
+            "impact_impulse_tangent", "impact_tangent_dim", "impact_regime"]
+    p = d["impact_t"].shape[0]
+    for key in keys[1:]:
+        _expect(d[key].shape[0] == p, f"`{key}` has {d[key].shape[0]} rows, but `impact_t` "
+                                      f"has {p}.")
+    _expect(d["impact_impulse"].shape[1] == n or p == 0,
+            f"`impact_impulse` must have shape ({p}, {n}); got {d['impact_impulse'].shape}.")
+    dims, tangent = d["impact_tangent_dim"], d["impact_impulse_tangent"]
+    _expect(bool(np.all((dims >= 0) & (dims <= tangent.shape[1]))),
+            f"`impact_tangent_dim` must lie in [0, {tangent.shape[1]}] (the width of "
+            "`impact_impulse_tangent`).")
+    _expect(bool(np.all(np.isin(d["impact_impulse_known"], (0, 1)))),
+            "`impact_impulse_known` must hold 0 or 1.")
+    out = []
+    for imp, J, P, known, T, k, reg in zip(impacts, *(d[key] for key in keys[1:])):
+        regime = None if str(reg) == "" else _enum(ImpactRegime, reg, "impact_regime")
+        out.append(replace(imp, impulse=J if known else None,
+                           impulse_normal=float(P) if known else None,
+                           impulse_tangent=T[:int(k)].copy() if k else None, regime=regime))
+    return out
 
 
 def _within(times, lo, hi, key) -> None:

@@ -3,6 +3,7 @@ ValueError naming the file for anything that cannot be used."""
 
 import re
 import zipfile
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -17,6 +18,9 @@ V2_ONLY = ("format_version", "n_constraints", "contact_constraint", "contact_nam
            "contact_t_start", "contact_t_end", "contact_ended_by", "contact_entered_by",
            "contact_slip_count", "slip_t_start", "slip_t_end", "slip_state", "force_a",
            "force_b", "force_end", "force_c")
+#: the keys format version 3 added to version 2
+V3_ONLY = ("impact_impulse", "impact_impulse_normal", "impact_impulse_known",
+           "impact_impulse_tangent", "impact_tangent_dim", "impact_regime")
 
 
 @pytest.fixture(scope="module")
@@ -129,7 +133,7 @@ def test_save_appends_the_npz_suffix(tmp_path, table_run):
 
 def test_file_records_its_format_version(saved):
     with np.load(saved[1]) as data:
-        assert int(data["format_version"]) == 2
+        assert int(data["format_version"]) == 3
 
 
 # ------------------------------------------------------------------ version 1
@@ -146,7 +150,8 @@ def _rewrite(src, dst, drop=(), **replace):
 def version1(saved, table_run, tmp_path_factory):
     """A file in today's format before versioning: the version-1 keys only."""
     path = table_run.save(tmp_path_factory.mktemp("v1") / "plain.npz")
-    return table_run, Trajectory.load(_rewrite(path, path.with_name("v1.npz"), drop=V2_ONLY))
+    return table_run, Trajectory.load(_rewrite(path, path.with_name("v1.npz"),
+                                               drop=V2_ONLY + V3_ONLY))
 
 
 def test_version_1_file_loads_with_no_contacts(version1):
@@ -213,7 +218,7 @@ UNUSABLE = [
                  id="version-key-removed"),
     pytest.param(_drop("n_constraints"), r"missing key\(s\) \['n_constraints'\]",
                  id="v2-key-missing"),
-    pytest.param(_mutate(format_version=np.array(3)), "format version 3, newer",
+    pytest.param(_mutate(format_version=np.array(4)), "format version 4, newer",
                  id="future-version"),
     pytest.param(_mutate(format_version=np.array(2.0)), "`format_version` must be an integer",
                  id="float-version"),
@@ -289,3 +294,85 @@ def test_saving_to_a_path_of_the_wrong_type_is_named(table_run):
 
 def test_loaded_status_is_the_enum(saved):
     assert saved[2].status is Status.COMPLETED
+
+
+# ------------------------------------------------------------------ version 3: impulses
+DATA = Path(__file__).parent / "data"
+
+
+@pytest.fixture(scope="module")
+def coulomb_saved(tmp_path_factory):
+    """A rod bouncing on a rough floor (CoulombImpact: slip, stick and reversal regimes)."""
+    from systems import rigid_body as rb
+
+    law = hybrid.CoulombImpact(0.55, 0.9, "stronge")
+    ends = [rb._point_constraint(a, 0.0, law, None, name)
+            for a, name in ((-0.5, "left end"), (0.5, "right end"))]
+    rod = hybrid.MechanicalSystem(np.diag([1.0, 1.0, 1 / 12]),
+                                  lambda t, q, v: np.array([0.0, -9.81, 0.0]), ends)
+    traj = simulate(rod, [0.0, 0.5, np.pi / 4], [0.5, 0.0, 0.0], (0.0, 1.0), max_impacts=6)
+    path = traj.save(tmp_path_factory.mktemp("v3") / "rod.npz")
+    return traj, path, Trajectory.load(path)
+
+
+def test_round_trip_keeps_impulses_and_regimes(coulomb_saved):
+    traj, _, back = coulomb_saved
+    assert {imp.regime for imp in traj.impacts} == set(hybrid.ImpactRegime)
+    for a, b in zip(back.impacts, traj.impacts):
+        assert (a.regime, a.impulse_normal) == (b.regime, b.impulse_normal)
+        np.testing.assert_array_equal(a.impulse, b.impulse)
+        np.testing.assert_array_equal(a.impulse_tangent, b.impulse_tangent)
+
+
+def test_round_trip_keeps_absent_tangential_impulses(saved):
+    traj, _, back = saved
+    assert all(imp.impulse_tangent is None and imp.regime is None for imp in back.impacts)
+    for a, b in zip(back.impacts, traj.impacts):
+        np.testing.assert_array_equal(a.impulse, b.impulse)
+
+
+def test_version_2_file_written_by_the_old_code_loads_without_impulses():
+    back = Trajectory.load(DATA / "rod_v2.npz")
+    assert len(back.impacts) == 3
+    assert all(imp.impulse is None and imp.impulse_normal is None and imp.regime is None
+               for imp in back.impacts)
+
+
+def test_version_2_file_keeps_its_newton_impacts():
+    """The fixture's impacts are Newton e = 0.5 on the rod's ends: ḟ₊ = −0.5 ḟ₋ at each."""
+    back = Trajectory.load(DATA / "rod_v2.npz")
+    for imp in back.impacts:
+        a = -0.5 if imp.constraint == 0 else 0.5
+        grad = np.array([0.0, 1.0, a * np.cos(imp.q[2])])
+        assert grad @ imp.v_plus == pytest.approx(-0.5 * (grad @ imp.v_minus), rel=1e-12)
+
+
+def test_resaved_version_2_file_loads_without_impulses(tmp_path):
+    back = Trajectory.load(Trajectory.load(DATA / "rod_v2.npz").save(tmp_path / "again"))
+    assert all(imp.impulse is None and imp.regime is None for imp in back.impacts)
+
+
+def _v3_mutation(key, value):
+    def make(src, dst):
+        with np.load(src) as data:
+            arr = data[key].copy()
+        return _rewrite(src, dst, **{key: value(arr)})
+    return make
+
+
+@pytest.mark.parametrize(("make", "match"), [
+    pytest.param(_drop("impact_regime"), r"missing key\(s\) \['impact_regime'\]",
+                 id="v3-key-missing"),
+    pytest.param(_v3_mutation("impact_regime", lambda a: np.full_like(a, "skid")),
+                 "`impact_regime` holds 'skid'", id="unknown-regime"),
+    pytest.param(_v3_mutation("impact_tangent_dim", lambda a: a + 5),
+                 "`impact_tangent_dim` must lie in", id="tangent-dim"),
+    pytest.param(_v3_mutation("impact_impulse_known", lambda a: a + 2),
+                 "`impact_impulse_known` must hold 0 or 1", id="known-flag"),
+    pytest.param(_v3_mutation("impact_impulse_normal", lambda a: a[:-1]),
+                 "`impact_impulse_normal` has", id="impulse-rows"),
+])
+def test_unusable_impulse_records_are_named(coulomb_saved, tmp_path, make, match):
+    dst = make(coulomb_saved[1], tmp_path / "broken.npz")
+    with pytest.raises(ValueError, match=match):
+        Trajectory.load(dst)

@@ -8,7 +8,10 @@ For a law v₊ = law(A, ∇f, v₋) (velocities relative to the surface):
 * energy: the relative kinetic energy ½ vᵀAv never increases (e ≤ 1);
 * separation: ḟ₊ ≥ 0 where the law promises it (not for (2.8), whose κ may be < 0);
 * the Jacobian ``law.jacobian`` against central differences of the law, away from regime
-  boundaries; ``law.post_velocity(ContactFrame.from_metric(A, ∇f), v)`` equals ``law(A, ∇f, v)``.
+  boundaries; ``law.post_velocity(ContactFrame.from_metric(A, ∇f), v)`` equals ``law(A, ∇f, v)``;
+* contact geometry: the laws that work in the metric of A ignore a given ``tangent``; the
+  laws that use it (CoulombImpact) see it through the frame (``law.resolve`` on a frame with
+  the tangent equals ``law(A, ∇f, v, tangent=T)``).
 
 Add a law to LAWS to run it through all of them.
 """
@@ -21,7 +24,7 @@ from dataclasses import dataclass
 import numpy as np
 import pytest
 
-from hybrid import ContactFrame, KelvinVoigt, Newton, RoughImpact, ViscousFriction
+from hybrid import ContactFrame, CoulombImpact, KelvinVoigt, Newton, RoughImpact, ViscousFriction
 from hybrid.relief import ConstantSlope, Profile, Sawtooth, SlopeDistribution
 
 
@@ -35,6 +38,7 @@ class Case:
     jacobian_rtol: float
     dims: tuple = (2, 3)
     max_tan_beta: float = math.inf
+    uses_tangent: bool = False
 
 
 LAWS = {
@@ -50,6 +54,13 @@ LAWS = {
     # at tan β = 2 the particle skims from crest to crest: RuntimeError (trapped) after 50
     "kelvin-voigt-sinusoid": Case(KelvinVoigt(0.2, math.inf, Profile.sinusoid(0.3)), True, 1e-9,
                                   dims=(2,), max_tan_beta=1.0),
+    # without `tangent` the Coulomb laws act in the A-orthogonal complement of N (W = |N|² I):
+    # at tan β = 0.6 the slip continues (μ(1 + e) = 0.51) or stops (0.8, 0.75) in mid-impact
+    "coulomb-poisson-slip": Case(CoulombImpact(0.3, 0.7), True, 1e-9, uses_tangent=True),
+    "coulomb-newton-stick": Case(CoulombImpact(0.5, 0.6, "newton"), True, 1e-9,
+                                 uses_tangent=True),
+    "coulomb-stronge-stick": Case(CoulombImpact(0.5, 0.5, "stronge"), True, 1e-9,
+                                  uses_tangent=True),
 }
 
 CASES = [pytest.param(name, dim, id=f"{name}-{dim}d")
@@ -148,3 +159,26 @@ def test_jacobian_matches_central_differences(name, dim):
                            / (12 * h) for j in range(dim)])
     assert J.shape == (dim, dim)
     np.testing.assert_allclose(J, Jfd, rtol=0, atol=LAWS[name].jacobian_rtol * np.abs(Jfd).max())
+
+
+def _tangent_row(A, grad, seed):
+    """A random tangent row (not parallel to ∇f in the metric of A⁻¹)."""
+    return np.random.default_rng(seed).standard_normal(grad.shape[0]) + 0.5 * grad[::-1]
+
+
+@pytest.mark.parametrize("name, dim", [c for c in CASES if not LAWS[c.values[0]].uses_tangent])
+def test_metric_laws_ignore_a_given_tangent(name, dim):
+    A, grad, v = _contact(dim, 8)
+    law = LAWS[name].law
+    T = _tangent_row(A, grad, 80)
+    np.testing.assert_array_equal(law(A, grad, v, tangent=T), law(A, grad, v))
+    np.testing.assert_array_equal(law.jacobian(A, grad, v, tangent=T), law.jacobian(A, grad, v))
+
+
+@pytest.mark.parametrize("name, dim", [c for c in CASES if LAWS[c.values[0]].uses_tangent])
+def test_tangent_reaches_the_law_through_the_frame(name, dim):
+    A, grad, v = _contact(dim, 9)
+    law = LAWS[name].law
+    T = _tangent_row(A, grad, 90)
+    frame = ContactFrame.from_metric(A, grad, T)
+    np.testing.assert_array_equal(law.resolve(frame, v).v_plus, law(A, grad, v, tangent=T))

@@ -150,7 +150,7 @@ class _Path:
         best, rate = None, 0.0
         for a, b, fa, fb in zip(grid[:-1], grid[1:], vals[:-1], vals[1:]):
             if fa == 0.0 or fa * fb < 0.0:
-                phi = a if fa == 0.0 else brentq(cross, a, b, xtol=1e-15, rtol=4e-16)
+                phi = a if fa == 0.0 else brentq(cross, a, b, xtol=1e-15, rtol=1e-15)
                 s = s_of(phi)
                 lam = float(s @ (Wtn - mu * Wtt @ s))
                 if lam > rate:

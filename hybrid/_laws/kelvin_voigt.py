@@ -114,6 +114,9 @@ class ContactResult:
 class KelvinVoigt(ImpactLaw):
     """Impact law obtained by integrating the Kelvin–Voigt contact (2.3)–(2.4).
 
+    The contact acts in the metric of A whether or not the constraint gives a ``tangent``
+    (the contact geometry is ignored).
+
     Parameters
     ----------
     k : float

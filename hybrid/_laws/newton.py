@@ -28,7 +28,9 @@ class Newton(ImpactLaw):
     .. math:: Δq̇ = -(1 + e)\, ḟ_- \, A^{-1}∇f / (∇f^T A^{-1} ∇f),
 
     so that ḟ₊ = −e ḟ₋ (eq. 1.2 with κ = e) and the A-tangential velocity is unchanged.
-    Kinetic energy never increases for 0 ≤ e ≤ 1.
+    Kinetic energy never increases for 0 ≤ e ≤ 1. The jump is along N = A⁻¹∇f whether or
+    not the constraint gives a ``tangent`` (the contact geometry is ignored: a smooth
+    impact has no tangential impulse in any metric).
 
     Parameters
     ----------

@@ -47,6 +47,11 @@ class RoughImpact(ImpactLaw):
 
     A velocity that does not approach the surface ((∇f, v) ≥ 0) is returned unchanged.
 
+    The facets tilt towards the A-orthogonal complement of N whether or not the constraint
+    gives a ``tangent``: the contact geometry is ignored (for a rigid body the tilt then
+    includes its rotation, and the impulse may contain a couple; the micro-relief on the
+    physical surface is a later extension).
+
     Parameters
     ----------
     relief : hybrid.relief.Relief

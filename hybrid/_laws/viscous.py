@@ -37,7 +37,9 @@ class ViscousFriction(ImpactLaw):
     kinetic energy of the relative motion is multiplied by (κ² v_n² + (1 − λ)² |v_l|²) / |v|²,
     so it never increases for 0 ≤ κ ≤ 1, 0 ≤ λ ≤ 2. λ ≤ 1 is the classical viscous case (the
     tangential velocity is slowed, not reversed); 1 < λ ≤ 2 reverses it, as the rough law (4.1)
-    can.
+    can. The split is in the metric of A whether or not the constraint gives a ``tangent``
+    (ignored: the tangential loss acts on the whole A-orthogonal complement of N, which for a
+    rigid body includes its rotation).
 
     Parameters
     ----------

@@ -473,3 +473,32 @@ def test_poincare_jacobian_methods_agree_through_a_coulomb_impact(hypothesis, mu
     assert any(imp.regime is not None for imp in lin.trajectory.impacts)
     Jf = pm.jacobian(t, q, v, method="fd")
     np.testing.assert_allclose(lin.jacobian, Jf, rtol=2e-6, atol=2e-6 * np.abs(Jf).max())
+
+
+@pytest.mark.parametrize("hypothesis", HYPOTHESES)
+@given(case=st.one_of(_incidences(1), _incidences(2)))
+def test_total_impulse_lies_in_the_friction_cone(hypothesis, case):
+    """Coulomb's law holds at every instant of the impact, so the total impulse, an integral
+    of impulses inside the (convex) cone, satisfies P_n ≥ 0 and |P_t| ≤ μ P_n."""
+    A, grad, T, v, mu, e = case
+    frame = ContactFrame.from_metric(A, grad, T)
+    result = CoulombImpact(mu, e, hypothesis).resolve(frame, v)
+    _, Pn, Pt = frame.impulse_components(result.v_plus - v)
+    assert Pn >= 0.0
+    assert np.linalg.norm(Pt) <= mu * Pn * (1.0 + 1e-9) + 1e-12 * np.linalg.norm(v)
+
+
+@pytest.mark.parametrize("hypothesis", HYPOTHESES)
+@pytest.mark.parametrize(("n", "k"), [(3, 1), (6, 2)])
+def test_a_sticking_impact_ends_with_the_contact_point_at_rest_tangentially(hypothesis, n, k):
+    """Over 60 random incidences (μ up to 3), every one reported STICK has T v⁺ = 0."""
+    stuck = 0
+    for seed in range(60):
+        A, grad, T, v = _random_contact(100 + seed, n, k)
+        mu = 3.0 * np.random.default_rng(seed).random()
+        result = CoulombImpact(mu, 0.5, hypothesis).resolve(ContactFrame.from_metric(
+            A, grad, T), v)
+        if result.regime is ImpactRegime.STICK:
+            stuck += 1
+            assert np.linalg.norm(T @ result.v_plus) <= 1e-9 * np.linalg.norm(v)
+    assert stuck >= 10

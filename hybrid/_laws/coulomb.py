@@ -364,24 +364,8 @@ class CoulombImpact(ImpactLaw):
         W = G @ AiG
         return G, AiG, 0.5 * (W + W.T)
 
-    def impulse(self, W: np.ndarray, u: np.ndarray) -> tuple[np.ndarray, ImpactRegime | None]:
-        """The contact impulse P = (P_n, P_t) of an impact with Delassus W and velocity u⁻.
-
-        Parameters
-        ----------
-        W : ndarray, shape (1 + k, 1 + k)
-            Delassus matrix G A⁻¹ Gᵀ (symmetric positive definite).
-        u : ndarray, shape (1 + k,)
-            Pre-impact contact velocity (u_n, u_t), u_n < 0.
-
-        Returns
-        -------
-        P : ndarray, shape (1 + k,)
-        regime : ImpactRegime or None
-        """
-        return self._impulse(W, u)[:2]
-
     def _impulse(self, W, u):
+        """(P, regime, whether the slip rotated) for Delassus W and contact velocity u⁻."""
         path = _Path(W, np.asarray(u, dtype=float), self.mu)
         m = path.y.shape[0]
         a = np.zeros(m)

@@ -4,7 +4,9 @@ The extended state is x = (t, q, v) ∈ R^{2n+1} with ẋ = F(x) = (1, v, a(t, q
 a = A(q)⁻¹ F(t, q, v). Along a flow segment δx obeys δẋ = DF(x) δx. DF is built from central
 differences of :meth:`MechanicalSystem.acceleration` in (t, q, v) with steps
 h = ε^(1/3)·max(1, |xᵢ|) (relative error ~1e-10); the rows of ṫ and q̇ are exact. No user
-derivative is needed, and complex steps (unsafe for arbitrary user code) are not used.
+derivative is needed, and complex steps (unsafe for arbitrary user code) are not used. A system
+with an exact ``field_jacobian`` (∂ẏ/∂y; e.g. from :mod:`hybrid.symbolic`) gives the (q, v)
+columns exactly; the t column stays a central difference.
 
 At an impact on f(t, q) = 0 (guard h(x) = f, ∇h = (∂f/∂t, ∇f, 0), ∂f/∂t = −∇f·w) the reset is
 R(t, q, v) = (t, q, w + L(A(q), ∇f(t, q), v − w)), w = w(t, q) the surface velocity, L the
@@ -49,6 +51,14 @@ def extended_field_jacobian(system, t, q, v) -> np.ndarray:
     """
     n = q.shape[0]
     D = np.zeros((2 * n + 1, 2 * n + 1))
+    exact = getattr(system, "field_jacobian_value", None)
+    exact = None if exact is None else exact(t, np.concatenate((q, v)))
+    if exact is not None:  # the system's exact ∂ẏ/∂y; only ∂a/∂t by a difference
+        D[1:, 1:] = exact
+        h = _step(t)
+        D[n + 1:, 0] = (system.acceleration(t + h, q, v)
+                        - system.acceleration(t - h, q, v)) / (2 * h)
+        return D
     D[1:n + 1, n + 1:] = np.eye(n)
     x = np.concatenate(([t], q, v))
     for i in range(n + 1):  # t and q: A(t, q) changes too

@@ -435,12 +435,19 @@ class MechanicalSystem:
     period : float, optional
         Period of the explicit time dependence (forcing, moving surfaces); used by return
         maps (stroboscopic sections, phases modulo the period).
+    field_jacobian : callable ``field_jacobian(t, y) -> ndarray, shape (2n, 2n)``, optional
+        The exact Jacobian ∂ẏ/∂y of :meth:`vector_field` (y = (q, v), ẏ = (v, A⁻¹F)), with
+        solve_ivp's `jac` signature. The variational equations of return maps use it instead
+        of central differences of the acceleration in (q, v) (the ∂/∂t column stays a central
+        difference). Default (None): differences. :func:`hybrid.symbolic.lagrangian_system`
+        fills it.
     """
 
     mass: npt.ArrayLike | Callable[[float, np.ndarray], npt.ArrayLike]
     force: Callable[[float, np.ndarray, np.ndarray], npt.ArrayLike]
     constraints: Sequence[Constraint] = ()
     period: float | None = None
+    field_jacobian: Callable[[float, np.ndarray], npt.ArrayLike] | None = None
     #: Cholesky factor and inverse of a constant `mass` (None when `mass` is a callable)
     _L: np.ndarray | None = field(init=False, repr=False, compare=False)
     _Ainv: np.ndarray | None = field(init=False, repr=False, compare=False)
@@ -472,6 +479,9 @@ class MechanicalSystem:
         object.__setattr__(self, "constraints", cons)
         if self.period is not None:
             object.__setattr__(self, "period", check_positive(self.period, "period"))
+        if self.field_jacobian is not None and not callable(self.field_jacobian):
+            raise ValueError("`field_jacobian` must be None or callable as field_jacobian(t, y); "
+                             f"got {type(self.field_jacobian).__name__}.")
 
     @property
     def dim(self) -> int | None:
@@ -624,6 +634,38 @@ class MechanicalSystem:
         out[:n] = y[n:]
         out[n:] = self.acceleration(t, y[:n], y[n:])
         return out
+
+    def field_jacobian_value(self, t: float, y: np.ndarray) -> np.ndarray | None:
+        """∂ẏ/∂y from `field_jacobian`, validated: shape (2n, 2n), finite; None without it.
+
+        Parameters
+        ----------
+        t : float
+            Time.
+        y : ndarray, shape (2n,)
+            State, configuration q followed by velocity v.
+
+        Returns
+        -------
+        ndarray, shape (2n, 2n), or None
+            The Jacobian of :meth:`vector_field` at (t, y); None when `field_jacobian` is None.
+
+        Raises
+        ------
+        ValueError
+            If `field_jacobian` returns a wrong shape or a non-finite value.
+        """
+        if self.field_jacobian is None:
+            return None
+        D = np.asarray(self.field_jacobian(t, y), dtype=float)
+        m = y.shape[0]
+        if D.shape != (m, m):
+            raise ValueError(f"`field_jacobian` must return shape ({m}, {m}); got shape "
+                             f"{D.shape} at t={t:.17g}.")
+        if not math.isfinite(D.sum()):
+            raise ValueError(f"`field_jacobian` returned a non-finite value at t={t:.17g}, "
+                             f"y={_fmt(y)}.")
+        return D
 
     def kinetic_energy(self, t: float, q, v) -> float:
         """T = ½ vᵀ A(q) v.

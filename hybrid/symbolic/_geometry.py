@@ -19,7 +19,10 @@ __all__ = ["surface_velocity", "tangent_rows", "world_normal"]
 def world_normal(J: np.ndarray, grad: np.ndarray, name: str) -> np.ndarray:
     """∇φ, shape (m, d), from J (m, d, n) and ∇f (m, n); ValueError naming `contact_point`."""
     Jt = np.swapaxes(J, 1, 2)
-    normal = np.linalg.solve(J @ Jt, (J @ grad[..., None]))[..., 0]
+    try:
+        normal = np.linalg.solve(J @ Jt, (J @ grad[..., None]))[..., 0]
+    except np.linalg.LinAlgError:  # J of deficient rank: the least-squares normal
+        normal = (np.linalg.pinv(Jt) @ grad[..., None])[..., 0]
     resid = grad - (Jt @ normal[..., None])[..., 0]
     scale = np.abs(grad).max(axis=-1) + np.abs(J).max(axis=(1, 2)) * np.abs(normal).max(axis=-1)
     if np.any(np.abs(resid).max(axis=-1) > 1e-9 * scale):

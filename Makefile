@@ -1,7 +1,7 @@
 # Every target builds its own virtual environment from the project's files: nothing but
 # Python >= 3.10 is needed on the machine. `make test` and `make lint` install the dev extra
-# (which includes the figures extra), `make figures` the figures extra, `make bench` only the
-# core dependencies.
+# (which includes the figures and symbolic extras), `make figures` the figures extra, `make
+# bench` the symbolic extra (sympy: benchmarks/bench_symbolic.py).
 PYTHON ?= python3
 VENV   ?= .venv
 BIN    := $(VENV)/bin
@@ -12,11 +12,7 @@ $(BIN)/python:
 	$(PYTHON) -m venv $(VENV)
 	$(BIN)/python -m pip install --quiet --upgrade pip
 
-$(VENV)/.installed-core: pyproject.toml | $(BIN)/python
-	$(BIN)/python -m pip install --quiet -e .
-	touch $@
-
-$(VENV)/.installed-dev $(VENV)/.installed-figures: $(VENV)/.installed-%: pyproject.toml | $(BIN)/python
+$(VENV)/.installed-dev $(VENV)/.installed-figures $(VENV)/.installed-symbolic: $(VENV)/.installed-%: pyproject.toml | $(BIN)/python
 	$(BIN)/python -m pip install --quiet -e ".[$*]"
 	touch $@
 
@@ -28,7 +24,7 @@ test: $(VENV)/.installed-dev
 figures: $(VENV)/.installed-figures
 	MPLBACKEND=Agg $(BIN)/python -m figures
 
-bench: $(VENV)/.installed-core
+bench: $(VENV)/.installed-symbolic
 	$(BIN)/python -m benchmarks
 
 lint: $(VENV)/.installed-dev

@@ -323,3 +323,21 @@ def test_missing_sympy_names_the_extra():
     out = subprocess.run([sys.executable, "-c", code], check=True, capture_output=True,
                          text=True).stdout
     assert 'pip install "hybrid[symbolic]"' in out
+
+
+def test_readme_lagrangian_quickstart_reproduces_the_hand_written_pendulum(capsys):
+    import pathlib
+    import re
+
+    readme = (pathlib.Path(__file__).parents[1] / "README.md").read_text(encoding="utf-8")
+    code = next(c for c in re.findall(r"```python\n(.*?)```", readme, re.S)
+                if "lagrangian_system(" in c)
+    scope: dict = {}
+    exec(compile(code, "README.md", "exec"), scope)
+    printed = capsys.readouterr().out.splitlines()
+    assert printed[0] == "Trajectory(t=[0, 10], dim=2, impacts=6, status=COMPLETED)"
+    hand = hybrid.simulate(pendulum_wall(0.9, wall=0.5), q0=[0.0, 0.0], v0=[2.0, 3.0],
+                           t_span=(0.0, 10.0))
+    times = [imp.t for imp in scope["traj"].impacts]
+    np.testing.assert_allclose(times, [imp.t for imp in hand.impacts], rtol=0, atol=1e-13)
+    assert printed[1].startswith("0.10237188260")

@@ -341,3 +341,17 @@ def test_readme_lagrangian_quickstart_reproduces_the_hand_written_pendulum(capsy
     times = [imp.t for imp in scope["traj"].impacts]
     np.testing.assert_allclose(times, [imp.t for imp in hand.impacts], rtol=0, atol=1e-13)
     assert printed[1].startswith("0.10237188260")
+
+
+def test_vectorized_evaluation_matches_the_scalar_one():
+    """The guards' vectorized samples (q of shape (n, m)) against one state at a time."""
+    x, y, th = dynamicsymbols("x y theta")
+    L = (x.diff(t) ** 2 + y.diff(t) ** 2) / 2 + 0.1 * th.diff(t) ** 2 / 2 - 9.81 * y
+    px, py = x + 0.3 * sp.cos(th) + 0.2 * sp.sin(th), y + 0.3 * sp.sin(th) - 0.2 * sp.cos(th)
+    gap = Gap(py - 0.05 * sp.sin(3 * t), contact_point=(px, py))
+    c = lagrangian_system(L, [x, y, th], t, constraints=[gap]).constraints[0]
+    ts, Q = RNG.uniform(0, 2, 6), RNG.uniform(-1, 1, (3, 6))
+    for fun in (c.gap, c.gradient, c.velocity):
+        batch = fun(ts, Q)
+        single = np.stack([fun(tj, qj) for tj, qj in zip(ts, Q.T)], axis=-1)
+        _close(batch, single, 1e-14)

@@ -65,10 +65,37 @@ def test_normal_speed_is_relative_to_the_moving_surface():
      r"`constraints\[0\]` must be a hybrid.Constraint"),
     (lambda: MechanicalSystem(np.eye(2), lambda t, q, v: q, [], period=-1.0),
      r"`period` must be positive; got -1.0"),
+    (lambda: MechanicalSystem(np.eye(2), lambda t, q, v: q, [], field_jacobian=np.eye(4)),
+     r"`field_jacobian` must be None or callable as field_jacobian\(t, y\); got ndarray"),
 ])
 def test_bad_model_definitions_are_named(make, match):
     with pytest.raises(ValueError, match=match):
         make()
+
+
+@pytest.mark.parametrize("jac, match", [
+    (lambda t, y: np.eye(3), r"`field_jacobian` must return shape \(4, 4\); got shape \(3, 3\)"),
+    (lambda t, y: np.full((4, 4), np.nan), r"`field_jacobian` returned a non-finite value"),
+])
+def test_bad_field_jacobian_is_named(jac, match):
+    system = MechanicalSystem(np.eye(2), lambda t, q, v: -q, [], field_jacobian=jac)
+    with pytest.raises(ValueError, match=match):
+        system.field_jacobian_value(0.0, np.zeros(4))
+
+
+@pytest.mark.parametrize("factor", [1.0, 2.0], ids=["exact", "deliberately-wrong"])
+def test_field_jacobian_replaces_the_differences_of_the_field(factor):
+    """q̈ = −k q: the stroboscopic Jacobian is the flow of ÿ = −factor·k y, the linear system
+    that `field_jacobian` states (a deliberately wrong one shows that the hook is used)."""
+    k, T = 3.0, 0.7
+    D = np.array([[0.0, 1.0], [-factor * k, 0.0]])
+    wall = Constraint(lambda t, q: 5.0 - q[0], lambda t, q: -np.ones(1))
+    system = MechanicalSystem(np.eye(1), lambda t, q, v: -k * q, [wall],
+                              field_jacobian=lambda t, y: D)
+    J = hybrid.PoincareMap(system, hybrid.StroboscopicSection(T)).jacobian(0.0, [0.1], [0.0])
+    w = np.sqrt(factor * k)
+    exact = np.array([[np.cos(w * T), np.sin(w * T) / w], [-w * np.sin(w * T), np.cos(w * T)]])
+    np.testing.assert_allclose(J, exact, atol=1e-8)
 
 
 def test_wrong_gradient_shape_is_named():

@@ -1,4 +1,4 @@
-"""lagrangian_system: a MechanicalSystem from a Lagrangian L(t, q, q̇), derived exactly.
+"""lagrangian_system: a MechanicalSystem from L(t, q, q̇), derived exactly (docs/symbolic.md).
 
 With p = ∂L/∂q̇, Lagrange's equations d/dt p − ∂L/∂q = Q read A q̈ = F with
 

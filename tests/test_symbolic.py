@@ -298,6 +298,13 @@ def _q2():
     (lambda a, b: lagrangian_system(a.diff(t) ** 2 + b.diff(t) ** 2, [a, b], t,
                                     constraints=[Gap(a * b, contact_point=(a, 0))]),
      r"`contact_point`: the gradient .* must depend on q only through the contact point"),
+    (lambda a, b: lagrangian_system(a.diff(t) ** 2 + b.diff(t) ** 2, [a, b], t,
+                                    constraints=[Gap(a, contact_point=(a, b, 0))]),
+     r"`constraints\[0\].contact_point` in 3-D has 2 tangent directions, more than the 2 "
+     r"coordinates"),
+    (lambda a, b: lagrangian_system(a.diff(t) ** 2 + b.diff(t) ** 2, [a, b], t,
+                                    constraints=[Gap(a - t, velocity=[1])]),
+     r"`constraints\[0\].velocity` must have 2 components; got 1"),
     (lambda a, b: Gap("a + 1"), r"`expr` must be a sympy expression"),
     (lambda a, b: Gap(a, law=0.5), r"`law` must be an ImpactLaw"),
 ])
@@ -355,3 +362,16 @@ def test_vectorized_evaluation_matches_the_scalar_one():
         batch = fun(ts, Q)
         single = np.stack([fun(tj, qj) for tj, qj in zip(ts, Q.T)], axis=-1)
         _close(batch, single, 1e-14)
+
+
+def test_given_surface_velocity_drives_a_box_on_a_belt():
+    """A box put at rest on a belt moving at V: ẋ = μ g t until it sticks at t = V/(μ g)."""
+    x, y = dynamicsymbols("x y")
+    mu, V, g = 0.4, 2.0, 9.81
+    belt = Gap(y, hybrid.Newton(0.0), "belt", hybrid.Coulomb(mu), contact_point=(x, y),
+               velocity=[V, 0])
+    sym = lagrangian_system((x.diff(t) ** 2 + y.diff(t) ** 2) / 2 - g * y, [x, y], t,
+                            constraints=[belt])
+    traj = hybrid.simulate(sym, q0=[0.0, 0.0], v0=[0.0, 0.0], t_span=(0.0, 1.0))
+    speeds = [traj(s)[1][0] for s in (0.2, 0.4, 0.8, 1.0)]
+    np.testing.assert_allclose(speeds, [mu * g * 0.2, mu * g * 0.4, V, V], atol=1e-8)

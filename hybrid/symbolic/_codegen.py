@@ -34,7 +34,7 @@ class _NumpyPrinter(NumPyPrinter):
 
 def _body(exprs: list, shapes: Sequence[tuple], printer, vectorized: bool) -> list[str]:
     """Lines computing every output into ``_out<k>`` and returning them."""
-    subs, reduced = sp.cse(exprs, symbols=sp.numbered_symbols("_c"), optimizations="basic")
+    subs, reduced = sp.cse(exprs, symbols=sp.numbered_symbols("_c"))
     lines = [f"{printer.doprint(s)} = {printer.doprint(e)}" for s, e in subs]
     pos = 0
     names = []

@@ -58,8 +58,8 @@ class Gap:
     law: ImpactLaw = field(default_factory=lambda: Newton(1.0))
     name: str = ""
     friction: Coulomb | None = None
-    contact_point: Sequence[Any] | None = None
-    velocity: Sequence[Any] | None = None
+    contact_point: Sequence[Any] | None = field(default=None, kw_only=True)
+    velocity: Sequence[Any] | None = field(default=None, kw_only=True)
 
     def __post_init__(self):
         object.__setattr__(self, "expr", _expression(self.expr, "expr"))

@@ -236,6 +236,11 @@ def _constraint(gap, i: int, s: _Symbols, A: sp.Matrix) -> Constraint:
     if gap.contact_point is not None:
         p = [s.internal(x, f"{where}.contact_point[{k}]", velocities=False)
              for k, x in enumerate(gap.contact_point)]
+        if len(p) - 1 > max(s.n - 1, 1):
+            raise ValueError(
+                f"`{where}.contact_point` in {len(p)}-D has {len(p) - 1} tangent directions, "
+                f"more than the {s.n} coordinates can slip along besides the normal; leave "
+                "`contact_point` out (for a point mass the default tangent is the surface's).")
         J = sp.Matrix(p).jacobian(s.q)
         point_parts = compile_function("contact_parts", tq, [sp.Array(grad), J],
                                        vectorized=True)

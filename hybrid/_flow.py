@@ -132,6 +132,12 @@ class NumericFlow(Flow):
         Largest step (default: unbounded).
     options : dict
         Further keyword arguments for the solver.
+
+    Notes
+    -----
+    The implicit methods (Radau, BDF, LSODA) get the system's exact ``field_jacobian`` (when
+    it has one, e.g. from :mod:`hybrid.symbolic`) as their ``jac``, unless `options` gives one;
+    without it they difference the vector field.
     """
 
     method: str | type[OdeSolver] = "DOP853"
@@ -214,6 +220,9 @@ class NumericFlow(Flow):
         lsoda = solver is METHODS["LSODA"]
         if first_step is not None and "first_step" not in options and not lsoda:
             options["first_step"] = min(first_step, self.max_step)
+        if (solver in (Radau, BDF, LSODA) and "jac" not in options
+                and getattr(system, "field_jacobian", None) is not None):
+            options["jac"] = system.field_jacobian_value  # the exact ∂ẏ/∂y (implicit methods)
         stepper = solver(system.vector_field, t0, y0, t_bound, rtol=self.rtol, atol=self.atol,
                          max_step=self.max_step, vectorized=False, **options)
         _FIELD_OF[stepper] = system.vector_field

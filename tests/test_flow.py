@@ -116,3 +116,27 @@ def test_custom_closed_form_flow_keeps_its_dense_output():
     traj = simulate(osc, [1.0], [0.0], (0.0, 12.0), flow=_CosineFlow(2.0))
     t = np.linspace(0.0, 12.0, 1001)
     np.testing.assert_allclose(traj(t)[0][:, 0], np.cos(t), atol=1e-9)
+
+
+@pytest.mark.parametrize("method", ["Radau", "BDF"])
+def test_implicit_methods_use_the_exact_field_jacobian(method):
+    """A damped oscillator q'' = −q − q' bouncing on q ≥ −1 with its exact ∂ẏ/∂y: the implicit
+    solvers call it (and not only differences), and the run agrees with one without it.
+    (LSODA gets it too, but calls it only once it switches to its stiff method.)"""
+    import dataclasses
+
+    from hybrid import Constraint, MechanicalSystem, Newton
+    calls = []
+
+    def jac(t, y):
+        calls.append(t)
+        return np.array([[0.0, 1.0], [-1.0, -1.0]])
+
+    base = MechanicalSystem(np.eye(1), lambda t, q, v: -q - v,
+                            [Constraint(lambda t, q: q[0] + 1.0, lambda t, q: np.ones(1),
+                                        law=Newton(0.9))])
+    exact = dataclasses.replace(base, field_jacobian=jac)
+    a = simulate(exact, [0.0], [-3.0], (0.0, 5.0), method=method, rtol=1e-9, atol=1e-12)
+    b = simulate(base, [0.0], [-3.0], (0.0, 5.0), method=method, rtol=1e-9, atol=1e-12)
+    assert calls and len(a.impacts) == len(b.impacts) == 1
+    assert a.impacts[0].t == pytest.approx(b.impacts[0].t, abs=1e-7)

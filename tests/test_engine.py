@@ -1054,3 +1054,51 @@ def test_chattering_late_in_a_long_run_ends_as_early_in_it(t0):
     assert spans[0].shape == spans[1].shape == (4, 2)
     np.testing.assert_allclose(spans[1][:, 1], spans[0][:, 1], atol=1e-11)
     np.testing.assert_allclose(spans[1][:, 0], spans[0][:, 0], atol=1e-6)
+
+
+# ------------------------------------------------------------------ grazing (issue 13)
+_ZETA, _OMEGA_F = 0.05, 2.0
+
+
+def _oscillator_with_stop(d, e=0.8):
+    """x'' + 2ζx' + x = cos ωt with a rigid stop at x = d (f = d − x ≥ 0)."""
+    return hybrid.MechanicalSystem(
+        np.eye(1), lambda t, q, v: np.array([np.cos(_OMEGA_F * t) - q[0] - 2 * _ZETA * v[0]]),
+        [hybrid.Constraint(lambda t, q: d - q[0], lambda t, q: -np.ones(1), law=Newton(e),
+                           name="stop")], period=2 * np.pi / _OMEGA_F)
+
+
+def _free_response(t):
+    """The non-impacting periodic response X cos(ωt − φ) and its velocity (closed form)."""
+    re, im = 1.0 - _OMEGA_F**2, 2 * _ZETA * _OMEGA_F
+    amplitude, phase = 1.0 / np.hypot(re, im), np.arctan2(im, re)
+    return (amplitude * np.cos(_OMEGA_F * t - phase),
+            -amplitude * _OMEGA_F * np.sin(_OMEGA_F * t - phase), amplitude)
+
+
+def test_exact_grazing_stays_on_the_free_response():
+    """At d = X (the stop exactly at the amplitude of the free response), started on that
+    response, the motion touches the stop once a period with ḟ = 0 up to round-off: each
+    touch is a GRAZING record (no impulse) and the motion stays on the closed-form response
+    to 1e-7 over 40 periods (before, a round-off impact with v₋ ≈ 4e-6 and a velocity jump
+    0.12 threw it 6e-2 off)."""
+    x0, v0, amplitude = _free_response(0.0)
+    period = 2 * np.pi / _OMEGA_F
+    traj = simulate(_oscillator_with_stop(amplitude), [x0], [v0], (0.0, 40 * period))
+    assert traj.status is Status.COMPLETED
+    assert {imp.kind for imp in traj.impacts} <= {ImpactKind.GRAZING}
+    jumps = [abs(imp.v_plus[0] - imp.v_minus[0]) for imp in traj.impacts]
+    assert max(jumps, default=0.0) <= 1e-6
+    t = np.linspace(0.0, 40 * period, 2001)
+    q, v = traj(t)
+    x, xdot, _ = _free_response(t)
+    assert np.max(np.abs(q[:, 0] - x)) <= 1e-7 and np.max(np.abs(v[:, 0] - xdot)) <= 1e-7
+
+
+def test_a_landing_is_not_a_graze():
+    """A slow landing that gravity presses on (f̈ < 0) stays an impact, however slow: the ball
+    dropped from 1e-12 m lands at 4.4e-6 m/s and bounces with e v."""
+    traj = simulate(bb.fixed_floor(0.5), [1e-12], [0.0], (0.0, 1e-5), max_impacts=1)
+    assert traj.impacts[0].kind is ImpactKind.IMPACT
+    assert traj.impacts[0].v_plus[0] == pytest.approx(-0.5 * traj.impacts[0].v_minus[0],
+                                                      rel=1e-12)

@@ -51,7 +51,7 @@ def project_onto(system, t, q, indices, iterations: int = 2) -> np.ndarray:
     return q
 
 
-def resolve(system, options, t, q, v_minus, hit, touching, capture=False):
+def resolve(system, options, t, q, v_minus, hit, touching, capture=False, depth=None):
     """Apply the impact laws at time t.
 
     Parameters
@@ -69,6 +69,10 @@ def resolve(system, options, t, q, v_minus, hit, touching, capture=False):
     capture : bool
         Remove a sub-grazing approach of the fired constraints (a disarmed constraint that
         sinks into its surface: the motion is held at f = 0 instead).
+    depth : dict of int to float, optional
+        Gap tolerance δᵢ of each fired constraint (the integration's resolution of f): a
+        fired constraint whose motion turns away by itself (f̈ > 0) within that depth, ḟ₋² ≤
+        2 f̈ δᵢ, is a grazing minimum of f, not an impact (:func:`_grazes`).
 
     Returns
     -------
@@ -86,12 +90,16 @@ def resolve(system, options, t, q, v_minus, hit, touching, capture=False):
     v = v_minus.copy()
     new: list[Impact] = []
     pending_grazing = set(hit)
+    grazes = {i for i in hit if depth is not None
+              and _grazes(system, t, q, frames[i], i, v, depth.get(i, 0.0))}
     settled = False
     for _ in range(10 * len(group)):
         changed = False
         for i in group:
             fdot, threshold, w = _approach(system, options, t, q, frames[i], i, v)
-            if fdot < -threshold:
+            if i in grazes and i in pending_grazing:
+                v = _grazing(system, t, q, frames[i], i, v, fdot, capture, new)
+            elif fdot < -threshold:
                 v = _law_impact(system, options, t, q, frames[i], i, v, w, new)
                 changed = True
                 pending_grazing.discard(i)
@@ -116,6 +124,23 @@ def _approach(system, options, t, q, frame, i, v):
     v_rel = v - w
     fdot = frame.normal_speed(v_rel)
     return fdot, options.grazing_rtol * np.sqrt(frame.norm2 * frame.dot(v_rel, v_rel)), w
+
+
+def _grazes(system, t, q, frame, i, v, depth) -> bool:
+    """The motion at constraint `i` is a minimum of f within `depth`: f̈ > 0, ḟ² ≤ 2 f̈ δ.
+
+    Then the free motion would dip at most ḟ²/(2f̈) ≤ δ below the surface and turn back by
+    itself (f̈ = ∇f·q̈ + γ, the free acceleration): a grazing contact, which gets no impulse,
+    in any dimension (the incidence-angle test cannot see it in one degree of freedom, where
+    the velocity is purely normal).
+    """
+    c = system.constraints[i]
+    fdot = frame.normal_speed(v - c.surface_velocity(t, q))
+    if fdot >= 0.0 or depth <= 0.0:
+        return False
+    acc = system.acceleration(t, q, v)
+    fddot = float(frame.grad @ acc) + c.gamma_value(t, q, v)
+    return fddot > 0.0 and fdot * fdot <= 2.0 * fddot * depth
 
 
 def _law_impact(system, options, t, q, frame, i, v, w, new):

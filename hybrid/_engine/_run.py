@@ -43,6 +43,8 @@ __all__ = ["Run"]
 
 _EPS = np.finfo(float).eps
 _TINY = np.finfo(float).tiny
+#: approaches slower than this fraction of the motion's speed scale are tested for grazing
+_GRAZE_SPEED = 1e-3
 #: a step whose stages fail (e.g. the force is undefined beyond a surface) is retried this
 #: many times, each 4× shorter
 _RETRIES = 40
@@ -468,6 +470,21 @@ class Run:
                 h = min(h, 0.25 * u / -a_n)  # an eighth of the predicted flight 2u/|a_n|
         return h
 
+    def _slow(self, i, t, q, v) -> bool:
+        """|ḟ| ≤ 10⁻³ of the motion's speed scale: an approach slow enough to be a graze."""
+        fdot, scale = self._normal_speed_and_scale(i, t, q, v)
+        return abs(fdot) <= _GRAZE_SPEED * scale
+
+    def _depth(self, i, t, q) -> float:
+        """How deep gap i is resolved near (t, q): Σ|∂f/∂qⱼ|(atol + rtol|qⱼ|), or its floor.
+
+        The flow's local error tolerance carried to f (a closed-form flow, without
+        tolerances: the gap's round-off floor).
+        """
+        rtol, atol = getattr(self.flow, "rtol", 0.0), getattr(self.flow, "atol", 0.0)
+        grad = np.abs(self.cons[i].gradient_value(t, q))
+        return max(self._floor(i, t, q), float(grad @ (atol + rtol * np.abs(q))))
+
     def _hop_below_floor(self, i, t, q, v) -> bool:
         """The flight after an impact on constraint i rises no higher than the gap's round-off.
 
@@ -488,7 +505,8 @@ class Run:
         """Resolve an impact at (t, y₋); record both sides; then select the next mode."""
         n = self.n
         q, v_minus = y[:n], y[n:].copy()
-        q, v, new = resolve(self.system, self.opt, t, q, v_minus, hit, touching, capture)
+        depth = {i: self._depth(i, t, q) for i in hit if self._slow(i, t, q, v_minus)}
+        q, v, new = resolve(self.system, self.opt, t, q, v_minus, hit, touching, capture, depth)
         self._record(t, np.concatenate((q, v_minus)))
         self._record(t, np.concatenate((q, v)))
         self.pending = None  # both sides are recorded: a later failure must not re-add y₋
@@ -603,17 +621,25 @@ class Run:
 
     def _resting(self, i, t, q, v) -> bool:
         """Constraint i is at f = 0 with |ḟ| below the contact tolerance."""
+        fdot, scale = self._normal_speed_and_scale(i, t, q, v)
+        return abs(fdot) <= self.opt.contact_vtol * scale
+
+    def _normal_speed_and_scale(self, i, t, q, v) -> tuple[float, float]:
+        """ḟ of constraint i, and the speed scale of the motion it is compared with.
+
+        The scale is |N| (|q̇ − w| + |w|) (metric of A) plus the normal speed the free
+        forces build up over the time scale, |∇f·q̈| T.
+        """
         c = self.cons[i]
         frame = frame_of(self.system, i, t, q)
         w = c.surface_velocity(t, q)
         v_rel = v - w
         fdot = frame.normal_speed(v_rel)
-        # speeds of the motion, and the normal speed the forces build up over the time scale
         acc = float(frame.grad @ self.system.acceleration(t, q, v))
         scale = (math.sqrt(frame.norm2) * (math.sqrt(max(frame.dot(v_rel, v_rel), 0.0))
                                            + math.sqrt(max(frame.dot(w, w), 0.0)))
                  + abs(acc) * self.time_scale)
-        return abs(fdot) <= self.opt.contact_vtol * scale
+        return fdot, scale
 
     # ------------------------------------------------------------------ events
     def _user_events(self, nodes, Y, sol, t_end):

@@ -30,7 +30,6 @@ LONG_GAMMA = 1.02
 LONG_PERIODS = 100 if SMOKE else 10_000
 LONG_BUDGET = 900.0  # CPU seconds: the long run stops after the chunk that exceeds it
 CHUNK = 10           # periods per chunk of the long run
-MARK = 50            # periods between two reported costs per period
 SHIFT = 30 if SMOKE else 300  # a later start of the same motion, in periods
 SPAN_PERIODS = 10 if SMOKE else 100
 
@@ -88,12 +87,11 @@ def long_run() -> str:
     row = (f"| {R}, {LONG_GAMMA} | {periods:,} of {LONG_PERIODS:,} | {impacts:,} | "
            f"{contacts:,} | {len(lifts):,} | {in_contact / (periods * PERIOD):.1%} | "
            f"{total:.1f} | {1e3 * total / periods:.1f} | {dev:.1e} |")
-    step = max(MARK // CHUNK, 1)
-    trend = ", ".join(f"{k * CHUNK}: {1e3 * chunk_cpu[k] / CHUNK:.0f}"
-                      for k in range(0, len(chunk_cpu), step))
-    return (row + f"\n\nCPU per period [ms] of the chunk of {CHUNK} periods starting at "
-            f"period: {trend}; last chunk ({periods - CHUNK}): "
-            f"{1e3 * chunk_cpu[-1] / CHUNK:.0f}.")
+    per = 1e3 * np.array(chunk_cpu) / CHUNK
+    tenth = max(len(per) // 10, 1)
+    return (row + f"\n\nCPU per period [ms], chunks of {CHUNK} periods: median of the first "
+            f"tenth of the run {np.median(per[:tenth]):.0f}, of the last tenth "
+            f"{np.median(per[-tenth:]):.0f}; least {per.min():.0f}, most {per.max():.0f}.")
 
 
 def contact_vs_flight(repeat: int) -> str:

@@ -412,9 +412,9 @@ def test_receding_velocity_is_unchanged_with_no_regime():
 
 # ------------------------------------------------------------------ in the engine
 def _rod_system(law, g=9.81, one_end=False):
-    points = [(-0.5, "left end")] if one_end else [(-0.5, "left end"), (0.5, "right end")]
-    ends = [rb._point_constraint(a, 0.0, law, None, name) for a, name in points]
-    return hybrid.MechanicalSystem(ROD_A, lambda t, q, v: np.array([0.0, -g, 0.0]), ends)
+    if one_end:
+        return rb.body([[-0.5, 0.0]], 1.0, 1.0 / 12.0, law=law, g=g, names=["left end"])
+    return rb.rod(1.0, 1.0, law=law, g=g)
 
 
 @pytest.mark.parametrize("hypothesis", HYPOTHESES)

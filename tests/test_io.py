@@ -305,11 +305,7 @@ def coulomb_saved(tmp_path_factory):
     """A rod bouncing on a rough floor (CoulombImpact: slip, stick and reversal regimes)."""
     from systems import rigid_body as rb
 
-    law = hybrid.CoulombImpact(0.55, 0.9, "stronge")
-    ends = [rb._point_constraint(a, 0.0, law, None, name)
-            for a, name in ((-0.5, "left end"), (0.5, "right end"))]
-    rod = hybrid.MechanicalSystem(np.diag([1.0, 1.0, 1 / 12]),
-                                  lambda t, q, v: np.array([0.0, -9.81, 0.0]), ends)
+    rod = rb.rod(1.0, 1.0, law=hybrid.CoulombImpact(0.55, 0.9, "stronge"))
     traj = simulate(rod, [0.0, 0.5, np.pi / 4], [0.5, 0.0, 0.0], (0.0, 1.0), max_impacts=6)
     path = traj.save(tmp_path_factory.mktemp("v3") / "rod.npz")
     return traj, path, Trajectory.load(path)

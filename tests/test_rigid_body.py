@@ -190,7 +190,8 @@ def test_friction_at_the_corners_loads_the_leading_corner(ratio):
 @pytest.mark.parametrize("kwargs, match", [
     ({"length": 0.0}, "`length`"), ({"length": np.nan}, "`length`"),
     ({"mass": -1.0}, "`mass`"), ({"e": 1.3}, "`e`"), ({"mu": -0.1}, "`mu`"),
-    ({"mu": np.nan}, "`mu`"), ({"g": 0.0}, "`g`"), ({"load": [1.0, 0.0]}, "`load`"),
+    ({"mu": np.nan}, "`mu`"), ({"g": -1.0}, "`g`"), ({"g": np.nan}, "`g`"),
+    ({"load": [1.0, 0.0]}, "`load`"),
     ({"load": [np.inf, 0.0, 0.0]}, "`load`"),
 ])
 def test_bad_rod_argument_is_named(kwargs, match):

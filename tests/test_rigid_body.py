@@ -1,9 +1,13 @@
-"""systems.rigid_body: a rod and a block on a floor, against closed forms of rigid-body statics
-and dynamics (resting loads, a flat landing, a frictionless fall, a push against friction)."""
+"""systems.rigid_body: a rod, a block and a disc on a floor, against closed forms of rigid-body
+statics and dynamics (resting loads, a flat landing, a frictionless fall, a push against
+friction, a sphere that starts rolling, Housner's rocking block)."""
+
+import math
 
 import numpy as np
 import pytest
 from scipy.integrate import quad
+from scipy.optimize import brentq
 
 import hybrid
 from hybrid import ContactEnd, SlipState, simulate
@@ -186,6 +190,235 @@ def test_friction_at_the_corners_loads_the_leading_corner(ratio):
     np.testing.assert_allclose(lam[:, 0] + lam[:, 1], M * G, rtol=1e-12)
 
 
+# ------------------------------------------------------------------ the impact law of the corners
+HYPOTHESES = ["newton", "poisson", "stronge"]
+
+
+@pytest.mark.parametrize("make", [
+    lambda law: rb.rod(1.0, 1.0, law=law),
+    lambda law: rb.block(0.5, 0.2, 1.0, law=law),
+    lambda law: rb.body([[0.1, -0.3], [0.4, 0.2], [-0.2, 0.0]], 1.0, 0.2, law=law),
+])
+def test_law_is_the_law_of_every_point(make):
+    law = hybrid.CoulombImpact(0.4, 0.7, "stronge")
+    assert all(c.law is law for c in make(law).constraints)
+
+
+def test_restitution_gives_newton_impacts():
+    assert all(c.law == hybrid.Newton(0.3) for c in rb.block(0.5, 0.2, 1.0, 0.3).constraints)
+
+
+@pytest.mark.parametrize("make, points", [
+    (lambda law: rb.rod(1.2, 1.0, law=law), [(-0.6, 0.0), (0.6, 0.0)]),
+    (lambda law: rb.block(0.5, 0.2, 1.0, law=law), BLOCK_CORNERS),
+])
+def test_every_point_carries_the_tangent_of_its_contact_point(make, points):
+    """T = ∂x_p/∂q of each body point, by central differences of the rotated point, when the
+    body is given a law (and no sustained friction)."""
+    constraints = make(hybrid.CoulombImpact(0.5, 0.5)).constraints
+    q, h = np.array([0.4, 0.9, 0.7]), 1e-6
+    for c, point in zip(constraints, points, strict=True):
+        dx = [(_world(q + h * d, point)[0] - _world(q - h * d, point)[0]) / (2 * h)
+              for d in np.eye(3)]
+        np.testing.assert_allclose(c.tangent_value(0.0, q)[0], dx, atol=1e-9)
+
+
+@pytest.mark.parametrize("hypothesis", HYPOTHESES)
+def test_rough_plastic_corner_gives_housners_ratio_in_a_simulation(hypothesis):
+    """The block pivoting on its lower-left corner lands on its lower-right corner: with
+    CoulombImpact(large μ, e = 0) the recorded impact has ω₊/ω₋ = 1 − (3/2) sin²α,
+    α = atan(b/h) (Housner 1963; angular momentum about the new corner)."""
+    b, h = 0.2, 1.0
+    traj = _rock(b, h, 0.1, hypothesis)
+    imp = _impacts(traj)[0]
+    assert imp.constraint == 1 and imp.regime is hybrid.ImpactRegime.STICK
+    alpha = math.atan(b / h)
+    assert imp.v_plus[2] / imp.v_minus[2] == pytest.approx(1.0 - 1.5 * math.sin(alpha) ** 2,
+                                                           rel=1e-11)
+
+
+# ------------------------------------------------------------------ Housner's rocking block
+def _rock(b, h, theta0, hypothesis="poisson", t_end=5.0, q=None, v=None, t0=0.0, **kwargs):
+    """A block (m = 1) released at rest on its lower-left corner at the tilt θ₀ > 0, rough
+    plastic corners (CoulombImpact(10, 0)) and sustained friction μ = 10 (no sliding)."""
+    block = rb.block(b, h, 1.0, mu=10.0, law=hybrid.CoulombImpact(10.0, 0.0, hypothesis))
+    if q is None:
+        q = [b * math.cos(theta0) - h * math.sin(theta0),
+             b * math.sin(theta0) + h * math.cos(theta0), theta0]
+        v = [0.0, 0.0, 0.0]
+    return simulate(block, q, v, (t0, t0 + t_end), **kwargs)
+
+
+def _impacts(traj):
+    return [imp for imp in traj.impacts if imp.kind is not hybrid.ImpactKind.GRAZING]
+
+
+def _housner_peaks(theta0, alpha, cycles):
+    """Housner's recursion for the peak tilts φ_k of a rigid block rocking on rough plastic
+    corners.
+
+    Pivoting on a corner, the block is a compound pendulum: its centre is at the distance
+    R = √(b² + h²) from the pivot, at the angle α − φ from the vertical (tilt φ ≥ 0 towards the
+    pivot's side), so ½ I_O φ̇² + m g R cos(α − φ) is conserved (I_O = (4/3) m R²). From the
+    peak φ_k (φ̇ = 0) to the impact (φ = 0): ½ I_O ω_k² = m g R (cos(α − φ_k) − cos α). The
+    impact multiplies ω by r = 1 − (3/2) sin²α, the kinetic energy by r², and the block rises
+    on the other corner to φ_{k+1} with ½ I_O r² ω_k² = m g R (cos(α − φ_{k+1}) − cos α):
+
+        cos(α − φ_{k+1}) − cos α = r² (cos(α − φ_k) − cos α).
+
+    Exact for the rigid block as long as the pivot neither slides nor lifts off.
+    """
+    r = 1.0 - 1.5 * math.sin(alpha) ** 2
+    peaks = [theta0]
+    for _ in range(cycles):
+        c = math.cos(alpha) + r * r * (math.cos(alpha - peaks[-1]) - math.cos(alpha))
+        peaks.append(alpha - math.acos(c))
+    return np.array(peaks)
+
+
+def _rocking_by_restarts(b, h, theta0, hypothesis, cycles):
+    """The rocking block, restarted after each impact from its post-impact state (the engine
+    keeps the old pivot in contact across an impact that lifts it: see the xfail below).
+    Returns the runs (one per half-cycle) and the peak tilts |θ| (ω = 0, Brent on the dense
+    output)."""
+    runs, peaks = [], [theta0]
+    q = v = None
+    t = 0.0
+    for k in range(cycles + 1):
+        traj = _rock(b, h, theta0, hypothesis, q=q, v=v, t0=t, max_impacts=1)
+        imp = _impacts(traj)[0]
+        if k > 0:
+            ts = np.linspace(t, imp.t, 200)
+            w = traj(ts)[1][:, 2]
+            j = int(np.flatnonzero(np.sign(w[1:]) != np.sign(w[:-1]))[0])
+            tp = brentq(lambda s, run=traj: run(s)[1][2], ts[j], ts[j + 1], xtol=1e-15)
+            peaks.append(abs(traj(tp)[0][2]))
+        runs.append(traj)
+        q, v, t = imp.q, imp.v_plus, imp.t
+    return runs, np.array(peaks)
+
+
+@pytest.mark.parametrize("hypothesis", HYPOTHESES)
+@pytest.mark.parametrize("b, h, ratio", [(0.2, 1.0, 0.6), (0.5, 1.0, 0.3)])
+def test_rocking_block_amplitude_follows_housners_recursion(hypothesis, b, h, ratio):
+    """Four half-cycles of rocking in the contact mode (pivot sticking, the other corner free)
+    against :func:`_housner_peaks` (measured: within 4e-12 rad)."""
+    alpha = math.atan(b / h)
+    _, peaks = _rocking_by_restarts(b, h, ratio * alpha, hypothesis, 4)
+    np.testing.assert_allclose(peaks, _housner_peaks(ratio * alpha, alpha, 4), rtol=0,
+                               atol=1e-10)
+
+
+def test_rocking_block_pivots_on_one_sticking_corner_per_half_cycle():
+    """Between impacts exactly one corner is in contact, sticking all along, and the corners
+    alternate."""
+    runs, _ = _rocking_by_restarts(0.2, 1.0, 0.1, "poisson", 3)
+    pivots = []
+    for traj in runs:
+        t_imp = _impacts(traj)[0].t
+        spans = [c for c in traj.contacts if c.t_end > c.t_start]
+        assert len(spans) == 1 and spans[0].t_end == t_imp
+        assert [iv.state for iv in spans[0].slip] == [SlipState.STICK]
+        pivots.append(spans[0].constraint)
+    assert pivots == [0, 1, 0, 1]
+
+
+@pytest.mark.xfail(strict=True, reason=(
+    "engine: an active contact that an impact makes separate stays in the mode (it is `held` "
+    "in Run._select) and the velocity is projected onto it: the block stops flat at its "
+    "first impact instead of pivoting on to the other corner"))
+def test_rocking_block_rocks_on_in_one_run():
+    alpha = math.atan(0.2)
+    traj = _rock(0.2, 1.0, 0.6 * alpha, t_end=2.5)
+    assert [imp.constraint for imp in _impacts(traj)] == [1, 0, 1]
+
+
+# ------------------------------------------------------------------ the disc and the sphere
+R_DISC, M_DISC = 0.3, 2.0
+
+
+def test_disc_gap_gradient_and_tangent():
+    c = rb.disc(R_DISC, M_DISC, hybrid.Newton(0.5)).constraints[0]
+    q = np.array([0.7, 1.1, 2.3])
+    assert c.gap_value(0.0, q) == pytest.approx(1.1 - R_DISC, abs=1e-15)
+    np.testing.assert_array_equal(c.gradient_value(0.0, q), [0.0, 1.0, 0.0])
+    np.testing.assert_array_equal(c.tangent_value(0.0, q), [[1.0, 0.0, -R_DISC]])
+
+
+def test_disc_rolling_clockwise_has_no_slip():
+    """θ counts clockwise: rolling towards +x at speed v turns at θ̇ = v/R, slip ẋ − Rθ̇ = 0."""
+    c = rb.disc(R_DISC, M_DISC, hybrid.Newton(0.5)).constraints[0]
+    assert c.tangent_value(0.0, np.zeros(3)) @ [1.5, 0.0, 1.5 / R_DISC] == pytest.approx([0.0])
+
+
+@pytest.mark.parametrize("inertia, expected", [(None, 0.5 * M_DISC * R_DISC**2),
+                                               (0.01, 0.01)])
+def test_disc_inertia(inertia, expected):
+    sysm = rb.disc(R_DISC, M_DISC, hybrid.Newton(0.5), inertia=inertia)
+    np.testing.assert_allclose(sysm.mass, np.diag([M_DISC, M_DISC, expected]), rtol=1e-15)
+
+
+def _sphere(law, mu=None):
+    return rb.disc(R_DISC, M_DISC, law, inertia=0.4 * M_DISC * R_DISC**2, mu=mu)
+
+
+@pytest.mark.parametrize("hypothesis", HYPOTHESES)
+@pytest.mark.parametrize("e", [0.0, 0.6])
+def test_sliding_sphere_starts_rolling_at_a_rough_impact(hypothesis, e):
+    """Dropped spinning on a floor with CoulombImpact(μ = 2, e) (the slip stops during the
+    impact): angular momentum about the contact point, m v R + I ω, is conserved, and the
+    sphere leaves rolling, v⁺ = Rω⁺ ⇒ v⁺ = (5v⁻ + 2Rω⁻)/7, v_y⁺ = −e v_y⁻."""
+    law = hybrid.CoulombImpact(2.0, e, hypothesis)
+    v0, w0, drop = 1.5, -4.0, 0.2
+    traj = simulate(_sphere(law), [0.0, R_DISC + drop, 0.0], [v0, 0.0, w0], (0.0, 1.0),
+                    max_impacts=1)
+    imp = traj.impacts[0]
+    roll = (5 * v0 + 2 * R_DISC * w0) / 7
+    vy = -math.sqrt(2 * G * drop)
+    assert imp.regime is hybrid.ImpactRegime.STICK
+    np.testing.assert_allclose(imp.v_plus, [roll, -e * vy, roll / R_DISC], rtol=1e-10,
+                               atol=1e-12)
+
+
+MU_ROLL = 0.25
+SLIDES = [(3.0, -2.0), (1.0, 8.0), (-2.0, 1.0)]  # (v₀, ω₀): slip ẋ − Rω of both signs
+
+
+def _rolling_onset(v0, w0, inertia_ratio=0.4):
+    """Sliding on the floor, friction ∓μ m g at the contact point (against the slip
+    s = v − Rω): v̇ = ∓μg, ω̇ = ±μ m g R / I, so ṡ = ∓μ g (1 + m R²/I) and the slip stops at
+    t* = |s₀| / (μ g (1 + m R²/I)); then v* = v₀ ∓ μ g t*. Sphere (I = (2/5) m R²):
+    t* = 2|v₀ − Rω₀| / (7 μ g), v* = (5v₀ + 2Rω₀)/7."""
+    s0 = v0 - R_DISC * w0
+    t_star = abs(s0) / (MU_ROLL * G * (1.0 + 1.0 / inertia_ratio))
+    return t_star, v0 - math.copysign(MU_ROLL * G * t_star, s0)
+
+
+@pytest.mark.parametrize("v0, w0", SLIDES)
+def test_sliding_sphere_sticks_at_the_closed_form_time(v0, w0):
+    traj = simulate(_sphere(hybrid.Newton(0.0), MU_ROLL), [0.0, R_DISC, 0.0], [v0, 0.0, w0],
+                    (0.0, 2.0))
+    t_star, v_star = _rolling_onset(v0, w0)
+    assert t_star == pytest.approx(2 * abs(v0 - R_DISC * w0) / (7 * MU_ROLL * G), rel=1e-15)
+    assert v_star == pytest.approx((5 * v0 + 2 * R_DISC * w0) / 7, rel=1e-14)
+    slip = traj.contacts[0].slip
+    assert [iv.state for iv in slip] == [SlipState.SLIP, SlipState.STICK]
+    assert slip[0].t_end == pytest.approx(t_star, rel=1e-10)
+
+
+@pytest.mark.parametrize("v0, w0", SLIDES)
+@pytest.mark.parametrize("inertia_ratio", [0.4, 0.5, 1.0])
+def test_sliding_disc_rolls_on_at_constant_speed(v0, w0, inertia_ratio):
+    """After t*: v = v* = Rω for good (sphere, solid disc, ring)."""
+    sysm = rb.disc(R_DISC, M_DISC, hybrid.Newton(0.0),
+                   inertia=inertia_ratio * M_DISC * R_DISC**2, mu=MU_ROLL)
+    traj = simulate(sysm, [0.0, R_DISC, 0.0], [v0, 0.0, w0], (0.0, 2.0))
+    t_star, v_star = _rolling_onset(v0, w0, inertia_ratio)
+    _, v = traj(np.linspace(t_star * 1.001, 2.0, 9))
+    np.testing.assert_allclose(v, np.tile([v_star, 0.0, v_star / R_DISC], (9, 1)), rtol=1e-9,
+                               atol=1e-12)
+
+
 # ------------------------------------------------------------------ bad input
 @pytest.mark.parametrize("kwargs, match", [
     ({"length": 0.0}, "`length`"), ({"length": np.nan}, "`length`"),
@@ -219,3 +452,23 @@ def test_bad_body_argument_is_named(kwargs, match):
     args = {"points": [[-1.0, 0.0], [1.0, 0.0]], "mass": 1.0, "inertia": 0.1, "e": 0.5} | kwargs
     with pytest.raises(ValueError, match=match):
         rb.body(**args)
+
+
+@pytest.mark.parametrize("kwargs, match", [
+    ({"e": 0.5, "law": hybrid.Newton(0.5)}, "exactly one of `e`.*and `law`"),
+    ({}, "exactly one of `e`.*and `law`"),
+    ({"law": 0.5}, "`law` must be a hybrid.ImpactLaw.*float"),
+])
+def test_restitution_or_law_is_required(kwargs, match):
+    with pytest.raises(ValueError, match=match):
+        rb.rod(1.0, 1.0, **kwargs)
+
+
+@pytest.mark.parametrize("kwargs, match", [
+    ({"radius": 0.0}, "`radius`"), ({"mass": -1.0}, "`mass`"), ({"inertia": 0.0}, "`inertia`"),
+    ({"mu": -0.2}, "`mu`"), ({"g": -9.81}, "`g`"), ({"law": None}, "`law` must be"),
+])
+def test_bad_disc_argument_is_named(kwargs, match):
+    args = {"radius": 0.3, "mass": 1.0, "law": hybrid.Newton(0.5)} | kwargs
+    with pytest.raises(ValueError, match=match):
+        rb.disc(**args)

@@ -71,6 +71,18 @@ def rough_law():
     return RoughImpact(Sawtooth(SLOPE), E_MICRO)
 
 
+def rough_uses_tangent() -> bool:
+    """Whether RoughImpact puts its relief on the physical surface, not in the kinetic metric.
+
+    True when its output at the reference incidence changes with the constraint's tangent T.
+    """
+    grad, T = rod_contact(THETA_REF)
+    v = incidence(BETA_REF)
+    law = rough_law()
+    return not np.allclose(law(MASS, grad, v, tangent=T), law(MASS, grad, v), rtol=1e-13,
+                           atol=1e-13)
+
+
 def matched_coefficients():
     """μ(β₀) and κ(β₀) of the rough law for a particle: the Coulomb laws' μ and e."""
     mu, kappa = impact_coefficients(rough_law(), math.tan(BETA_REF))
@@ -143,7 +155,9 @@ def summary(data=None, thetas=THETAS, betas=BETAS):
     """Every number the README quotes about the figure (angles in degrees)."""
     data = compute(thetas, betas) if data is None else data
     mu, e = matched_coefficients()
-    out = {"mu": mu, "e": e}
+    out = {"mu": mu, "e": e, "rough law on the physical surface": rough_uses_tangent(),
+           "rough |P_t|/P_n at the reference": float(
+               outcome(rough_law(), THETA_REF, BETA_REF)[0][4])}
     for axis, x in (("theta", np.degrees(thetas)), ("beta", np.degrees(betas))):
         d = data[axis]
         gain = d["Coulomb, newton"][0][:, 3]
@@ -173,6 +187,9 @@ STYLE = {
     "Coulomb, poisson": dict(color=COLORS["stable"], lw=1.4, ls="--"),
     "Coulomb, stronge": dict(color="#6a4c93", lw=1.4, ls=":"),
 }
+LEGEND = {"rough (2.8)": "rough (2.8), relief on the " + (
+              "physical surface" if rough_uses_tangent() else "kinetic metric"),
+          "Kelvin–Voigt": "Kelvin–Voigt, rigid limit (relief in the kinetic metric)"}
 LABELS = ("contact normal velocity u_n⁺", "contact slip velocity u_t⁺", "spin ω⁺",
           "energy change ΔT/T⁻", "impulse ratio |P_t|/P_n")
 
@@ -192,7 +209,7 @@ def main():
         for row in range(len(QUANTITIES)):
             ax = axes[row, col]
             for name, (vals, _) in d.items():
-                ax.plot(x, vals[:, row], label=name, **STYLE[name])
+                ax.plot(x, vals[:, row], label=LEGEND.get(name, name), **STYLE[name])
             ax.axvline(ref, color=COLORS["grey"], lw=0.8, ls="--")
             for lo, hi in _intervals(x, gain > 0.0):
                 ax.axvspan(lo, hi, color=COLORS["numeric"], alpha=0.12, lw=0)

@@ -136,3 +136,30 @@ def test_smoke_run_writes_the_figure(tmp_path):
                    capture_output=True, timeout=300)
     assert sorted(p.name for p in tmp_path.iterdir()) == ["fig9_rigid_body_impacts.pdf",
                                                           "fig9_rigid_body_impacts.png"]
+
+
+ROUGH_IN_THE_METRIC = pytest.mark.xfail(not fig.rough_uses_tangent(), strict=True, reason=(
+    "RoughImpact ignores the constraint's tangent (before issue 11 item 3): its facets tilt in "
+    "the kinetic metric, rotation included, so its impulse holds a couple"))
+
+
+@ROUGH_IN_THE_METRIC
+@pytest.mark.parametrize("axis, thetas, betas", SWEEPS)
+def test_rough_impulse_acts_at_the_contact_point(axis, thetas, betas):
+    """On the physical surface every micro-impulse is λ(cos α ∇f + sin α T), so the total
+    generalized impulse A Δv lies in the span of ∇f and T."""
+    for theta, beta in zip(*np.broadcast_arrays(thetas, betas), strict=True):
+        grad, T = fig.rod_contact(theta)
+        v = fig.incidence(beta)
+        impulse = fig.MASS @ (fig.rough_law()(fig.MASS, grad, v, tangent=T) - v)
+        coef, *_ = np.linalg.lstsq(np.array([grad, T]).T, impulse, rcond=None)
+        np.testing.assert_allclose(np.array([grad, T]).T @ coef, impulse, atol=1e-12)
+
+
+@ROUGH_IN_THE_METRIC
+@pytest.mark.parametrize("axis, thetas, betas", SWEEPS)
+def test_rough_impulse_lies_in_the_cone_of_the_facets(axis, thetas, betas):
+    """Each micro-impulse at the contact point has |P_t| = tan α P_n, so their sum has
+    |P_t| ≤ tan α P_n (|P_t|/P_n is column 4 of the figure's quantities)."""
+    ratio = fig.sweep(fig.rough_law(), thetas, betas)[0][:, 4]
+    assert np.max(ratio) <= fig.SLOPE * (1 + 1e-12)

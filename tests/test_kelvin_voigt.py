@@ -196,3 +196,14 @@ def test_compliant_table_variational_jacobian_matches_finite_differences():
     Jv = pm.jacobian(orb.t, orb.q, orb.v, method="variational")
     Jf = pm.jacobian(orb.t, orb.q, orb.v, method="fd")
     np.testing.assert_allclose(Jv, Jf, rtol=0, atol=5e-8 * np.abs(Jf).max())  # measured 7e-9
+
+
+@pytest.mark.xfail(strict=True, raises=RuntimeError, reason=(
+    "rigid limit on a sawtooth at tan β = 1/tan α exactly (the trajectory parallel to the "
+    "down-facet): the micro-impact loop reports a trapped particle"))
+def test_rigid_limit_is_continuous_at_an_incidence_parallel_to_a_facet():
+    law = KelvinVoigt(kelvin_voigt_damping(0.8), math.inf, Profile.sawtooth(0.5))
+    grad = np.array([0.0, 1.0])
+    near = [law(np.eye(2), grad, np.array([tb, -1.0])) for tb in (2.0 - 1e-6, 2.0 + 1e-6)]
+    np.testing.assert_allclose(law(np.eye(2), grad, np.array([2.0, -1.0])),
+                               0.5 * (near[0] + near[1]), atol=1e-5)

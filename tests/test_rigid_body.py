@@ -302,7 +302,7 @@ def _rocking_by_restarts(b, h, theta0, hypothesis, cycles):
 @pytest.mark.parametrize("b, h, ratio", [(0.2, 1.0, 0.6), (0.5, 1.0, 0.3)])
 def test_rocking_block_amplitude_follows_housners_recursion(hypothesis, b, h, ratio):
     """Four half-cycles of rocking in the contact mode (pivot sticking, the other corner free)
-    against :func:`_housner_peaks` (measured: within 4e-12 rad)."""
+    against :func:`_housner_peaks` (measured: within 2.2e-11 rad)."""
     alpha = math.atan(b / h)
     _, peaks = _rocking_by_restarts(b, h, ratio * alpha, hypothesis, 4)
     np.testing.assert_allclose(peaks, _housner_peaks(ratio * alpha, alpha, 4), rtol=0,

@@ -276,61 +276,47 @@ def _housner_peaks(theta0, alpha, cycles):
     return np.array(peaks)
 
 
-def _rocking_by_restarts(b, h, theta0, hypothesis, cycles):
-    """The rocking block, restarted after each impact from its post-impact state (the engine
-    keeps the old pivot in contact across an impact that lifts it: see the xfail below).
-    Returns the runs (one per half-cycle) and the peak tilts |θ| (ω = 0, Brent on the dense
-    output)."""
-    runs, peaks = [], [theta0]
-    q = v = None
-    t = 0.0
-    for k in range(cycles + 1):
-        traj = _rock(b, h, theta0, hypothesis, q=q, v=v, t0=t, max_impacts=1)
-        imp = _impacts(traj)[0]
-        if k > 0:
-            ts = np.linspace(t, imp.t, 200)
-            w = traj(ts)[1][:, 2]
-            j = int(np.flatnonzero(np.sign(w[1:]) != np.sign(w[:-1]))[0])
-            tp = brentq(lambda s, run=traj: run(s)[1][2], ts[j], ts[j + 1], xtol=1e-15)
-            peaks.append(abs(traj(tp)[0][2]))
-        runs.append(traj)
-        q, v, t = imp.q, imp.v_plus, imp.t
-    return runs, np.array(peaks)
+def _rocking(b, h, theta0, hypothesis, cycles):
+    """The rocking block over `cycles` half-cycles in one run (stopped at impact cycles + 1),
+    and the peak tilts |θ| between consecutive impacts (ω = 0, Brent on the dense output)."""
+    traj = _rock(b, h, theta0, hypothesis, t_end=20.0, max_impacts=cycles + 1)
+    imps = _impacts(traj)
+    assert len(imps) == cycles + 1
+    peaks = [theta0]
+    for first, second in zip(imps, imps[1:]):
+        ts = np.linspace(first.t, second.t, 200)[1:-1]
+        w = traj(ts)[1][:, 2]
+        j = int(np.flatnonzero(np.sign(w[1:]) != np.sign(w[:-1]))[0])
+        tp = brentq(lambda s: traj(s)[1][2], ts[j], ts[j + 1], xtol=1e-15)
+        peaks.append(abs(traj(tp)[0][2]))
+    return traj, np.array(peaks)
 
 
 @pytest.mark.parametrize("hypothesis", HYPOTHESES)
 @pytest.mark.parametrize("b, h, ratio", [(0.2, 1.0, 0.6), (0.5, 1.0, 0.3)])
 def test_rocking_block_amplitude_follows_housners_recursion(hypothesis, b, h, ratio):
-    """Four half-cycles of rocking in the contact mode (pivot sticking, the other corner free)
-    against :func:`_housner_peaks` (measured: within 2.2e-11 rad)."""
+    """Four half-cycles of rocking in one run of the contact mode (pivot sticking, the other
+    corner free; at each impact the old pivot separates and its contact ends) against
+    :func:`_housner_peaks`."""
     alpha = math.atan(b / h)
-    _, peaks = _rocking_by_restarts(b, h, ratio * alpha, hypothesis, 4)
+    _, peaks = _rocking(b, h, ratio * alpha, hypothesis, 4)
     np.testing.assert_allclose(peaks, _housner_peaks(ratio * alpha, alpha, 4), rtol=0,
                                atol=1e-10)
 
 
 def test_rocking_block_pivots_on_one_sticking_corner_per_half_cycle():
-    """Between impacts exactly one corner is in contact, sticking all along, and the corners
-    alternate."""
-    runs, _ = _rocking_by_restarts(0.2, 1.0, 0.1, "poisson", 3)
-    pivots = []
-    for traj in runs:
-        t_imp = _impacts(traj)[0].t
-        spans = [c for c in traj.contacts if c.t_end > c.t_start]
-        assert len(spans) == 1 and spans[0].t_end == t_imp
+    """Between impacts exactly one corner is in contact, sticking all along; the corners
+    alternate, and each pivot's contact ends at the impact on the other corner (the impact
+    makes it separate: before this was fixed the old pivot stayed in the mode and the block
+    stopped flat at its first impact)."""
+    traj, _ = _rocking(0.2, 1.0, 0.1, "poisson", 3)
+    imps = _impacts(traj)
+    assert [imp.constraint for imp in imps] == [1, 0, 1, 0]
+    for first, second in zip(imps, imps[1:]):
+        spans = [c for c in traj.contacts if first.t <= c.t_start < second.t]
+        assert [c.constraint for c in spans] == [first.constraint]
+        assert spans[0].t_end == second.t and spans[0].ended_by is hybrid.ContactEnd.IMPACT
         assert [iv.state for iv in spans[0].slip] == [SlipState.STICK]
-        pivots.append(spans[0].constraint)
-    assert pivots == [0, 1, 0, 1]
-
-
-@pytest.mark.xfail(strict=True, reason=(
-    "engine: an active contact that an impact makes separate stays in the mode (it is `held` "
-    "in Run._select) and the velocity is projected onto it: the block stops flat at its "
-    "first impact instead of pivoting on to the other corner"))
-def test_rocking_block_rocks_on_in_one_run():
-    alpha = math.atan(0.2)
-    traj = _rock(0.2, 1.0, 0.6 * alpha, t_end=2.5)
-    assert [imp.constraint for imp in _impacts(traj)] == [1, 0, 1]
 
 
 # ------------------------------------------------------------------ the disc and the sphere

@@ -495,7 +495,7 @@ class Run:
         """
         c = self.cons[i]
         u = c.normal_speed(t, q, v)
-        if u <= 0.0:
+        if u <= 0.0 or self._resting(i, t, q, v):  # a plastic impact: a plain contact entry
             return False
         acc = self.system.acceleration(t, q, v)
         a_n = float(c.gradient_value(t, q) @ acc) + c.gamma_value(t, q, v, self.time_scale)
@@ -539,10 +539,10 @@ class Run:
             self.rec_y[-1] = np.concatenate((q, v))
             self.zeno[i].reset()
             self._select(t, self.rec_y[-1], group, entered_by=ContactStart.ZENO,
-                         zeno=(i, t_acc))
+                         zeno=(i, t_acc), impulsive=True)
         else:
             self._select(t, self.rec_y[-1], group, entered_by=ContactStart.IMPACT,
-                         ended_by=ContactEnd.IMPACT)
+                         ended_by=ContactEnd.IMPACT, impulsive=True)
         if self.max_impacts is not None and self.n_impacts >= self.max_impacts:
             raise _Stop(Status.MAX_IMPACTS,
                         f"stopped after max_impacts={self.max_impacts} impacts.")
@@ -563,14 +563,19 @@ class Run:
                                 f"impact(s) on constraint {ev.constraint}.")
 
     def _select(self, t, y, candidates, *, entered_by, ended_by=ContactEnd.LIFT_OFF,
-                released=(), zeno=None, slipping=(), stopping=()):
-        """Choose the mode at (t, y) among `candidates` and update the contact records."""
+                released=(), zeno=None, slipping=(), stopping=(), impulsive=False):
+        """Choose the mode at (t, y) among `candidates` and update the contact records.
+
+        The active contacts stay candidates (held at ḟ = 0 by the mode's projection), except
+        after an impulse (`impulsive`): then every candidate must be resting, and an active
+        contact that the impulse made separate ends (a rocking block's old pivot).
+        """
         n = self.n
         q, v = y[:n], y[n:]
         if self.opt.contact is ContactHandling.STOP:
             cands = []
         else:
-            held = {ac.index for ac in self.mode}  # held at ḟ = 0 by the mode's projection
+            held = set() if impulsive else {ac.index for ac in self.mode}
             cands = [i for i in candidates if i in held or self._resting(i, t, q, v)]
         previous = {ac.index: ac for ac in self.mode}
         try:

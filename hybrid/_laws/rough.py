@@ -122,7 +122,102 @@ class RoughImpact(ImpactLaw):
             u = u / math.sqrt(frame.dot(u, u))
         return n0, vn, vl, s, r, u
 
+    # -- the relief on the physical surface (the constraint gives `tangent`) -------------------
+
+    def _surface(self, frame: ContactFrame, v: np.ndarray, jacobian: bool = False):
+        """(2.8) on the physical surface: v⁺, and ∂v⁺/∂v⁻ when `jacobian`; None if receding.
+
+        None when the contact point does not approach the surface (u_n = ∇f·v ≥ 0).
+
+        With G = [∇f; T], u = G v, W = G A⁻¹ Gᵀ: v⁺ = v + A⁻¹Gᵀ P(u) (:meth:`_impulse`), and
+        ∂v⁺/∂v⁻ = I + A⁻¹Gᵀ (∂P/∂u) G, with ∂P/∂u exact (Leibniz) or, when the reached set
+        moves with the direction of u (shading, ridges turning with u_t), by Richardson-
+        extrapolated central differences of P in the (k + 1)-dimensional contact space.
+        """
+        G = frame.contact_rows()
+        u = G @ v
+        if not u[0] < 0.0:
+            return None
+        AiGt = np.linalg.solve(frame.A, G.T)
+        W = G @ AiGt
+        W = 0.5 * (W + W.T)
+        if not jacobian:
+            return v + AiGt @ self._impulse(u, W)[0]
+        k = G.shape[0] - 1
+        if self.relief.shading or (self.relief.planar and k == 2):
+            h = 1e-3 * float(np.linalg.norm(u))
+            eye = np.eye(k + 1)
+
+            def central(hh):
+                return np.column_stack([(self._impulse(u + hh * eye[j], W)[0]
+                                         - self._impulse(u - hh * eye[j], W)[0]) / (2.0 * hh)
+                                        for j in range(k + 1)])
+
+            P = self._impulse(u, W)[0]
+            dP = (4.0 * central(0.5 * h) - central(h)) / 3.0
+        else:
+            P, dP = self._impulse(u, W, True)
+        return v + AiGt @ P, np.eye(v.shape[0]) + AiGt @ dP @ G
+
+    def _impulse(self, u: np.ndarray, W: np.ndarray, derivative: bool = False):
+        """The contact impulse P(u) of (2.8) on the physical surface (and ∂P/∂u).
+
+        Facets ν = n° cos α + sin α d (unit in the contact space, n° = e₀, d a unit tangent)
+        from :meth:`hybrid.relief.Relief.reached_facets` in the frame (n°, û = u_t/|u_t|, ŵ):
+        P = −(1 + e) S₁/S₀ with S₀ = ∫_{G*} ν·u dP and S₁ = ∫_{G*} (ν·u)² ν / (νᵀWν) dP.
+        Both integrands vanish on ν·u = 0, so ∂S₀/∂u = ∫ ν dP and
+        ∂S₁/∂u = ∫ 2 (ν·u) ν νᵀ / (νᵀWν) dP (exact for reliefs without shading whose facets
+        do not turn with u). Isotropic spatial reliefs: the azimuth rule is doubled from 32
+        nodes until P changes by less than 1e-13 relative (at most 4096).
+        """
+        k = u.shape[0] - 1
+        ut = u[1:]
+        st = float(np.linalg.norm(ut))
+        r = math.hypot(float(u[0]), st)
+        if st > 1e-300 and st > 1e-15 * r:
+            uh = ut / st
+        else:
+            st = 0.0
+            uh = np.zeros(k)
+            uh[0] = 1.0  # normal incidence: a planar relief's ridges across T's first row
+        c, s = -float(u[0]) / r, st / r
+        E = np.zeros((3, k + 1))  # rows: n°, û, ŵ in contact coordinates
+        E[0, 0] = 1.0
+        E[1, 1:] = uh
+        if k == 2:
+            E[2, 1:] = (-uh[1], uh[0])
+        spatial_azimuths = k == 2 and not self.relief.planar
+        P: np.ndarray | None = None
+        dP = None
+        m = 32
+        while True:
+            F = self.relief.reached_facets(c, s, k + 1, m)
+            perp = np.sqrt(np.maximum(F.perp2, 0.0))
+            split = perp > 0.0
+            wt = np.where(split, 0.5, 1.0) * F.weight
+            nodes = np.concatenate([np.column_stack([F.normal, F.tangent, perp]),
+                                    np.column_stack([F.normal, F.tangent, -perp])[split]])
+            w = np.concatenate([wt, wt[split]])
+            nu = nodes @ E  # (m, k + 1)
+            proj = nu @ u
+            wq = w * proj / np.einsum("ij,jk,ik->i", nu, W, nu)
+            S0 = float(np.sum(w * proj))
+            S1 = (wq * proj) @ nu
+            P_new = -(1.0 + self.e) * S1 / S0
+            converged = (P is not None
+                         and np.linalg.norm(P_new - P) <= 1e-13 * np.linalg.norm(P_new))
+            P = P_new
+            if derivative:
+                dS1 = 2.0 * (nu * wq[:, None]).T @ nu
+                dP = -(1.0 + self.e) * (dS1 / S0 - np.outer(S1, w @ nu) / S0 ** 2)
+            if not spatial_azimuths or converged or m >= 4096:
+                return P, dP
+            m *= 2
+
     def _post_velocity(self, frame: ContactFrame, v: np.ndarray) -> np.ndarray:
+        if frame.tangent is not None:
+            out = self._surface(frame, v)
+            return v.copy() if out is None else out
         n0, vn, vl, s, r, _ = self._plane(frame, v)
         if not vn < 0.0:
             return v.copy()
@@ -131,6 +226,9 @@ class RoughImpact(ImpactLaw):
 
     def _jacobian(self, frame: ContactFrame, v: np.ndarray) -> np.ndarray:
         n = v.shape[0]
+        if frame.tangent is not None:
+            out = self._surface(frame, v, jacobian=True)
+            return np.eye(n) if out is None else out[1]
         n0, vn, vl, s, r, u = self._plane(frame, v)
         if not vn < 0.0:
             return np.eye(n)

@@ -260,6 +260,52 @@ class Relief(ABC):
             jn[idx], jl[idx] = a, B * ti * c
         return jn, jl
 
+    def reached_facets(self, cos_beta: float, sin_beta: float, dim: int = 2,
+                       azimuths: int = 32) -> Facets:
+        """The facets G* that a velocity at angle of attack β reaches, as a signed quadrature.
+
+        Used by :class:`hybrid.RoughImpact` on a physical surface, whose integrands are not
+        polynomial in the facet normal. The default is "all facets minus the hidden ones": the
+        nodes of :meth:`_all_facets` with their weights, then those of :meth:`_hidden` with
+        negated weights (reliefs with shading override :meth:`_reached` with the reached
+        facets themselves). Integrals of functions that vanish on the facets facing away are
+        then exact up to the quadratures.
+
+        Parameters
+        ----------
+        cos_beta, sin_beta : float
+            cos β > 0 and sin β ≥ 0, with cos²β + sin²β = 1.
+        dim : int
+            Dimension of the space of facet normals, 2 (a planar contact) or 3 (a spatial one).
+        azimuths : int
+            Even number M of trapezoid nodes on the full circle of azimuths (isotropic reliefs
+            in ``dim = 3``; ignored otherwise). Exact for trigonometric polynomials of degree
+            < M, spectrally accurate for smooth integrands.
+
+        Returns
+        -------
+        Facets
+            Nodes in the frame (n°, û, rest) with signed weights; each node with perp2 > 0
+            stands for the mirror pair ±√perp2 (half the weight each).
+
+        Raises
+        ------
+        ValueError
+            If (cos β, sin β) is not a direction, `dim` is not 2 or 3, or `azimuths` is not an
+            even int ≥ 2.
+        NotImplementedError
+            If the relief has no tilt quadrature (:meth:`_tilt_quadrature`).
+        """
+        c, s = _check_direction(cos_beta, sin_beta)
+        dim = check_dim(dim)
+        if dim > 3:
+            raise ValueError(f"`dim` must be 2 or 3 for reached_facets (the facet normals of a "
+                             f"contact point); got {dim}.")
+        m = check_int(azimuths, "azimuths", 2)
+        if m % 2:
+            raise ValueError(f"`azimuths` must be even; got {m}.")
+        return self._reached(c, s, dim, m)
+
     # -- hooks -----------------------------------------------------------------------------------
 
     @abstractmethod
@@ -273,6 +319,36 @@ class Relief(ABC):
     def _tilt_quadrature(self, dim: int) -> tuple[np.ndarray, np.ndarray]:
         """Hook: nodes α and P-weights of the tilt distribution (default: not available)."""
         raise NotImplementedError(f"{type(self).__name__} has no tilt quadrature.")
+
+    def _all_facets(self, dim: int, azimuths: int) -> Facets:
+        """Hook: a quadrature of all facets G, from :meth:`_tilt_quadrature`.
+
+        Each tilt node α carries the facets n° cos α ± û sin α (planar reliefs, or dim = 2)
+        or, in dim = 3, the circle of azimuths φ_j = 2πj/M (trapezoid rule; φ and −φ share a
+        node through perp2).
+        """
+        alpha, w = self._tilt_quadrature(dim)
+        ca, sa = np.cos(alpha), np.sin(alpha)
+        if self.planar or dim == 2:
+            return Facets(np.concatenate([ca, ca]), np.concatenate([sa, -sa]),
+                          np.zeros(2 * ca.size), np.concatenate([0.5 * w, 0.5 * w]))
+        half = azimuths // 2
+        phi = np.pi * np.arange(half + 1) / half
+        wphi = np.full(half + 1, 2.0 / azimuths)
+        wphi[[0, -1]] = 1.0 / azimuths
+        CA, PH = np.meshgrid(ca, phi, indexing="ij")
+        SA = np.broadcast_to(sa[:, None], CA.shape)
+        W = w[:, None] * wphi[None, :]
+        return Facets(CA.ravel(), (SA * np.cos(PH)).ravel(), ((SA * np.sin(PH)) ** 2).ravel(),
+                      W.ravel())
+
+    def _reached(self, c: float, s: float, dim: int, azimuths: int) -> Facets:
+        """Hook: the reached facets G* as a signed quadrature (all facets minus hidden)."""
+        H = self._hidden(c, s, dim)
+        if not H.size:
+            return self._all_facets(dim, azimuths)
+        return Facets.concat([self._all_facets(dim, azimuths),
+                              Facets(H.normal, H.tangent, H.perp2, -H.weight)])
 
     # -- the law's kernel ------------------------------------------------------------------------
 

@@ -464,6 +464,19 @@ class Profile(Relief):
         S1l_over_s = float(np.sum(wv * vn * R.tangent)) / s
         return S0, S1n, S1l_over_s, self._hidden(c, s, dim), None, self.moments(dim)
 
+    def _reached(self, c, s, dim, azimuths):
+        """The reached facets themselves, each mirror of the profile with half the weight.
+
+        Where a mirror casts no shadow its whole period is reached; the integrand stays a
+        smooth function of x₁ (no |g′|), so no accuracy is lost at g′ = 0.
+        """
+        parts = []
+        for mirrored in (False, True):
+            visible, hidden = self._partition(c, s, mirrored)
+            parts.append(self._facets_on(visible if hidden else [(0.0, self.period)],
+                                         mirrored, 0.5))
+        return Facets.concat(parts)
+
     def hit_points(self, tan_beta: float, mirrored: bool = False, panels: bool = True):
         """Quadrature over the beam: first-hit abscissae x and beam-offset weights (sum 1).
 

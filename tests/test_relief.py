@@ -429,3 +429,47 @@ def test_profile_height_and_slope_of_the_mirror_image():
     np.testing.assert_allclose(prof.height_at(x, mirrored=True), -g, rtol=1e-15)
     np.testing.assert_allclose(prof.slope_at(x), gp, rtol=1e-15)
     np.testing.assert_allclose(prof.slope_at(x, mirrored=True), -gp, rtol=1e-15)
+
+
+# -- reached facets (the measure RoughImpact integrates on a physical surface) ---------------
+
+@pytest.mark.parametrize("tan_beta", [0.2, 1.0, 3.0, 10.0])
+def test_reached_azimuths_of_a_constant_slope_in_3d(tan_beta):
+    """ConstantSlope in 3-D: a facet is reached iff cos φ < cot α cot β, so the reached
+    fraction of azimuths is 1 − φ*/π with cos φ* = min(1, cot α cot β) (0 when none hidden)."""
+    relief = ConstantSlope(0.8)
+    c = 1.0 / math.hypot(1.0, tan_beta)
+    F = relief.reached_facets(c, tan_beta * c, 3)
+    cot = 1.0 / (0.8 * tan_beta)
+    expected = 1.0 if cot >= 1.0 else 1.0 - math.acos(cot) / math.pi
+    assert float(np.sum(F.weight)) == pytest.approx(expected, rel=1e-13)
+
+
+@pytest.mark.parametrize("tan_beta", [0.5, 3.0])
+def test_reached_facets_of_a_sawtooth_are_the_facets_facing_the_beam(tan_beta):
+    """Sawtooth (slope 0.5): both facets (½ each) below β = π/2 − α (tan β = 2), only the one
+    facing the motion (tangent component −sin α) above."""
+    c = 1.0 / math.hypot(1.0, tan_beta)
+    F = Sawtooth(0.5).reached_facets(c, tan_beta * c, 2)
+    sa = math.sin(math.atan(0.5))
+    net = {round(t, 12): float(np.sum(F.weight[np.isclose(F.tangent, t)])) for t in (sa, -sa)}
+    assert net == ({round(sa, 12): 0.5, round(-sa, 12): 0.5} if tan_beta < 2.0
+                   else {round(sa, 12): 0.0, round(-sa, 12): 0.5})
+
+
+def test_reached_facets_of_a_shaded_profile_lie_in_front_of_the_beam():
+    """Profile under shading returns the reached facets themselves: every node faces the
+    incoming velocity, (N, v̂) = −cos β N_n + sin β N_l < 0, with positive weights."""
+    c = 1.0 / math.hypot(1.0, 3.0)
+    F = Profile.sinusoid(1.2).reached_facets(c, 3.0 * c, 2)
+    assert np.all(F.weight > 0) and np.all(-c * F.normal + 3.0 * c * F.tangent < 1e-12)
+
+
+def test_reached_facets_bad_arguments_get_clear_errors():
+    relief = ConstantSlope(0.5)
+    with pytest.raises(ValueError, match=r"`dim` must be 2 or 3 for reached_facets"):
+        relief.reached_facets(1.0, 0.0, 4)
+    with pytest.raises(ValueError, match=r"`azimuths` must be even; got 33."):
+        relief.reached_facets(1.0, 0.0, 3, 33)
+    with pytest.raises(ValueError, match=r"`cos_beta`, `sin_beta` must be"):
+        relief.reached_facets(0.0, 1.0, 3)

@@ -167,7 +167,8 @@ class ContactFrame:
         Contact geometry given by the constraint (k = 1 planar, 2 spatial; a planar row of
         shape (n,) is stored as (1, n)): the Jacobian of the contact point's tangential
         displacement. None: the tangent space is the A-orthogonal complement of N. Laws that
-        work in the A-metric (Newton, RoughImpact, ViscousFriction, KelvinVoigt) ignore it.
+        work in the A-metric (Newton, ViscousFriction, KelvinVoigt) ignore it; CoulombImpact
+        and RoughImpact (its relief then lives on the physical surface) use it.
     """
 
     A: np.ndarray

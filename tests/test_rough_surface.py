@@ -215,7 +215,8 @@ def _point_mass(n, m, seed):
 @pytest.mark.parametrize("n", [2, 3])
 @pytest.mark.parametrize("tan_beta", [0.0, 0.3, 1.0, 4.0])
 def test_point_mass_with_its_tangent_is_the_law_without_tangent(relief, n, tan_beta):
-    """Measured ≤ 2e-15 (planar), ≤ 3e-14 (Beckmann in 3-D: 10⁴ facet nodes)."""
+    """Measured ≤ 2e-15, except the slope distributions at a spatial contact (≤ 1.4e-14:
+    about 10⁴ facet nodes summed)."""
     A, grad, T, Q = _point_mass(n, 2.3, n)
     d = np.zeros(n)
     d[1] = 1.0

@@ -84,7 +84,8 @@ class ImpactLaw(ABC):
         tangent : array_like, shape (n,) or (k, n), optional
             Contact geometry: the Jacobian of the contact point's tangential displacement
             (k = 1 planar, 2 spatial), as ``Constraint.tangent`` returns it. Laws that work in
-            the A-metric ignore it; :class:`~hybrid.CoulombImpact` uses it.
+            the A-metric ignore it; :class:`~hybrid.CoulombImpact` and
+            :class:`~hybrid.RoughImpact` (relief on the physical surface) use it.
 
         Returns
         -------

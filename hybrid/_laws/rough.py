@@ -8,6 +8,18 @@ pre-impact relative velocity. It is the average over a uniform beam of trajector
 smooth Newton impact −(1 + e)(N, v) N on the facet each one reaches, e = e(k) of the
 Kelvin–Voigt contact (2.3)–(2.5). Derivation: docs/rough-impact.md.
 
+On a physical surface (the constraint gives ``tangent``, rows T): the relief lives on the
+surface at the contact point. With G = [∇f; T], u = G v (the contact point's velocity),
+W = G A⁻¹ Gᵀ and the facet normals ν = (cos α, sin α d) of the contact space (d a unit tangent
+direction, azimuth φ in a spatial contact), each facet is the constraint of gradient
+g = Gᵀν = cos α ∇f + sin α dᵀT, its micro-impact is Newton's in the metric of A, and the beam
+meets it with the flux −ν·u of the contact point:
+
+    Δq̇ = A⁻¹ Gᵀ P,   P = −(1 + e) ∫_{G*} (ν·u)² ν / (νᵀWν) dP / ∫_{G*} (ν·u) dP,
+
+G* the facets reached by u (the paper's shading rule applied to u). Derivation:
+docs/rough-impact.md, "The relief on a physical surface".
+
 Misprints of the printed special cases ((2.8) rules; derived in docs/rough-impact.md): in
 (2.10)–(2.12) the n° term has the wrong sign (the jump is along +n°, e.g. (2.11) is
 Δq̇ = +(1 + e)|v_n| cos²α n°); the condition before (2.13) must read β ≥ π/2 − α, and (2.13) is
@@ -47,10 +59,33 @@ class RoughImpact(ImpactLaw):
 
     A velocity that does not approach the surface ((∇f, v) ≥ 0) is returned unchanged.
 
-    The facets tilt towards the A-orthogonal complement of N whether or not the constraint
-    gives a ``tangent``: the contact geometry is ignored (for a rigid body the tilt then
-    includes its rotation, and the impulse may contain a couple; the micro-relief on the
-    physical surface is a later extension).
+    **Without tangent** (``frame.tangent is None``) the facets tilt towards the A-orthogonal
+    complement of N, as above: the A-metric meaning of the paper (for a rigid body the tilt
+    then includes its rotation, and the impulse may contain a couple).
+
+    **With tangent** (``Constraint(..., tangent=T)``) the relief lives on the physical
+    surface at the contact point: with G = [∇f; T], u = G v and W = G A⁻¹ Gᵀ, the facet of
+    tilt α in the tangent direction d (a unit vector of the k-dimensional tangent plane) is the
+    constraint of gradient g = cos α ∇f + sin α dᵀT, its micro-impact is Newton's in the
+    metric of A (normal A⁻¹g), and facets are reached and weighted by the contact point's
+    velocity u:
+
+        Δv = A⁻¹ Gᵀ P,   P = −(1 + e) ∫_{G*} (ν·u)² ν/(νᵀWν) dP / ∫_{G*} (ν·u) dP,
+
+    ν = (cos α, sin α d). The relief is evaluated in the contact space (``dim = k + 1``: 2 for a
+    planar contact, 3 for a spatial one) with β = arctan(|u_t|/|u_n|); a ridged relief's
+    ridges lie across u_t (across T's first row when u_t = 0). Every micro-impulse is Gᵀ(·):
+    it acts at the contact point, so the angular momentum about it is conserved.
+
+    *Normalization.* ∇f and T must be physical up to one common factor, the convention of
+    ``Constraint.tangent`` ("scaled like `gradient`"): ∇f·v and T v are the normal and
+    tangential velocities of the contact point times the same c > 0 (e.g. f a distance and T
+    the Jacobian of the point's tangential displacement along orthonormal tangent
+    directions). The factor cancels (P scales as 1/c, Gᵀ as c); a relative scale between ∇f
+    and T, or non-orthonormal rows, would change the slopes (the law cannot see it: A holds
+    the inertia, not the geometry). For a point mass (A = mI) whose T is the A-orthogonal
+    complement of N scaled like ∇f, W = |N|² I and the law is exactly the one without
+    tangent. Reliefs need a tilt quadrature (:meth:`hybrid.relief.Relief.reached_facets`).
 
     Parameters
     ----------
@@ -67,6 +102,14 @@ class RoughImpact(ImpactLaw):
     reached set) the in-plane derivative is a Richardson-extrapolated central difference in β
     (error ~1e-9). Across the regime boundary β = π/2 − α of a sawtooth the map is only
     Lipschitz, and there the Jacobian is the average of the one-sided derivatives.
+
+    With a tangent the Jacobian is I + A⁻¹Gᵀ (∂P/∂u) G with ∂P/∂u exact (the same Leibniz
+    argument, on the same facet quadrature) for reliefs without shading whose facets do not
+    turn with u (isotropic reliefs, and ridged ones at a planar contact); for shading reliefs
+    and ridged reliefs at a spatial contact ∂P/∂u is a Richardson-extrapolated central
+    difference in the (k + 1)-dimensional contact space, step 1e-3 |u| (error ~1e-9). A
+    spatial contact's azimuths use the trapezoid rule, doubled from 32 nodes until P changes by
+    less than 1e-13 relative (at most 4096 nodes).
     """
 
     relief: Relief

@@ -23,6 +23,12 @@ exact and smooth near normal incidence (where H is empty or tiny), which the sta
 of §4 needs. The kernel is the public :meth:`Relief.plane_jump`, with its derivative
 :meth:`Relief.plane_jacobian`.
 
+On a physical surface (a constraint with ``tangent``) the law's integrands carry the factor
+1/(νᵀWν) of each facet's micro-impact and are no longer polynomial in N: it integrates them on
+:meth:`Relief.reached_facets`, a signed quadrature of G* (all facets from the tilt quadrature,
+times trapezoid azimuths in 3-D, minus the hidden facets; explicit profiles give the reached
+facets themselves), in the contact space of dimension 2 or 3.
+
 Reliefs
 -------
 :class:`Sawtooth`

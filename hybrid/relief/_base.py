@@ -344,11 +344,14 @@ class Relief(ABC):
 
     def _reached(self, c: float, s: float, dim: int, azimuths: int) -> Facets:
         """Hook: the reached facets G* as a signed quadrature (all facets minus hidden)."""
+        cache = self._cache_dict()
+        key = ("all_facets", dim, azimuths)
+        if key not in cache:  # the same in every frame (n°, û, rest): computed once
+            cache[key] = self._all_facets(dim, azimuths)
         H = self._hidden(c, s, dim)
         if not H.size:
-            return self._all_facets(dim, azimuths)
-        return Facets.concat([self._all_facets(dim, azimuths),
-                              Facets(H.normal, H.tangent, H.perp2, -H.weight)])
+            return cache[key]
+        return Facets.concat([cache[key], Facets(H.normal, H.tangent, H.perp2, -H.weight)])
 
     # -- the law's kernel ------------------------------------------------------------------------
 

@@ -15,7 +15,7 @@ import math
 
 import numpy as np
 import pytest
-from hypothesis import given, settings
+from hypothesis import given
 from hypothesis import strategies as st
 
 import hybrid
@@ -243,7 +243,6 @@ _ENERGY_RELIEFS = [Sawtooth(0.5), ConstantSlope(1.2), SlopeDistribution.beckmann
                    Profile.sinusoid(1.0)]
 
 
-@settings(max_examples=60, deadline=None)
 @given(m=st.floats(0.1, 10.0), L=st.floats(0.1, 3.0), inertia_ratio=st.floats(0.01, 2.0),
        theta=st.floats(-3.1, 3.1), v=st.tuples(*[st.floats(-5.0, 5.0)] * 3),
        which=st.integers(0, len(_ENERGY_RELIEFS) - 1), e=st.floats(0.0, 1.0))
@@ -260,7 +259,6 @@ def test_rod_energy_never_increases(m, L, inertia_ratio, theta, v, which, e):
     assert v_plus @ A @ v_plus <= (v @ A @ v) * (1.0 + 1e-12)
 
 
-@settings(max_examples=40, deadline=None)
 @given(seed=st.integers(0, 10 ** 6), which=st.integers(0, 2), e=st.floats(0.0, 1.0))
 def test_spatial_contact_energy_never_increases(seed, which, e):
     """A random body (n = 6, random SPD A) touching at a point with two tangent rows."""

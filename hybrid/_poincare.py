@@ -33,7 +33,13 @@ from ._saltation import extended_field, section_projection
 from ._sections import PoincareSection, SectionChart, SectionPoint
 from ._system import MechanicalSystem
 from ._trajectory import ImpactKind, Trajectory
-from ._validate import check_interval, check_optional_positive, check_positive, check_real
+from ._validate import (
+    check_enum,
+    check_interval,
+    check_optional_positive,
+    check_positive,
+    check_real,
+)
 
 __all__ = ["JacobianMethod", "Linearization", "NoReturnError", "PoincareMap", "Return"]
 
@@ -48,12 +54,7 @@ class JacobianMethod(enum.Enum):
 
 
 def _method(method) -> JacobianMethod:
-    if isinstance(method, JacobianMethod):
-        return method
-    try:
-        return JacobianMethod(method)
-    except ValueError:
-        raise ValueError(f"`method` must be 'variational' or 'fd'; got {method!r}.") from None
+    return check_enum(method, JacobianMethod, "method")
 
 
 @dataclass(frozen=True)

@@ -14,8 +14,9 @@ from collections.abc import Callable
 
 import numpy as np
 
-__all__ = ["check_bool", "check_callable", "check_index", "check_int", "check_interval",
-           "check_nonnegative", "check_optional_positive", "check_positive", "check_real",
+__all__ = ["check_bool", "check_callable", "check_enum", "check_index", "check_int",
+           "check_interval", "check_nonnegative", "check_optional_positive", "check_positive",
+           "check_real",
            "check_scalar_output", "check_span", "check_str", "check_vector"]
 
 #: a time span must hold at least this many representable floats (see :func:`check_span`)
@@ -128,6 +129,22 @@ def check_bool(x, name: str) -> bool:
     if not _is_bool(x):
         raise ValueError(f"`{name}` must be a bool (True or False); got {_show(x)}.")
     return bool(x)
+
+
+def check_enum(x, cls, name: str):
+    """`x` as a member of the enum `cls`: a member, or the value of one (e.g. a string).
+
+    Raises ``ValueError("`name` must be 'a', 'b' or 'c' (or a hybrid.Cls); got ...")``.
+    """
+    if isinstance(x, cls):
+        return x
+    try:
+        return cls(x)
+    except (ValueError, TypeError):
+        values = [repr(m.value) for m in cls]
+        choices = values[0] if len(values) == 1 else ", ".join(values[:-1]) + " or " + values[-1]
+        raise ValueError(f"`{name}` must be {choices} (or a hybrid.{cls.__name__}); "
+                         f"got {x!r}.") from None
 
 
 def check_str(x, name: str) -> str:

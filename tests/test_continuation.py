@@ -134,7 +134,7 @@ def test_bad_continuation_arguments_are_named():
 
     o = period_m_orbit(0.5, 1.3)
     orb = hybrid.find_periodic_orbit(make(1.3), o.t, [o.height], [o.v_plus])
-    with pytest.raises(ValueError, match=r"`method` must be 'variational' or 'fd'; got 'foo'"):
+    with pytest.raises(ValueError, match=r"`method` must be 'variational' or 'fd' .*; got 'foo'"):
         hybrid.continue_orbit(make, (1.3, 1.4), orb, method="foo")
     with pytest.raises(ValueError, match=r"`make_map` must be callable"):
         hybrid.continue_orbit(3, (1.3, 1.4), orb)

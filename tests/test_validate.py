@@ -104,3 +104,15 @@ def test_callback_output_must_be_a_finite_scalar(raw, match):
 
 def test_callback_output_accepts_one_element_arrays():
     assert check_scalar_output(np.array([[2.5]]), "`s`", 0.0) == 2.5
+
+
+def test_check_enum_takes_members_and_values_and_names_the_argument():
+    from hybrid import JacobianMethod, Restitution
+    from hybrid._validate import check_enum
+    assert check_enum("fd", JacobianMethod, "method") is JacobianMethod.FD
+    assert check_enum(Restitution.STRONGE, Restitution, "restitution") is Restitution.STRONGE
+    with pytest.raises(ValueError, match=r"^`restitution` must be 'newton', 'poisson' or "
+                       r"'stronge' \(or a hybrid\.Restitution\); got 'routh'\.$"):
+        check_enum("routh", Restitution, "restitution")
+    with pytest.raises(ValueError, match=r"`method` must be 'variational' or 'fd' .*got \[1\]"):
+        check_enum([1], JacobianMethod, "method")

@@ -51,7 +51,7 @@ from scipy.optimize import brentq
 
 from .._metric import ContactFrame
 from .._trajectory import ImpactRegime
-from .._validate import check_nonnegative
+from .._validate import check_enum, check_nonnegative
 from ._base import ImpactLaw, ImpactResult
 from .newton import check_restitution
 
@@ -70,13 +70,7 @@ class Restitution(enum.Enum):
 
 
 def _restitution(value) -> Restitution:
-    if isinstance(value, Restitution):
-        return value
-    try:
-        return Restitution(value)
-    except (ValueError, TypeError):
-        raise ValueError(f"`restitution` must be 'newton', 'poisson' or 'stronge' (or a "
-                         f"hybrid.Restitution); got {value!r}.") from None
+    return check_enum(value, Restitution, "restitution")
 
 
 _STOP = 1e-10       # slip stop event at |u_t| = _STOP |u⁻|

@@ -24,8 +24,15 @@ from functools import partial
 import numpy as np
 from scipy.optimize import brentq
 
-from hybrid import Constraint, MechanicalSystem, Newton, check_interval, check_positive, \
-    check_real, check_restitution
+from hybrid import (
+    Constraint,
+    MechanicalSystem,
+    Newton,
+    check_interval,
+    check_positive,
+    check_real,
+    check_restitution,
+)
 
 __all__ = ["FreeResponse", "ImpactingOrbit", "free_response", "grazing_distance",
            "impact_oscillator", "period_doubling_distance", "period_one_orbit"]
@@ -197,11 +204,14 @@ class ImpactingOrbit:
 
     @property
     def period(self) -> float:
+        """The forcing period T = 2π/ω (one flight)."""
         return 2 * np.pi / self.omega
 
     def __call__(self, t):
-        """(x, ẋ) on the orbit at t (array_like, any shape; the flight after the impact at
-        the latest t₀ + kT ≤ t)."""
+        """(x, ẋ) on the orbit at t (array_like, any shape).
+
+        The flight after the latest impact t₀ + kT ≤ t.
+        """
         t = np.asarray(t, dtype=float)
         free = free_response(self.zeta, self.omega)
         s = np.mod(t - self.t, self.period)

@@ -8,6 +8,7 @@ fixed point.
 
 from __future__ import annotations
 
+import warnings
 from dataclasses import dataclass
 
 import numpy as np
@@ -15,11 +16,11 @@ import numpy as np
 from ._errors import ConvergenceError, NoReturnError
 from ._poincare import PoincareMap
 from ._sections import SectionChart, SectionPoint
-from ._trajectory import Impact, Trajectory
+from ._trajectory import Impact, ImpactKind, Trajectory
 from ._validate import check_int, check_positive
 
-__all__ = ["ConvergenceError", "PeriodicOrbit", "find_periodic_orbit", "newton_fixed_point",
-           "orbit_from_linearization"]
+__all__ = ["ConvergenceError", "PeriodicOrbit", "find_periodic_orbit", "map_error",
+           "newton_fixed_point", "orbit_from_linearization", "tightened"]
 
 #: what a trial point of the line search may fail with (it is then rejected and the step
 #: halved); any other error (a user's model raising, a SimulationError) propagates
@@ -110,9 +111,85 @@ def orbit_from_linearization(pm, point, lin, chart, residual=0.0, iterations=0) 
                          iterations, pm)
 
 
+#: each tightening of a return map's integration divides its rtol and atol by this
+_TIGHTEN = 100.0
+#: the tightest tolerances a tightened map uses (scipy's least rtol is 100 ε)
+_RTOL_FLOOR = 101 * np.finfo(float).eps
+_ATOL_FLOOR = 1e-18
+_TINY = np.finfo(float).tiny
+
+
+def map_error(pm: PoincareMap, traj: Trajectory, chart: SectionChart) -> float:
+    """The estimated error of one evaluation of `pm` due to its impacts, in scaled units.
+
+    An error δ of the gap at an impact (the flow's tolerance carried to f,
+    δ = Σⱼ|∂f/∂qⱼ|(atol + rtol|qⱼ|)) moves the impact time by δ/|ḟ₋| and the impact velocity
+    by |f̈|δ/|ḟ₋| (f̈ = ∇f·q̈ + γ of the free motion): as ḟ₋ → 0 near grazing the map's error
+    grows like 1/ḟ₋ however small the tolerances. Returned: the largest of these over the
+    impacts of `traj`, the time shift over the chart's time scale and the velocity change
+    (over |∇f|) over its velocity scale; inf when `traj` has a GRAZING record (the map is not
+    smooth at these tolerances).
+
+    Parameters
+    ----------
+    pm : PoincareMap
+    traj : Trajectory
+        One evaluation of `pm`.
+    chart : SectionChart
+
+    Returns
+    -------
+    float
+    """
+    sysm = pm.system
+    n = (chart.reference.shape[0] - 1) // 2
+    scales = dict(zip(chart.kept, chart.scales()))
+    ref = chart.reference
+    sv = min((scales[i] for i in scales if i > n),
+             default=max(float(np.max(np.abs(ref[n + 1:]))), 1e-12))
+    st = scales.get(0, sysm.period if sysm.period is not None else 1.0)
+    time_scale = sysm.period / (2 * np.pi) if sysm.period is not None else 1.0
+    err = 0.0
+    for imp in traj.impacts:
+        if imp.kind is ImpactKind.GRAZING:
+            return np.inf
+        if imp.kind is ImpactKind.CAPTURE:
+            continue
+        c = sysm.constraints[imp.constraint]
+        t, q, v = imp.t, imp.q, imp.v_minus
+        grad = np.asarray(c.gradient_value(t, q), dtype=float)
+        fdot = max(abs(c.normal_speed(t, q, v)), _TINY)
+        fdd = abs(float(grad @ sysm.acceleration(t, q, v)) + c.gamma_value(t, q, v, time_scale))
+        delta = float(np.abs(grad) @ (pm.atol + pm.rtol * np.abs(q)))
+        gnorm = max(float(np.linalg.norm(grad)), _TINY)
+        err = max(err, delta / fdot / st, fdd * delta / fdot / gnorm / sv)
+    return err
+
+
+def tightened(pm: PoincareMap) -> PoincareMap | None:
+    """`pm` integrated at tolerances 100 × tighter (floored), or None at the floor.
+
+    None also for a map with a user ``flow`` (its tolerances are not the map's).
+    """
+    if "flow" in pm.simulate_options or pm.rtol <= _RTOL_FLOOR:
+        return None
+    return pm.with_tolerances(max(pm.rtol / _TIGHTEN, _RTOL_FLOOR),
+                              max(pm.atol / _TIGHTEN, _ATOL_FLOOR))
+
+
 def newton_fixed_point(pm: PoincareMap, z0, chart: SectionChart, *, tol=1e-10, maxiter=50,
                        method="variational"):
-    """Newton's method for P(z) = z in the reduced coordinates of `chart`.
+    """Newton's method for P(z) = z, with the integration tightened where the map needs it.
+
+    Newton (:func:`_newton`) runs on `pm`; at its fixed point the map's own error
+    (:func:`map_error`), carried to the fixed point by ‖(I − J)⁻¹‖ (scaled), is estimated.
+    When it exceeds `tol` (near grazing: a small impact
+    velocity), or the map meets a GRAZING record on the way, the map is re-integrated at
+    tolerances 100 × tighter (down to rtol = 101 ε, atol = 1e-18; the variational
+    tolerances are kept) and Newton continues from there. A fixed point is accepted when the
+    map's error estimate is within `tol`, or when the change of the fixed point from the
+    previous level, scaled by the ratio of their rtol (the error of the tighter one), is.
+    Otherwise ConvergenceError: the orbit cannot be computed to `tol` in double precision.
 
     Parameters
     ----------
@@ -121,8 +198,10 @@ def newton_fixed_point(pm: PoincareMap, z0, chart: SectionChart, *, tol=1e-10, m
     chart : SectionChart
     tol : float
         Converged when max |Gᵢ| / scaleᵢ ≤ tol, when a full Newton step is below tol·scale,
-        or when no step decreases a residual ≤ 10·tol (the integration noise floor).
+        or when no step decreases a residual ≤ 10·tol (the integration noise floor); and the
+        accuracy test above.
     maxiter : int
+        Newton iterations per tolerance level.
     method : str
         Jacobian method.
 
@@ -133,10 +212,95 @@ def newton_fixed_point(pm: PoincareMap, z0, chart: SectionChart, *, tol=1e-10, m
         At the converged point.
     residual : float
     iterations : int
+        Newton iterations, over all levels.
+    pm : PoincareMap
+        The map at the tolerances accepted.
 
     Raises
     ------
     ConvergenceError
+    """
+    scale = chart.scales()
+    z = np.asarray(z0, dtype=float).copy()
+    level, prev, total = pm, None, 0
+    while True:
+        try:
+            z_k, lin, res, it = _newton(level, z, chart, tol=tol, maxiter=maxiter,
+                                        method=method, polish=level is not pm)
+        except _Coarse as coarse:  # a GRAZING record at this level: tighten at once
+            nxt = tightened(level)
+            if nxt is None:
+                raise ConvergenceError(
+                    f"the return map meets a grazing contact at the tightest tolerances "
+                    f"(rtol={level.rtol:.3g}): no smooth fixed point here.",
+                    chart.lift(coarse.z), np.inf, total) from None
+            level, z = nxt, coarse.z
+            continue
+        except ConvergenceError as err:
+            nxt = tightened(level)
+            if nxt is None and level is not pm:
+                raise ConvergenceError(
+                    f"{err} The map was re-integrated down to rtol={level.rtol:.3g} for an "
+                    "impact velocity small against its scale (near grazing): its integration "
+                    f"noise stays above tol={tol:.3g}; a larger `tol` may be met.",
+                    err.best, err.residual, total + err.iterations) from err
+            if nxt is None or err.best is None or not _sensitive(level, err.best, chart, tol):
+                raise
+            level, z, total = nxt, chart.reduce(*err.best), total + err.iterations
+            continue
+        total += it
+        err_map = _amplified(lin.jacobian, scale) * map_error(level, lin.trajectory, chart)
+        if err_map <= tol:
+            return z_k, lin, res, total, level
+        if prev is not None:
+            change = float(np.max(np.abs(chart.difference(z_k, prev[0])) / scale))
+            if change * level.rtol / prev[1] <= tol:
+                return z_k, lin, res, total, level
+        nxt = tightened(level)
+        if nxt is None:
+            raise ConvergenceError(
+                f"near grazing the fixed point cannot be computed to tol={tol:.3g}: the return "
+                f"map's integration error (estimated {err_map:.3g} in scaled units, from an "
+                f"impact velocity small against its scale) does not fall below tol at the "
+                f"tightest tolerances rtol={level.rtol:.3g}, atol={level.atol:.3g}; a larger "
+                f"`tol` may be met (the best iterate is attached as `.best`).",
+                chart.lift(z_k), res, total)
+        prev = (z_k, level.rtol)
+        level, z = nxt, z_k
+
+
+def _amplified(J, scale) -> float:
+    """‖(I − J)⁻¹‖∞ in scaled coordinates: how a map error moves its fixed point."""
+    d = scale.shape[0]
+    try:
+        inv = np.linalg.inv(np.eye(d) - J)
+    except np.linalg.LinAlgError:
+        return np.inf
+    return float(np.max(np.sum(np.abs(inv * scale[None, :] / scale[:, None]), axis=1)))
+
+
+class _Coarse(Exception):
+    """The map at these tolerances meets a GRAZING record at z: tighten before Newton."""
+
+    def __init__(self, z):
+        super().__init__("grazing record at this tolerance")
+        self.z = z
+
+
+def _sensitive(pm, point, chart, tol) -> bool:
+    """The map's error at `point` exceeds `tol` (worth tightening), or it cannot run there."""
+    try:
+        ret = pm.run(*point)
+    except _TRIAL_FAILURES:
+        return False
+    return map_error(pm, ret.trajectory, chart) > tol
+
+
+def _newton(pm: PoincareMap, z0, chart: SectionChart, *, tol, maxiter, method, polish=False):
+    """Newton's method with line search on one map (see :func:`newton_fixed_point`).
+
+    With `polish` (a start from the fixed point of a less accurate map) at least one Newton
+    step is taken, so the result is this map's fixed point, not the start.
     """
     scale = chart.scales()
     z = np.asarray(z0, dtype=float).copy()
@@ -149,15 +313,17 @@ def newton_fixed_point(pm: PoincareMap, z0, chart: SectionChart, *, tol=1e-10, m
         return p, lin, g
 
     try:
-        p, lin, g = evaluate(z)
+        p, lin, g = _quiet(evaluate, z)
     except NoReturnError as err:
         raise ConvergenceError(f"the start point does not return to the section: {err}",
                                chart.lift(z), np.inf, 0) from err
+    if map_error(pm, lin.trajectory, chart) == np.inf and tightened(pm) is not None:
+        raise _Coarse(z)
     res = float(np.max(np.abs(g) / scale))
     for it in range(maxiter + 1):
         if res < best[0]:
             best = (res, z.copy())
-        if res <= tol:
+        if res <= tol and not (polish and it == 0):
             return z, lin, res, it
         if it == maxiter:
             break
@@ -165,11 +331,11 @@ def newton_fixed_point(pm: PoincareMap, z0, chart: SectionChart, *, tol=1e-10, m
         if np.max(np.abs(dz) / scale) <= tol:
             z = z + dz
             try:
-                p, lin, g = evaluate(z)
+                p, lin, g = _quiet(evaluate, z)
             except _TRIAL_FAILURES:
                 break
             return z, lin, float(np.max(np.abs(g) / scale)), it + 1
-        step = _line_search(evaluate, z, dz, res, scale)
+        step = _line_search(lambda zz: _quiet(evaluate, zz), z, dz, res, scale)
         if step is None:
             if res <= 10 * tol:  # stagnation at the integration noise, just above tol
                 return z, lin, res, it
@@ -179,6 +345,13 @@ def newton_fixed_point(pm: PoincareMap, z0, chart: SectionChart, *, tol=1e-10, m
         f"Newton's method did not converge in {maxiter} iterations: best scaled residual "
         f"{best[0]:.3g} > tol={tol:.3g} (the best iterate is attached as `.best`).",
         chart.lift(best[1]), best[0], maxiter)
+
+
+def _quiet(evaluate, z):
+    """`evaluate(z)` without the Jacobian's grazing warning (a graze is handled by tightening)."""
+    with warnings.catch_warnings():
+        warnings.filterwarnings("ignore", message="grazing contact", category=RuntimeWarning)
+        return evaluate(z)
 
 
 def _newton_step(J, g) -> np.ndarray:
@@ -248,5 +421,6 @@ def find_periodic_orbit(pm: PoincareMap, t, q, v, *, tol=1e-10, maxiter=50,
     q, v = np.asarray(q, dtype=float), np.asarray(v, dtype=float)
     chart = pm.chart(t, q, v)
     z0 = chart.reduce(t, q, v)
-    z, lin, res, it = newton_fixed_point(pm, z0, chart, tol=tol, maxiter=maxiter, method=method)
-    return orbit_from_linearization(pm, chart.lift(z), lin, chart, res, it)
+    z, lin, res, it, level = newton_fixed_point(pm, z0, chart, tol=tol, maxiter=maxiter,
+                                                method=method)
+    return orbit_from_linearization(level, chart.lift(z), lin, chart, res, it)

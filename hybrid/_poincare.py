@@ -121,13 +121,19 @@ class PoincareMap:
         autonomous system (:meth:`PoincareSection.span`).
     fd_step : float
         Relative step of ``method="fd"``.
+    jacobian_rtol, jacobian_atol : float, optional
+        Tolerances of the variational integration (default: the simulate ``rtol``, ``atol``).
+        :meth:`with_tolerances` keeps them, so a map re-integrated at tight tolerances near
+        grazing does not integrate its variational equations (whose ∂/∂t column is a central
+        difference, ~1e-10) at tolerances they cannot reach.
     **simulate_options
         Passed to :func:`simulate` (``method``, ``rtol``, ``atol``, ``flow``, ``options``,
-        ``max_impacts``); ``rtol`` and ``atol`` also set the variational integration.
+        ``max_impacts``); ``rtol`` and ``atol`` also set the variational integration unless
+        `jacobian_rtol`, `jacobian_atol` are given.
     """
 
     def __init__(self, system, section, *, iterates=1, max_time=None, fd_step=1e-5,
-                 **simulate_options):
+                 jacobian_rtol=None, jacobian_atol=None, **simulate_options):
         if not isinstance(system, MechanicalSystem):
             raise ValueError(f"`system` must be a hybrid.MechanicalSystem; "
                              f"got {type(system).__name__}.")
@@ -159,6 +165,10 @@ class PoincareMap:
         self.simulate_options = MappingProxyType(dict(simulate_options))
         self.rtol = float(simulate_options.get("rtol", 1e-10))
         self.atol = float(simulate_options.get("atol", 1e-12))
+        self.jacobian_rtol = (self.rtol if jacobian_rtol is None
+                              else check_positive(jacobian_rtol, "jacobian_rtol"))
+        self.jacobian_atol = (self.atol if jacobian_atol is None
+                              else check_positive(jacobian_atol, "jacobian_atol"))
         self._frozen = True
 
     def __setattr__(self, name, value):
@@ -194,7 +204,37 @@ class PoincareMap:
         if mt is not None:
             mt = mt * iterates / self.iterates
         return PoincareMap(self.system, self.section, iterates=iterates, max_time=mt,
-                           fd_step=self.fd_step, **self.simulate_options)
+                           fd_step=self.fd_step, jacobian_rtol=self.jacobian_rtol,
+                           jacobian_atol=self.jacobian_atol, **self.simulate_options)
+
+    def with_tolerances(self, rtol, atol) -> PoincareMap:
+        """The same map integrated by :func:`simulate` at tolerances `rtol`, `atol`.
+
+        The variational tolerances (`jacobian_rtol`, `jacobian_atol`) are kept.
+
+        Parameters
+        ----------
+        rtol, atol : float
+            The new simulate tolerances (> 0).
+
+        Returns
+        -------
+        PoincareMap
+
+        Raises
+        ------
+        ValueError
+            If a tolerance is not positive, or the map integrates with a user's ``flow``
+            (whose tolerances it does not control).
+        """
+        if "flow" in self.simulate_options:
+            raise ValueError("a PoincareMap with a user `flow` cannot change its tolerances.")
+        opts = dict(self.simulate_options)
+        opts["rtol"], opts["atol"] = check_positive(rtol, "rtol"), check_positive(atol, "atol")
+        return PoincareMap(self.system, self.section, iterates=self.iterates,
+                           max_time=self.max_time, fd_step=self.fd_step,
+                           jacobian_rtol=self.jacobian_rtol, jacobian_atol=self.jacobian_atol,
+                           **opts)
 
     # ------------------------------------------------------------------ evaluation
     def run(self, t, q, v) -> Return:
@@ -422,7 +462,7 @@ class PoincareMap:
                               RuntimeWarning, stacklevel=3)
         time_scale = sysm.period / (2 * np.pi) if sysm.period is not None else 1.0
         M, field = run_jacobian(sysm, traj, t0, q0, v0, ret.t_end, time_scale=time_scale,
-                                rtol=self.rtol, atol=self.atol)
+                                rtol=self.jacobian_rtol, atol=self.jacobian_atol)
         # δx is the variation at the nominal final time; slide it along the flow onto s = 0
         qe, ve = ret.point.q, ret.point.v
         xdot = extended_field(field, ret.t_end, qe, ve)

@@ -77,3 +77,70 @@ def test_bad_arguments(kw, name):
     pm = PoincareMap(vibrating_table(0.5, 1.3), ImpactSection(0))
     with pytest.raises(ValueError, match=name):
         find_periodic_orbit(pm, 0.1, [0.0], [4.9], **kw)
+
+
+# ------------------------------------------------------------------ near grazing
+# The impact oscillator with its stop a distance ε = (X − d)/X inside the free response
+# (systems.impact_oscillator; the closed form of docs/impact-oscillator.md is the reference).
+# Near grazing a gap error δ moves the impact velocity by |f̈|δ/v⁻: the map's integration error
+# grows like 1/v⁻, and find_periodic_orbit tightens the integration until it is within tol.
+
+def _oscillator_map(eps, **options):
+    from systems import impact_oscillator as io
+    d = io.free_response().amplitude * (1.0 - eps)
+    return PoincareMap(io.impact_oscillator(d), ImpactSection(0), **options), \
+        io.period_one_orbit(d)
+
+
+def _off(orb, ref):
+    """(phase error / T, relative rebound-velocity error) of an orbit against the closed form."""
+    T = ref.period
+    dt = (orb.t - ref.t + T / 2) % T - T / 2
+    return abs(dt) / T, abs(orb.v[0] - ref.v_plus) / abs(ref.v_plus)
+
+
+@pytest.mark.parametrize("eps", [1e-6, 1e-8])
+@pytest.mark.parametrize("tol", [1e-10, 1e-8])
+def test_near_grazing_orbit_is_the_closed_form_or_raises(eps, tol):
+    """At ε = 1e-6 and 1e-8 the orbit found matches the closed form to 1e-5 relative (phase
+    over the period, rebound velocity over itself) or Newton raises: never a converged flag
+    on a wrong orbit (before, 8e-4 off at 1e-8 with a converged flag)."""
+    pm, ref = _oscillator_map(eps)
+    try:
+        orb = find_periodic_orbit(pm, ref.t + 1e-6, [ref.d], [1.001 * ref.v_plus], tol=tol)
+    except hybrid.ConvergenceError as err:
+        assert "tol" in str(err)
+        return
+    dt, dv = _off(orb, ref)
+    assert dt <= 1e-5 and dv <= 1e-5
+
+
+@pytest.mark.parametrize("eps, expected", [(1e-6, 1e-7), (1e-8, 1e-5)])
+def test_near_grazing_orbit_converges_after_tightening_the_integration(eps, expected):
+    """With a tolerance that double precision can meet (tol = 1e-8 in the chart's scales) the
+    orbit is found, on a map re-integrated at tighter tolerances than the default rtol=1e-10
+    (which, at ε = 1e-8, sees the impact as a graze), matching the closed form to 1e-7
+    (ε = 1e-6, v₊ = 1.5e-4: tol in the chart's velocity scale 3.3e-4 allows 2e-8) and 1e-5
+    (ε = 1e-8, v₊ = 1.5e-6)."""
+    pm, ref = _oscillator_map(eps)
+    orb = find_periodic_orbit(pm, ref.t + 1e-6, [ref.d], [1.001 * ref.v_plus], tol=1e-8)
+    dt, dv = _off(orb, ref)
+    assert orb.map.rtol < pm.rtol
+    assert dt <= expected and dv <= expected
+
+
+def test_near_grazing_multipliers_are_the_closed_form():
+    """At ε = 1e-6 the converged orbit's multipliers (−41.27, −0.0113: the 1/v⁻ term of the
+    saltation matrix) are the closed-form ones to 1e-6 of the spectral radius."""
+    pm, ref = _oscillator_map(1e-6)
+    orb = find_periodic_orbit(pm, ref.t, [ref.d], [ref.v_plus], tol=1e-8)
+    np.testing.assert_allclose(orb.multipliers, ref.multipliers, rtol=0,
+                               atol=1e-6 * abs(ref.multipliers[0]))
+
+
+def test_far_from_grazing_the_map_is_not_tightened():
+    """The table's period-1 orbit (impact velocity 4.9) is found on the map as given."""
+    phi, u, _ = closed_form(0.5, 1.3, 1)
+    pm = PoincareMap(vibrating_table(0.5, 1.3), ImpactSection(0))
+    orb = find_periodic_orbit(pm, phi / OMEGA + 0.01, [0.0], [u])
+    assert orb.map is pm

@@ -399,3 +399,27 @@ def test_return_through_a_sliding_contact_has_the_closed_form_jacobian():
     np.testing.assert_allclose(lin_var.jacobian, lin_fd.jacobian, atol=1e-6)
     assert list(lin_var.chart.labels) == ["q[1]", "v[0]", "v[1]"]
     np.testing.assert_allclose(lin_var.jacobian, np.diag([0.0, 1.0, 0.0]), atol=1e-9)
+
+
+def test_with_tolerances_changes_the_simulation_and_keeps_the_variational_tolerances():
+    """A map re-integrated at tight tolerances (near grazing) keeps its variational
+    tolerances: the same Jacobian to 1e-9, the same point to the looser tolerance."""
+    from systems.bouncing_ball import vibrating_table
+    pm = hybrid.PoincareMap(vibrating_table(0.5, 1.3), hybrid.ImpactSection(0))
+    tight = pm.with_tolerances(1e-13, 1e-15)
+    assert (tight.rtol, tight.atol) == (1e-13, 1e-15)
+    assert (tight.jacobian_rtol, tight.jacobian_atol) == (pm.rtol, pm.atol)
+    t, q, v = 0.2, [1.3 * 9.81 / (2 * np.pi) ** 2 * np.sin(0.4 * np.pi)], [4.0]
+    np.testing.assert_allclose(tight.jacobian(t, q, v), pm.jacobian(t, q, v), atol=1e-9)
+    assert tight(t, q, v).v == pytest.approx(pm(t, q, v).v, rel=1e-9)
+
+
+def test_with_tolerances_refuses_a_user_flow_and_bad_values():
+    from systems.bouncing_ball import vibrating_table
+    pm = hybrid.PoincareMap(vibrating_table(0.5, 1.3), hybrid.ImpactSection(0))
+    with pytest.raises(ValueError, match="`rtol`"):
+        pm.with_tolerances(0.0, 1e-12)
+    flowed = hybrid.PoincareMap(vibrating_table(0.5, 1.3), hybrid.ImpactSection(0),
+                                flow=hybrid.ParabolicFlow(max_step=0.1))
+    with pytest.raises(ValueError, match="user `flow`"):
+        flowed.with_tolerances(1e-12, 1e-14)

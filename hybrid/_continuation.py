@@ -36,9 +36,9 @@ from scipy.optimize import minimize_scalar
 
 from ._bracket import IllinoisBracket
 from ._errors import ContinuationError, ConvergenceError, NoReturnError
-from ._orbits import PeriodicOrbit, orbit_from_linearization
+from ._orbits import PeriodicOrbit, amplified_error, orbit_from_linearization, tightened
 from ._poincare import JacobianMethod, PoincareMap, _method
-from ._sections import SectionChart
+from ._sections import ImpactSection, SectionChart
 from ._trajectory import ImpactKind
 from ._validate import check_positive
 
@@ -196,6 +196,37 @@ def _flight_min_gap(orbit: PeriodicOrbit) -> float:
     return best / max(top, np.finfo(float).tiny)
 
 
+def _impact_speed(orbit: PeriodicOrbit, speed_scale: float) -> float:
+    """Smallest normal impact speed of the orbit's impacts over `speed_scale` (inf: none).
+
+    It goes to 0 where an impacting orbit grazes (its impact velocity vanishes). On an
+    impact section the last impact of the period is the one the orbit starts from, and its
+    recorded pre-impact speed is that of the map's image, which near grazing carries the
+    map's large integration error; that impact is measured instead by the section point's
+    own post-impact normal speed |ḟ₊| (exact on the branch; for Newton's law r|ḟ₋|).
+    """
+    sysm = orbit.map.system
+    impacts = [i for i in orbit.impacts
+               if i.kind not in (ImpactKind.GRAZING, ImpactKind.CAPTURE)]
+    section = orbit.map.section
+    own = None
+    if isinstance(section, ImpactSection) and impacts \
+            and impacts[-1].constraint == section.constraint:
+        impacts = impacts[:-1]
+        c = sysm.constraints[section.constraint]
+        own = abs(c.normal_speed(orbit.t, orbit.q, orbit.v))
+    speeds = [abs(sysm.constraints[i.constraint].normal_speed(i.t, i.q, i.v_minus))
+              for i in impacts] + ([] if own is None else [own])
+    return min(speeds, default=np.inf) / speed_scale
+
+
+def _velocity_scale(chart: SectionChart) -> float:
+    """The chart's smallest velocity scale (its v entries), or 1."""
+    n = (chart.reference.shape[0] - 1) // 2
+    sc = [s for i, s in zip(chart.kept, chart.scales()) if i > n]
+    return min(sc, default=1.0)
+
+
 def _n_impacts(orbit: PeriodicOrbit) -> int:
     return sum(1 for i in orbit.impacts if i.kind is not ImpactKind.GRAZING)
 
@@ -213,6 +244,10 @@ class _Continuer:
         self.failures: list[tuple[float, Exception]] = []
         #: the parameter of the last call of `make_map` (where an error surfaced)
         self.last_parameter: float | None = None
+        #: how many times the maps are tightened (100 × per level) for their sensitivity
+        self.level = 0
+        #: the last parameter step of the differences in p (reused, grown 10 × per call)
+        self.h_last: float | None = None
 
     def map_at(self, p) -> PoincareMap:
         self.last_parameter = float(p)
@@ -222,7 +257,19 @@ class _Continuer:
                              f"{type(pm).__name__}.")
         if pm.iterates != self.iterates:
             pm = pm.with_iterates(self.iterates)
+        for _ in range(self.level):
+            pm = tightened(pm) or pm
         return pm
+
+    def refine(self, pm, lin, chart) -> bool:
+        """Raise the tolerance level when the map's error at this point exceeds `tol`.
+
+        True when the level was raised (the point must be corrected again).
+        """
+        if amplified_error(pm, lin, chart) <= self.tol or tightened(pm) is None:
+            return False
+        self.level += 1
+        return True
 
     def chart_at(self, pm, z):
         t, q, v = self.chart0.lift(z)
@@ -237,19 +284,38 @@ class _Continuer:
         g = chart.difference(chart.reduce(*lin.point), z)
         return g, lin, pm, chart
 
-    def dg_dp(self, z, p):
+    def dg_dp(self, z, p, traj=None):
+        """∂G/∂p by central differences whose step cannot cross a grazing.
+
+        The step starts at ``fd_parameter_step · max(1, |p|)`` (or 10 × the last step
+        accepted, if smaller) and is divided by 10 while the runs at p ± h do not have the
+        impacts of the run `traj` at p, each normal impact speed within 5 % (near grazing the
+        impact velocity, and with it the map, changes on the scale of the dip depth v⁻²/2f̈,
+        so a fixed step would cross the grazing or difference across its square root).
+        """
         h = self.hp * max(1.0, abs(p))
-        out = []
-        for s in (1.0, -1.0):
-            pm = self.map_at(p + s * h)
-            chart = self.chart_at(pm, z)
-            img = chart.reduce(*pm(*chart.lift(z)))
-            out.append(chart.difference(img, z))
+        if self.h_last is not None:
+            h = min(h, 10.0 * self.h_last)
+        ref = None if traj is None else _impact_speeds(self.map_at(p).system, traj)
+        out: list = []
+        for _ in range(12):
+            out, ok = [], True
+            for s in (1.0, -1.0):
+                pm = self.map_at(p + s * h)
+                chart = self.chart_at(pm, z)
+                ret = pm.run(*chart.lift(z))
+                out.append(chart.difference(chart.reduce(*ret.point), z))
+                if ref is not None:
+                    ok = ok and _same_impacts(ref, _impact_speeds(pm.system, ret.trajectory))
+            if ok:
+                break
+            h *= 0.1
+        self.h_last = h
         return (out[0] - out[1]) / (2 * h)
 
-    def tangent(self, z, p, J, prev=None, w=None):
+    def tangent(self, z, p, J, prev=None, w=None, traj=None):
         d = z.shape[0]
-        A = np.hstack((J - np.eye(d), self.dg_dp(z, p)[:, None]))
+        A = np.hstack((J - np.eye(d), self.dg_dp(z, p, traj)[:, None]))
         # null vector in scaled coordinates Y = Z / w
         _, _, Vt = np.linalg.svd(A * w[None, :])
         tau = Vt[-1] * w
@@ -263,18 +329,23 @@ class _Continuer:
         Z = Zp.copy()
         d = Z.shape[0] - 1
         scale = w[:d]
-        last = np.inf
-        for it in range(maxiter):
+        last, start = np.inf, 0
+        for it in range(maxiter + 3):  # up to 3 more for tightened maps (refine)
             g, lin, pm, chart = self.residual(Z[:d], Z[d])
             c = float(np.dot(tau / w, (Z - Zp) / w))
             res = max(float(np.max(np.abs(g) / scale)), abs(c))
-            if it >= 3 and res > last:
+            if it - start >= 3 and res > last:
                 raise ConvergenceError(f"the corrector diverged (scaled residual {res:.3g} > "
                                        f"{last:.3g}) at p={Z[d]:.12g}.", None, res, it)
             last = res
-            if res <= self.tol and it > 0:
+            if res <= self.tol and it > start:
+                if self.refine(pm, lin, chart):
+                    last, start = np.inf, it + 1
+                    continue
                 return Z, lin, pm, chart, it
-            Gp = self.dg_dp(Z[:d], Z[d])
+            if it - start >= maxiter:
+                break
+            Gp = self.dg_dp(Z[:d], Z[d], lin.trajectory)
             A = np.zeros((d + 1, d + 1))
             A[:d, :d] = lin.jacobian - np.eye(d)
             A[:d, d] = Gp
@@ -283,6 +354,18 @@ class _Continuer:
             Z = Z + dZ
             if np.max(np.abs(dZ) / w) <= self.tol:
                 g, lin, pm, chart = self.residual(Z[:d], Z[d])
+                # the small step counts only if the next one is small too: near grazing the
+                # map is so nonlinear (∝ √ of the dip) that a step from a Jacobian taken
+                # away from the fixed point can be small while the point is still off
+                A[:d, :d] = lin.jacobian - np.eye(d)
+                c = float(np.dot(tau / w, (Z - Zp) / w))
+                nxt = np.linalg.solve(A, -np.concatenate((g, [c])))
+                if np.max(np.abs(nxt) / w) > self.tol:
+                    last = np.inf
+                    continue
+                if self.refine(pm, lin, chart):
+                    last, start = np.inf, it + 1
+                    continue
                 return Z, lin, pm, chart, it + 1
         raise ConvergenceError(f"the corrector did not converge in {maxiter} iterations (scaled "
                                f"residual {last:.3g}) at p={Z[d]:.12g}.", None, last, maxiter)
@@ -290,6 +373,19 @@ class _Continuer:
     def orbit(self, Z, lin, pm, chart):
         d = Z.shape[0] - 1
         return orbit_from_linearization(pm, chart.lift(Z[:d]), lin, chart)
+
+
+def _impact_speeds(system, traj) -> list:
+    """(constraint, |ḟ₋|) of each impulsive impact of `traj`, in order."""
+    return [(i.constraint, abs(system.constraints[i.constraint].normal_speed(i.t, i.q,
+                                                                            i.v_minus)))
+            for i in traj.impacts if i.kind not in (ImpactKind.GRAZING, ImpactKind.CAPTURE)]
+
+
+def _same_impacts(ref, other, rel=0.05) -> bool:
+    """The same impacts (constraints, in order) with normal speeds within `rel` of `ref`."""
+    return len(ref) == len(other) and all(
+        a[0] == b[0] and abs(a[1] - b[1]) <= rel * a[1] for a, b in zip(ref, other))
 
 
 def _tests(orbit, kinds):
@@ -491,7 +587,7 @@ def _continue(cont: _Continuer, s: _Settings, orbit: PeriodicOrbit, pstart: floa
     Z = np.concatenate((orbit.z, [pstart]))
     if tau is None:
         sgn = np.sign(s.p1 - pstart) if s.direction is None else np.sign(s.direction)
-        tau = cont.tangent(Z[:d], pstart, orbit.jacobian, w=w)
+        tau = cont.tangent(Z[:d], pstart, orbit.jacobian, w=w, traj=orbit.trajectory)
         if tau[d] * sgn < 0:
             tau = -tau
     tracer = _Tracer(cont, s, orbit, Z, tau, w)
@@ -534,6 +630,11 @@ class _Tracer:
         self.Z, self.tau = Z, tau
         self.ds = s.step
         self.tried_graze = False
+        #: the smallest impact speed of each point over the chart's velocity scale, and the
+        #: parameters where it extrapolates to zero (an impacting orbit grazing)
+        self.speed_scale = _velocity_scale(orbit.chart)
+        self.speeds = [_impact_speed(orbit, self.speed_scale)]
+        self.graze_at: list[float] = []
 
     def run(self) -> None:
         """Step until the branch ends (``message`` says why).
@@ -546,6 +647,7 @@ class _Tracer:
 
     def step(self) -> bool:
         """One predictor–corrector step; False when the branch ends here."""
+        self._towards_grazing()
         pred = self.Z + self.ds * self.tau
         try:
             Zn, lin, pm, ch, its = self.cont.correct(pred, self.tau, self.w)
@@ -577,7 +679,8 @@ class _Tracer:
     def _accept(self, Zn, lin, pm, ch, its) -> bool:
         d = self.d
         new = self.cont.orbit(Zn, lin, pm, ch)
-        tau_n = self.cont.tangent(Zn[:d], Zn[d], lin.jacobian, prev=self.tau, w=self.w)
+        tau_n = self.cont.tangent(Zn[:d], Zn[d], lin.jacobian, prev=self.tau, w=self.w,
+                                  traj=lin.trajectory)
         tn = _tests(new, self.s.kinds)
         if self._detect(Zn, new, tn):
             self.message = _GRAZED
@@ -586,12 +689,59 @@ class _Tracer:
         self.Zs.append(Zn)
         self.tests.append(tn)
         self.counts.append(_n_impacts(new))
+        self.speeds.append(_impact_speed(new, self.speed_scale))
         self.Z, self.tau = Zn, tau_n
+        if self._grazed_by_impact_speed():
+            return False
         self.ds = min(self.s.max_step, self.ds * 1.5) if its <= 3 else self.ds
         lo, hi = self.s.bounds
         if not lo <= Zn[d] <= hi:
             self.message = "left the parameter range."
             return False
+        return True
+
+    def _arclength_to_grazing(self) -> float:
+        """Arclength to where the impact speed extrapolates (linearly) to zero; inf if rising."""
+        if BifurcationKind.GRAZING not in self.s.kinds or len(self.speeds) < 2:
+            return np.inf
+        a, b = self.speeds[-2], self.speeds[-1]
+        if not (np.isfinite(a) and np.isfinite(b) and b < a):
+            return np.inf
+        ds = float(np.linalg.norm((self.Zs[-1] - self.Zs[-2]) / self.w))
+        return b * ds / (a - b)
+
+    def _towards_grazing(self) -> None:
+        """Near an impacting orbit's grazing, steps go at most 80 % of the way to it.
+
+        The distance is estimated from the impact velocity (linear in the arclength near
+        grazing, docs/impact-oscillator.md): the predictor never jumps past the grazing,
+        where the map loses its impact, and the points approach it geometrically.
+        """
+        self.ds = min(self.ds, 0.8 * self._arclength_to_grazing())
+
+    def _grazed_by_impact_speed(self) -> bool:
+        """Report GRAZING where the impact speed's extrapolated zero is known to `locate_tol`.
+
+        The zero p_g of the linear extrapolation of the impact speed through the last two
+        points is recomputed at each point of the approach; when two successive estimates
+        agree to ``locate_tol`` the branch ends there with a GRAZING bifurcation at p_g (the
+        orbit: the last point, its test value its impact speed over the velocity scale).
+        """
+        if not np.isfinite(self._arclength_to_grazing()):
+            self.graze_at.clear()
+            return False
+        d = self.d
+        pa, pb = self.Zs[-2][d], self.Zs[-1][d]
+        a, b = self.speeds[-2], self.speeds[-1]
+        self.graze_at.append(float(pb - b * (pb - pa) / (b - a)))
+        if len(self.graze_at) < 2 or abs(self.graze_at[-1] - self.graze_at[-2]) \
+                > self.s.locate_tol:
+            return False
+        pg = self.graze_at[-1]
+        self.bifs.append(Bifurcation(BifurcationKind.GRAZING, pg, self.orbits[-1], b,
+                                     len(self.orbits) - 1))
+        self.message = (f"stopped at a grazing: the impact velocity vanishes at p={pg:.12g}; "
+                        "beyond it the orbit has other impacts.")
         return True
 
     def _detect(self, Zn, new: PeriodicOrbit, tn: dict) -> bool:
@@ -787,6 +937,6 @@ def _switch(cont: _Continuer, bifurcation: Bifurcation, s: _Settings,
     # bifurcation point), whichever side of p* the doubled orbits lie
     tau = Z - Z0
     tau /= np.linalg.norm(tau / w)
-    tau_p = cont.tangent(Z[:d], Z[d], lin.jacobian, prev=tau, w=w)
+    tau_p = cont.tangent(Z[:d], Z[d], lin.jacobian, prev=tau, w=w, traj=lin.trajectory)
     cont.chart0 = start.chart  # the doubled branch's reduced coordinates
     return _continue(cont, s, start, float(Z[d]), tau_p)

@@ -19,7 +19,8 @@ from ._sections import SectionChart, SectionPoint
 from ._trajectory import Impact, ImpactKind, Trajectory
 from ._validate import check_int, check_positive
 
-__all__ = ["ConvergenceError", "PeriodicOrbit", "find_periodic_orbit", "map_error",
+__all__ = ["ConvergenceError", "PeriodicOrbit", "amplified_error", "find_periodic_orbit",
+           "map_error",
            "newton_fixed_point", "orbit_from_linearization", "tightened"]
 
 #: what a trial point of the line search may fail with (it is then rejected and the step
@@ -249,7 +250,7 @@ def newton_fixed_point(pm: PoincareMap, z0, chart: SectionChart, *, tol=1e-10, m
             level, z, total = nxt, chart.reduce(*err.best), total + err.iterations
             continue
         total += it
-        err_map = _amplified(lin.jacobian, scale) * map_error(level, lin.trajectory, chart)
+        err_map = amplified_error(level, lin, chart)
         if err_map <= tol:
             return z_k, lin, res, total, level
         if prev is not None:
@@ -267,6 +268,11 @@ def newton_fixed_point(pm: PoincareMap, z0, chart: SectionChart, *, tol=1e-10, m
                 chart.lift(z_k), res, total)
         prev = (z_k, level.rtol)
         level, z = nxt, z_k
+
+
+def amplified_error(pm: PoincareMap, lin, chart: SectionChart) -> float:
+    """:func:`map_error` of the run of `lin`, carried to the fixed point by ‖(I − J)⁻¹‖."""
+    return _amplified(lin.jacobian, chart.scales()) * map_error(pm, lin.trajectory, chart)
 
 
 def _amplified(J, scale) -> float:
@@ -312,13 +318,7 @@ def _newton(pm: PoincareMap, z0, chart: SectionChart, *, tol, maxiter, method, p
         g = chart.difference(chart.reduce(*lin.point), zz)
         return p, lin, g
 
-    try:
-        p, lin, g = _quiet(evaluate, z)
-    except NoReturnError as err:
-        raise ConvergenceError(f"the start point does not return to the section: {err}",
-                               chart.lift(z), np.inf, 0) from err
-    if map_error(pm, lin.trajectory, chart) == np.inf and tightened(pm) is not None:
-        raise _Coarse(z)
+    lin, g = _first(pm, evaluate, z, chart)
     res = float(np.max(np.abs(g) / scale))
     for it in range(maxiter + 1):
         if res < best[0]:
@@ -329,12 +329,13 @@ def _newton(pm: PoincareMap, z0, chart: SectionChart, *, tol, maxiter, method, p
             break
         dz = _newton_step(lin.jacobian, g)
         if np.max(np.abs(dz) / scale) <= tol:
-            z = z + dz
-            try:
-                p, lin, g = _quiet(evaluate, z)
-            except _TRIAL_FAILURES:
+            settled = _settle(evaluate, z + dz, scale, tol)
+            if settled is None:
                 break
-            return z, lin, float(np.max(np.abs(g) / scale)), it + 1
+            z, lin, g, res, done = settled
+            if done:
+                return z, lin, res, it + 1
+            continue
         step = _line_search(lambda zz: _quiet(evaluate, zz), z, dz, res, scale)
         if step is None:
             if res <= 10 * tol:  # stagnation at the integration noise, just above tol
@@ -345,6 +346,34 @@ def _newton(pm: PoincareMap, z0, chart: SectionChart, *, tol, maxiter, method, p
         f"Newton's method did not converge in {maxiter} iterations: best scaled residual "
         f"{best[0]:.3g} > tol={tol:.3g} (the best iterate is attached as `.best`).",
         chart.lift(best[1]), best[0], maxiter)
+
+
+def _first(pm, evaluate, z, chart):
+    """(lin, g) at the start; ConvergenceError if it does not return, _Coarse at a graze."""
+    try:
+        _, lin, g = _quiet(evaluate, z)
+    except NoReturnError as err:
+        raise ConvergenceError(f"the start point does not return to the section: {err}",
+                               chart.lift(z), np.inf, 0) from err
+    if map_error(pm, lin.trajectory, chart) == np.inf and tightened(pm) is not None:
+        raise _Coarse(z)
+    return lin, g
+
+
+def _settle(evaluate, z, scale, tol):
+    """After a small Newton step: (z, lin, g, residual, done) at `z`, or None if it fails.
+
+    `done` only if the next step is small too: near grazing the map is so nonlinear (∝ √ of
+    the dip) that a step from a Jacobian taken off the fixed point can be small while the
+    point is still off.
+    """
+    try:
+        _, lin, g = _quiet(evaluate, z)
+    except _TRIAL_FAILURES:
+        return None
+    res = float(np.max(np.abs(g) / scale))
+    done = bool(np.max(np.abs(_newton_step(lin.jacobian, g)) / scale) <= tol)
+    return z, lin, g, res, done
 
 
 def _quiet(evaluate, z):

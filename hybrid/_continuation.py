@@ -36,7 +36,13 @@ from scipy.optimize import minimize_scalar
 
 from ._bracket import IllinoisBracket
 from ._errors import ContinuationError, ConvergenceError, NoReturnError
-from ._orbits import PeriodicOrbit, amplified_error, orbit_from_linearization, tightened
+from ._orbits import (
+    PeriodicOrbit,
+    _newton_step,
+    amplified_error,
+    orbit_from_linearization,
+    tightened,
+)
 from ._poincare import JacobianMethod, PoincareMap, _method
 from ._sections import ImpactSection, SectionChart
 from ._trajectory import ImpactKind
@@ -357,10 +363,13 @@ class _Continuer:
                 # the small step counts only if the next one is small too: near grazing the
                 # map is so nonlinear (∝ √ of the dip) that a step from a Jacobian taken
                 # away from the fixed point can be small while the point is still off
+                # and the orbit at this p must be its fixed point to tol: the step at fixed p
+                # too, (J − I)⁻¹G, or p absorbs a residual that moves a near-grazing orbit
                 A[:d, :d] = lin.jacobian - np.eye(d)
                 c = float(np.dot(tau / w, (Z - Zp) / w))
                 nxt = np.linalg.solve(A, -np.concatenate((g, [c])))
-                if np.max(np.abs(nxt) / w) > self.tol:
+                at_p = _newton_step(lin.jacobian, g)
+                if max(np.max(np.abs(nxt) / w), np.max(np.abs(at_p) / scale)) > self.tol:
                     last = np.inf
                     continue
                 if self.refine(pm, lin, chart):

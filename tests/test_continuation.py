@@ -294,3 +294,61 @@ def test_no_return_beyond_a_parameter_is_recorded_on_the_branch():
     assert branch.failures
     assert all(isinstance(err, hybrid.NoReturnError) for _, err in branch.failures)
     assert all(p > 1.32 - 2e-6 for p, _ in branch.failures)
+
+
+# ------------------------------------------------------------------ up to grazing
+# The impact oscillator x'' + 2ζx' + x = cos ωt with a stop at x = d, continued in d from
+# ε = (X − d)/X = 1e-3 towards the grazing d = X (systems.impact_oscillator; the closed form
+# of docs/impact-oscillator.md is the reference). Near grazing the orbit's impact velocity is
+# linear in ε and its leading multiplier ∝ 1/ε: the period doubling sits at ε = 1.5291e-5.
+
+@pytest.fixture(scope="module")
+def grazing_branch():
+    from systems import impact_oscillator as io
+    X = io.free_response().amplitude
+    d0 = X * (1 - 1e-3)
+    ref = io.period_one_orbit(d0)
+
+    def make(d):
+        return PoincareMap(io.impact_oscillator(d), ImpactSection(0))
+
+    orb = find_periodic_orbit(make(d0), ref.t, [d0], [ref.v_plus])
+    branch = continue_orbit(make, (d0, X * (1 + 1e-4)), orb, step=0.02, max_step=0.2,
+                            locate_tol=1e-11)
+    return branch, X, io
+
+
+@pytest.mark.slow
+def test_impacting_branch_ends_at_grazing_at_the_free_amplitude(grazing_branch):
+    """The branch reports GRAZING (the impact velocity vanishing) at d = X, the amplitude of
+    the free response, to 1e-8 relative (before: "the step fell below min_step" well before
+    grazing, no GRAZING)."""
+    branch, X, _ = grazing_branch
+    last = branch.bifurcations[-1]
+    assert last.kind is BifurcationKind.GRAZING and "grazing" in branch.message
+    assert abs(last.parameter - X) / X < 1e-8
+
+
+@pytest.mark.slow
+def test_period_doubling_near_grazing_at_the_closed_form_distance(grazing_branch):
+    """The period doubling is located at the closed-form ε_pd = 1.5291e-5 (where the
+    monodromy Φ(T)S has the multiplier −1) to 1e-5 relative in ε."""
+    branch, X, io = grazing_branch
+    pds = [b for b in branch.bifurcations if b.kind is BifurcationKind.PERIOD_DOUBLING]
+    assert len(pds) == 1
+    eps = (X - pds[0].parameter) / X
+    assert abs(eps - io.period_doubling_distance()) / io.period_doubling_distance() < 1e-5
+
+
+@pytest.mark.slow
+def test_branch_points_are_the_closed_form_orbits(grazing_branch):
+    """Every point of the branch, down to ε ≈ 3e-8, is the closed-form orbit at its d to 1e-9
+    in the chart's scales (phase over T, v₊ over its scale), and its multipliers the closed
+    form's to 1e-3 of the spectral radius (which reaches ~1500)."""
+    branch, _, io = grazing_branch
+    w = branch.chart.scales()
+    for p, z, mu in zip(branch.parameters, branch.points, branch.multipliers):
+        ref = io.period_one_orbit(p)
+        assert abs(z[0] - ref.t) / w[0] <= 1e-9 and abs(z[1] - ref.v_plus) / w[1] <= 1e-9
+        err = np.max(np.abs(np.sort_complex(mu) - np.sort_complex(ref.multipliers)))
+        assert err <= 1e-3 * abs(ref.multipliers[0])

@@ -16,7 +16,17 @@ Test functions on the branch, with μ the multipliers:
   a neutral saddle, not reported);
 * grazing: ψ = the smallest interior local minimum of any constraint gap along the orbit's flight
   segments (a flight touching a constraint with zero normal velocity), and a change in the number
-  of impacts per period (grazing at an impact with vanishing normal velocity).
+  of impacts per period; and, for an impacting orbit whose impact velocity vanishes (the branch
+  ends there), the smallest normal impact speed over the chart's velocity scale: while it
+  decreases, each step goes at most 80 % of the way to its linearly extrapolated zero (so the
+  predictor never crosses the grazing), and GRAZING is reported at the extrapolated zero once
+  two successive estimates agree to `locate_tol` (v⁻ is linear in the parameter near a generic
+  grazing of a periodic orbit: docs/impact-oscillator.md).
+
+Near grazing the maps are re-integrated at tighter tolerances where their error (as in
+:func:`find_periodic_orbit`) exceeds `tol`, for the rest of the branch, and ∂G/∂p takes a
+step that keeps the impacts of the runs at p ± h those of p (normal speeds within 5 %),
+shrinking 10 × until it does: a fixed step would cross the grazing.
 
 A sign change between two branch points is located by the secant (Illinois) method on the
 arclength along the chord, each trial corrected back onto the branch, to |Δp| ≤ `locate_tol`.
@@ -544,7 +554,8 @@ def continue_orbit(make_map, parameter_range, orbit: PeriodicOrbit, *, step=None
     method : {"variational", "fd"}
         Jacobian method.
     fd_parameter_step : float
-        Relative step of the central differences in p.
+        Relative step of the central differences in p (the largest; it shrinks near
+        grazing, see the module notes).
     direction : float, optional
         Initial sign of dp (default: towards p_end).
     parameter : float, optional

@@ -426,15 +426,33 @@ def find_periodic_orbit(pm: PoincareMap, t, q, v, *, tol=1e-10, maxiter=50,
         Initial guess on (or near) the section; it is lifted onto the section first.
     tol : float
         Tolerance on the scaled residual max |P(z)ᵢ − zᵢ| / scaleᵢ (scales:
-        :meth:`SectionChart.scales`).
+        :meth:`SectionChart.scales`), and on the estimated error of the fixed point due to
+        the map's integration (below).
     maxiter : int
-        Most Newton iterations.
+        Most Newton iterations (per tolerance level).
     method : {"variational", "fd"}
         Jacobian used by Newton's method (and for the multipliers).
 
     Returns
     -------
     PeriodicOrbit
+        Its ``map`` is the map at the tolerances the orbit needed (`pm` itself, or `pm`
+        re-integrated at tighter ones).
+
+    Notes
+    -----
+    Near grazing a return map is very sensitive to its own integration error: a gap error
+    δ (the flow's tolerance carried to f) moves an impact's velocity by |f̈|δ/|ḟ₋|, so as
+    the impact velocity ḟ₋ → 0 the map's error grows like 1/ḟ₋. At the converged point that
+    error, carried to the fixed point by ‖(I − J)⁻¹‖ in scaled units, must be within `tol`;
+    otherwise (or when the map meets a GRAZING record, i.e. its tolerances cannot resolve the
+    impact) the map is re-integrated at rtol, atol 100 × tighter (down to rtol = 101 ε,
+    atol = 1e-18; the variational equations keep their tolerances) and Newton continues.
+    A fixed point is accepted when the error estimate is within `tol`, or when the change
+    from the previous level scaled by the ratio of their rtol is. When even the tightest
+    level cannot meet `tol`, ConvergenceError (never a converged flag on an orbit the
+    integration cannot resolve). A small Newton step counts as convergence only if the next
+    step is small too.
 
     Raises
     ------

@@ -49,7 +49,7 @@ from ._errors import ContinuationError, ConvergenceError, NoReturnError
 from ._orbits import (
     PeriodicOrbit,
     _newton_step,
-    amplified_error,
+    map_error,
     orbit_from_linearization,
     tightened,
 )
@@ -282,7 +282,7 @@ class _Continuer:
 
         True when the level was raised (the point must be corrected again).
         """
-        if amplified_error(pm, lin, chart) <= self.tol or tightened(pm) is None:
+        if map_error(pm, lin.trajectory, chart) <= self.tol or tightened(pm) is None:
             return False
         self.level += 1
         return True

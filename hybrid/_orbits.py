@@ -19,8 +19,7 @@ from ._sections import SectionChart, SectionPoint
 from ._trajectory import Impact, ImpactKind, Trajectory
 from ._validate import check_int, check_positive
 
-__all__ = ["ConvergenceError", "PeriodicOrbit", "amplified_error", "find_periodic_orbit",
-           "map_error",
+__all__ = ["ConvergenceError", "PeriodicOrbit", "find_periodic_orbit", "map_error",
            "newton_fixed_point", "orbit_from_linearization", "tightened"]
 
 #: what a trial point of the line search may fail with (it is then rejected and the step
@@ -123,10 +122,10 @@ _TINY = np.finfo(float).tiny
 def map_error(pm: PoincareMap, traj: Trajectory, chart: SectionChart) -> float:
     """The estimated error of one evaluation of `pm` due to its impacts, in scaled units.
 
-    An error δ of the gap at an impact (the flow's tolerance carried to f,
-    δ = Σⱼ|∂f/∂qⱼ|(atol + rtol|qⱼ|)) moves the impact time by δ/|ḟ₋| and the impact velocity
-    by |f̈|δ/|ḟ₋| (f̈ = ∇f·q̈ + γ of the free motion): as ḟ₋ → 0 near grazing the map's error
-    grows like 1/ḟ₋ however small the tolerances. Returned: the largest of these over the
+    An error δ of the gap at an impact (the flow's tolerance carried to f, δ = Σⱼ|∂f/∂qⱼ|(atol +
+    rtol|qⱼ|); rtol = 64 ε for a closed-form flow) moves the impact time by δ/|ḟ₋| and the impact
+    velocity by |f̈|δ/|ḟ₋| (f̈ = ∇f·q̈ + γ of the free motion): as ḟ₋ → 0 near grazing the map's
+    error grows like 1/ḟ₋ however small the tolerances. Returned: the largest of these over the
     impacts of `traj`, the time shift over the chart's time scale and the velocity change
     (over |∇f|) over its velocity scale; inf when `traj` has a GRAZING record (the map is not
     smooth at these tolerances).
@@ -150,6 +149,7 @@ def map_error(pm: PoincareMap, traj: Trajectory, chart: SectionChart) -> float:
              default=max(float(np.max(np.abs(ref[n + 1:]))), 1e-12))
     st = scales.get(0, sysm.period if sysm.period is not None else 1.0)
     time_scale = sysm.period / (2 * np.pi) if sysm.period is not None else 1.0
+    rtol, atol = _flow_tolerances(pm)
     err = 0.0
     for imp in traj.impacts:
         if imp.kind is ImpactKind.GRAZING:
@@ -161,10 +161,23 @@ def map_error(pm: PoincareMap, traj: Trajectory, chart: SectionChart) -> float:
         grad = np.asarray(c.gradient_value(t, q), dtype=float)
         fdot = max(abs(c.normal_speed(t, q, v)), _TINY)
         fdd = abs(float(grad @ sysm.acceleration(t, q, v)) + c.gamma_value(t, q, v, time_scale))
-        delta = float(np.abs(grad) @ (pm.atol + pm.rtol * np.abs(q)))
+        delta = float(np.abs(grad) @ (atol + rtol * np.abs(q)))
         gnorm = max(float(np.linalg.norm(grad)), _TINY)
         err = max(err, delta / fdot / st, fdd * delta / fdot / gnorm / sv)
     return err
+
+
+def _flow_tolerances(pm: PoincareMap) -> tuple[float, float]:
+    """(rtol, atol) of the map's flow.
+
+    Its own for a user `flow` (round-off, 64 ε, for a closed-form one without tolerances),
+    else the map's.
+    """
+    flow = pm.simulate_options.get("flow")
+    if flow is None:
+        return pm.rtol, pm.atol
+    return (float(getattr(flow, "rtol", 64 * np.finfo(float).eps)),
+            float(getattr(flow, "atol", 0.0)))
 
 
 def tightened(pm: PoincareMap) -> PoincareMap | None:
@@ -182,12 +195,11 @@ def newton_fixed_point(pm: PoincareMap, z0, chart: SectionChart, *, tol=1e-10, m
                        method="variational"):
     """Newton's method for P(z) = z, with the integration tightened where the map needs it.
 
-    Newton (:func:`_newton`) runs on `pm`; at its fixed point the map's own error
-    (:func:`map_error`), carried to the fixed point by ‖(I − J)⁻¹‖ (scaled), is estimated.
-    When it exceeds `tol` (near grazing: a small impact
-    velocity), or the map meets a GRAZING record on the way, the map is re-integrated at
-    tolerances 100 × tighter (down to rtol = 101 ε, atol = 1e-18; the variational
-    tolerances are kept) and Newton continues from there. A fixed point is accepted when the
+    Newton (:func:`_newton`) runs on `pm`; at its fixed point the map's own error due to its impacts
+    (:func:`map_error`, scaled) is estimated. When it exceeds `tol` (near grazing: a small impact
+    velocity), or the map meets a GRAZING record on the way, the map is re-integrated at tolerances
+    100 × tighter (down to rtol = 101 ε, atol = 1e-18; the variational tolerances are kept) and
+    Newton continues from there. A fixed point is accepted when the
     map's error estimate is within `tol`, or when the change of the fixed point from the
     previous level, scaled by the ratio of their rtol (the error of the tighter one), is.
     Otherwise ConvergenceError: the orbit cannot be computed to `tol` in double precision.
@@ -250,7 +262,7 @@ def newton_fixed_point(pm: PoincareMap, z0, chart: SectionChart, *, tol=1e-10, m
             level, z, total = nxt, chart.reduce(*err.best), total + err.iterations
             continue
         total += it
-        err_map = amplified_error(level, lin, chart)
+        err_map = map_error(level, lin.trajectory, chart)
         if err_map <= tol:
             return z_k, lin, res, total, level
         if prev is not None:
@@ -268,21 +280,6 @@ def newton_fixed_point(pm: PoincareMap, z0, chart: SectionChart, *, tol=1e-10, m
                 chart.lift(z_k), res, total)
         prev = (z_k, level.rtol)
         level, z = nxt, z_k
-
-
-def amplified_error(pm: PoincareMap, lin, chart: SectionChart) -> float:
-    """:func:`map_error` of the run of `lin`, carried to the fixed point by ‖(I − J)⁻¹‖."""
-    return _amplified(lin.jacobian, chart.scales()) * map_error(pm, lin.trajectory, chart)
-
-
-def _amplified(J, scale) -> float:
-    """‖(I − J)⁻¹‖∞ in scaled coordinates: how a map error moves its fixed point."""
-    d = scale.shape[0]
-    try:
-        inv = np.linalg.inv(np.eye(d) - J)
-    except np.linalg.LinAlgError:
-        return np.inf
-    return float(np.max(np.sum(np.abs(inv * scale[None, :] / scale[:, None]), axis=1)))
 
 
 class _Coarse(Exception):
@@ -444,7 +441,7 @@ def find_periodic_orbit(pm: PoincareMap, t, q, v, *, tol=1e-10, maxiter=50,
     Near grazing a return map is very sensitive to its own integration error: a gap error
     δ (the flow's tolerance carried to f) moves an impact's velocity by |f̈|δ/|ḟ₋|, so as
     the impact velocity ḟ₋ → 0 the map's error grows like 1/ḟ₋. At the converged point that
-    error, carried to the fixed point by ‖(I − J)⁻¹‖ in scaled units, must be within `tol`;
+    error (in the chart's scales) must be within `tol`;
     otherwise (or when the map meets a GRAZING record, i.e. its tolerances cannot resolve the
     impact) the map is re-integrated at rtol, atol 100 × tighter (down to rtol = 101 ε,
     atol = 1e-18; the variational equations keep their tolerances) and Newton continues.

@@ -342,13 +342,15 @@ def test_period_doubling_near_grazing_at_the_closed_form_distance(grazing_branch
 
 @pytest.mark.slow
 def test_branch_points_are_the_closed_form_orbits(grazing_branch):
-    """Every point of the branch, down to ε ≈ 3e-8, is the closed-form orbit at its d to 1e-9
+    """Every point of the branch, down to ε ≈ 1e-8, is the closed-form orbit at its d to 1e-9
     in the chart's scales (phase over T, v₊ over its scale), and its multipliers the closed
-    form's to 1e-3 of the spectral radius (which reaches ~1500)."""
-    branch, _, io = grazing_branch
+    form's to 1e-5 of the spectral radius for ε ≥ 1e-7, to 1e-2 below (|μ₁| ~ 5e3 there: the
+    saltation's 1/v⁻ takes v⁻ from the run, which carries the map's error)."""
+    branch, X, io = grazing_branch
     w = branch.chart.scales()
     for p, z, mu in zip(branch.parameters, branch.points, branch.multipliers):
         ref = io.period_one_orbit(p)
         assert abs(z[0] - ref.t) / w[0] <= 1e-9 and abs(z[1] - ref.v_plus) / w[1] <= 1e-9
         err = np.max(np.abs(np.sort_complex(mu) - np.sort_complex(ref.multipliers)))
-        assert err <= 1e-3 * abs(ref.multipliers[0])
+        bound = 1e-5 if (X - p) / X >= 1e-7 else 1e-2
+        assert err <= bound * abs(ref.multipliers[0])

@@ -141,7 +141,7 @@ def main():
     if graze:
         axes[0].text(0.98, 0.04, f"GRAZING at d/X − 1 = {graze[0].parameter / X - 1:.1e}",
                      transform=axes[0].transAxes, ha="right", fontsize=8)
-    return save(fig, "fig9_impact_oscillator_grazing")
+    return save(fig, "fig10_impact_oscillator_grazing")
 
 
 if __name__ == "__main__":

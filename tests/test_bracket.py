@@ -61,5 +61,12 @@ def test_the_other_end_is_halved_after_two_moves_on_one_side():
     assert (bracket.hi, bracket.fhi, bracket.flo) == (0.5, 1.0, -0.25)
 
 
+def test_the_low_end_is_halved_after_two_moves_of_the_high_end():
+    bracket = IllinoisBracket(0.0, 1.0, -4.0, 1.0)
+    bracket.update(0.9, 0.5)
+    bracket.update(0.8, 0.25)
+    assert (bracket.hi, bracket.fhi, bracket.flo) == (0.8, 0.25, -2.0)
+
+
 def test_secant_falls_back_to_the_midpoint_on_equal_values():
     assert IllinoisBracket(0.0, 2.0, 1.0, 1.0).secant() == 1.0

@@ -47,6 +47,18 @@ def test_start_at_rest_on_the_floor_is_a_direct_contact_with_weight_as_force():
     np.testing.assert_allclose(traj.contact_force(np.linspace(0, 2, 7)), 3.0 * G, rtol=1e-12)
 
 
+@pytest.mark.parametrize("W, b, expected", [
+    ([[2.0, 1.0], [1.0, 2.0]], [-3.0, -3.0], [1.0, 1.0]),   # both active: W λ = −b
+    ([[2.0, 1.0], [1.0, 2.0]], [-1.0, 1.0], [0.5, 0.0]),    # one active: 2λ₁ = 1, w₂ = 1.5
+    ([[4.0, 0.0], [0.0, 0.25]], [-2.0, -1.0], [0.5, 4.0]),  # eigenvalues far from 1
+])
+def test_contact_lcp_solves_the_complementarity_problem(W, b, expected):
+    """λ ≥ 0, w = Wλ + b ≥ 0, λᵀw = 0 (the LCP by hand) from the nnls formulation."""
+    from hybrid._engine._contact import _lcp_nnls
+    lam = _lcp_nnls(np.array(W), np.array(b))
+    np.testing.assert_allclose(lam, expected, atol=1e-14)
+
+
 def test_plastic_impact_enters_contact_at_the_impact():
     traj = simulate(bb.fixed_floor(0.0), [1.0], [0.0], (0.0, 3.0))
     (contact,) = traj.contacts
@@ -55,17 +67,23 @@ def test_plastic_impact_enters_contact_at_the_impact():
 
 
 # ------------------------------------------------------------------ the vibrating table
+@pytest.mark.parametrize("mass", [1.0, 1e-3])
 @pytest.mark.parametrize("gamma", [1.2, 2.0, 4.0])
-def test_ball_resting_on_the_table_lifts_off_where_the_table_decelerates_at_g(gamma):
-    """Stuck on the table, λ = m(g + s̈) = m g (1 − Γ sin ωt) reaches 0 at sin ωt = 1/Γ."""
-    system = bb.vibrating_table(0.5, gamma)
+def test_ball_resting_on_the_table_lifts_off_where_the_table_decelerates_at_g(gamma, mass):
+    """Stuck on the table, λ = m(g + s̈) = m g (1 − Γ sin ωt) reaches 0 at sin ωt = 1/Γ,
+    whatever the mass (a light ball's λ is below 1 all along: its lift-off guard must be
+    armed all the same)."""
+    import dataclasses
+    table = bb.vibrating_table(0.5, gamma)
+    system = dataclasses.replace(table, mass=mass * np.eye(1),
+                                 force=lambda t, q, v: np.array([-mass * G]))
     traj = simulate(system, [0.0], [2 * np.pi * gamma * G / (2 * np.pi) ** 2], (0.0, 0.99))
     contact = traj.contacts[0]
     assert contact.ended_by is ContactEnd.LIFT_OFF
     assert contact.t_end == pytest.approx(np.arcsin(1 / gamma) / (2 * np.pi), rel=1e-9)
     t = np.linspace(0.0, contact.t_end, 20)
     np.testing.assert_allclose(traj.contact_force(t)[:, 0],
-                               G * (1 - gamma * np.sin(2 * np.pi * t)), atol=1e-9)
+                               mass * G * (1 - gamma * np.sin(2 * np.pi * t)), atol=1e-9 * mass)
 
 
 def test_table_below_gamma_one_sticks_every_period():

@@ -509,6 +509,7 @@ def test_restart_from_a_recorded_impact_point_is_allowed():
     (lambda: MechanicalSystem(np.eye(1), lambda t, q, v: q, [], period="a"),
      r"`period` must be a positive real number; got 'a'"),
     (lambda: EngineOptions(zeno_impacts=1), r"`zeno_impacts` must be an integer >= 2"),
+    (lambda: EngineOptions(max_samples=16), r"`max_samples` must be an integer >= 17"),
     (lambda: EngineOptions(project="no"), r"`project` must be a bool"),
     (lambda: hybrid.Event(lambda t, q, v: 0.0, terminal=True),
      r"`terminal` must be a positive int"),

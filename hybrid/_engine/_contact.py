@@ -129,8 +129,8 @@ class ContactDynamics:
         lam : ndarray, shape (p,)
             Normal force of each contact of the mode.
         lam_t : list of ndarray or None
-            Tangential (friction) force in tangent coordinates of each contact (sticking:
-            the reaction; slipping: −μλĉ; frictionless: None).
+            Tangential (friction) reaction in tangent coordinates of each sticking contact
+            (None for slipping and frictionless ones).
         """
         system = self.system
         L = system.cholesky(t, q)
@@ -149,7 +149,7 @@ class ContactDynamics:
         else:  # redundant contacts: a force distribution that the cones admit
             Lam = self._distribute(np.linalg.lstsq(M, rhs, rcond=_REDUNDANT)[0], C, sizes)
         qdd = AinvF + AinvC @ Lam
-        lam, lam_t = self._split_forces(Lam, sizes, geo, v)
+        lam, lam_t = self._split_forces(Lam, sizes)
         return qdd, lam, lam_t
 
     def _equations(self, t, q, v, geo):
@@ -206,11 +206,12 @@ class ContactDynamics:
         z = np.linalg.lstsq(D[:, None] * null, -D * Lam, rcond=None)[0]
         return Lam + null @ z
 
-    def _split_forces(self, Lam, sizes, geo, v):
+    def _split_forces(self, Lam, sizes):
         """(λ, λ_t) of each contact from the solution Λ of the stacked system.
 
-        λ_t is the reaction in tangent coordinates of a sticking contact, −μλĉ of a slipping
-        one and None of a frictionless one.
+        λ_t is the reaction in tangent coordinates of a sticking contact; None of a slipping
+        one (its friction −μλĉ is fixed by λ and enters through its force column) and of a
+        frictionless one.
         """
         lam = np.empty(len(self.contacts))
         lam_t: list[np.ndarray | None] = []
@@ -219,10 +220,7 @@ class ContactDynamics:
             lam[k] = Lam[pos]
             if ac.state is SlipState.STICK:
                 lam_t.append(Lam[pos + 1: pos + size].copy())
-            elif ac.state is SlipState.SLIP:
-                mu = self.system.constraints[ac.index].friction.mu
-                lam_t.append(-mu * Lam[pos] * self._slip_direction(ac, geo[k], v))
-            else:
+            else:  # frictionless, or slipping: −μλĉ acts through the force column
                 lam_t.append(None)
             pos += size
         return lam, lam_t

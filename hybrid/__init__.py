@@ -34,6 +34,9 @@ from ._laws import kelvin_voigt_restitution as kelvin_voigt_restitution
 from ._engine import ContactHandling as ContactHandling
 from ._engine import EngineOptions as EngineOptions
 from ._engine import simulate as simulate
+from ._ensemble import Ensemble as Ensemble
+from ._ensemble import simulate_ensemble as simulate_ensemble
+from ._sweep import sweep as sweep
 from ._events import Direction as Direction
 from ._events import Event as Event
 from ._events import EventRecord as EventRecord
@@ -74,6 +77,7 @@ from ._errors import ConvergenceError as ConvergenceError
 from ._errors import HybridError as HybridError
 from ._errors import NoReturnError as NoReturnError
 from ._errors import SimulationError as SimulationError
+from ._errors import SweepError as SweepError
 
 # --- argument checks, for users' own systems, laws and reliefs (a ValueError naming the
 # argument; the package's own checks) ---

@@ -10,7 +10,9 @@ went wrong *during* a computation that was set up correctly, so a caller can tel
 * :class:`ConvergenceError` — Newton's method (fixed points, the continuation's corrector,
   lifting a point onto a section) did not converge;
 * :class:`ContinuationError` — a continuation could not take a single step, or stopped on an
-  error that is not one of its own step failures (then chained as ``__cause__``).
+  error that is not one of its own step failures (then chained as ``__cause__``);
+* :class:`SweepError` — the function of a parameter sweep raised for one point (the original
+  chained as ``__cause__``; the results of the points that finished are kept).
 """
 
 from __future__ import annotations
@@ -23,7 +25,7 @@ if TYPE_CHECKING:  # pragma: no cover - annotations only
     from ._trajectory import Trajectory
 
 __all__ = ["ContinuationError", "ConvergenceError", "HybridError", "NoReturnError",
-           "SimulationError"]
+           "SimulationError", "SweepError"]
 
 
 class HybridError(Exception):
@@ -120,3 +122,33 @@ class ContinuationError(HybridError):
     def __init__(self, message: str, failures: tuple = ()):
         super().__init__(message)
         self.failures = tuple(failures)
+
+
+class SweepError(HybridError):
+    """The function of a :func:`~hybrid.sweep` raised for one of the points.
+
+    The original exception is chained as ``__cause__``.
+
+    Parameters
+    ----------
+    message : str
+    index : int
+        Position of the failing point in the sweep (the first failure in point order among
+        the points that ran).
+    point : object
+        The failing point.
+    results : dict of int to object
+        The results of every point that finished, by position.
+
+    Attributes
+    ----------
+    index : int
+    point : object
+    results : dict of int to object
+    """
+
+    def __init__(self, message: str, index: int, point, results: dict):
+        super().__init__(message)
+        self.index = index
+        self.point = point
+        self.results = dict(results)

@@ -10,6 +10,7 @@ sequence independent of any integrator (:func:`exact_table_impacts`).
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import partial
 
 import numpy as np
 from scipy.optimize import brentq
@@ -65,16 +66,44 @@ def vibrating_table(restitution, gamma, omega=2 * np.pi, g=9.81, law=None):
     a = gamma * g / omega**2
     law = Newton(r) if law is None else law
     table = Constraint(
-        gap=lambda t, q: q[0] - a * np.sin(omega * t),
-        gradient=lambda t, q: np.ones_like(q),
-        velocity=lambda t, q: np.reshape(a * omega * np.cos(omega * t), np.shape(q)),
-        gamma=lambda t, q, v: a * omega**2 * np.sin(omega * t),
+        gap=partial(_table_gap, a=a, omega=omega),
+        gradient=_unit_gradient,
+        velocity=partial(_table_velocity, a=a, omega=omega),
+        gamma=partial(_table_gamma, a=a, omega=omega),
         law=law,
         name="table",
         vectorized=True,
     )
-    force = np.array([-g])
-    return MechanicalSystem(np.eye(1), lambda t, q, v: force, [table], period=2 * np.pi / omega)
+    return MechanicalSystem(np.eye(1), partial(_constant, value=np.array([-g])), [table],
+                            period=2 * np.pi / omega)
+
+
+# The callables of the systems are module-level functions (bound with functools.partial), so
+# that the systems pickle (hybrid.sweep runs them in other processes).
+
+def _table_gap(t, q, *, a, omega):
+    return q[0] - a * np.sin(omega * t)
+
+
+def _unit_gradient(t, q):
+    return np.ones_like(q)
+
+
+def _table_velocity(t, q, *, a, omega):
+    return np.reshape(a * omega * np.cos(omega * t), np.shape(q))
+
+
+def _table_gamma(t, q, v, *, a, omega):
+    return a * omega**2 * np.sin(omega * t)
+
+
+def _constant(*args, value):
+    """`value`, whatever the arguments (a constant force, gradient or load)."""
+    return value
+
+
+def _height(t, q):
+    return q[0]
 
 
 def fixed_floor(restitution, g=9.81):
@@ -94,10 +123,9 @@ def fixed_floor(restitution, g=9.81):
     """
     r = check_restitution(restitution, "restitution")
     g = check_positive(g, "g")
-    grad = np.array([1.0])
-    floor = Constraint(lambda t, q: q[0], lambda t, q: grad, law=Newton(r), name="floor")
-    force = np.array([-g])
-    return MechanicalSystem(np.eye(1), lambda t, q, v: force, [floor])
+    floor = Constraint(_height, partial(_constant, value=np.array([1.0])), law=Newton(r),
+                       name="floor")
+    return MechanicalSystem(np.eye(1), partial(_constant, value=np.array([-g])), [floor])
 
 
 def floor_impact_times(height, restitution, count, g=9.81, velocity=0.0, t0=0.0):

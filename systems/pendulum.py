@@ -14,6 +14,8 @@ F₂ = +m₂ l₁ l₂ sin(θ₁ − θ₂) θ̇₁² − m₂ g l₂ sin θ₂.
 
 from __future__ import annotations
 
+from functools import partial
+
 import numpy as np
 
 from hybrid import (
@@ -72,23 +74,31 @@ def pendulum_wall(restitution=1.0, wall=0.5, lengths=(1.0, 1.0), masses=(1.0, 1.
         raise ValueError(f"`wall` must be finite; got {wall!r}.")
     g = check_positive(g, "g")
     law = Newton(r) if law is None else law
+    wall_c = Constraint(gap=partial(_wall_gap, d=d, l1=l1, l2=l2),
+                        gradient=partial(_wall_gradient, l1=l1, l2=l2), law=law, name="wall")
+    return MechanicalSystem(partial(_mass, m1=m1, m2=m2, l1=l1, l2=l2),
+                            partial(_force, m1=m1, m2=m2, l1=l1, l2=l2, g=g), [wall_c])
 
-    def mass(t, q):
-        c = m2 * l1 * l2 * np.cos(q[0] - q[1])
-        return np.array([[(m1 + m2) * l1 * l1, c], [c, m2 * l2 * l2]])
 
-    def force(t, q, v):
-        s = m2 * l1 * l2 * np.sin(q[0] - q[1])
-        return np.array([-s * v[1] ** 2 - (m1 + m2) * g * l1 * np.sin(q[0]),
-                         s * v[0] ** 2 - m2 * g * l2 * np.sin(q[1])])
+# module-level callables bound with functools.partial: the system pickles (hybrid.sweep)
 
-    wall_c = Constraint(
-        gap=lambda t, q: d - l1 * np.sin(q[0]) - l2 * np.sin(q[1]),
-        gradient=lambda t, q: np.array([-l1 * np.cos(q[0]), -l2 * np.cos(q[1])]),
-        law=law,
-        name="wall",
-    )
-    return MechanicalSystem(mass, force, [wall_c])
+def _mass(t, q, *, m1, m2, l1, l2):
+    c = m2 * l1 * l2 * np.cos(q[0] - q[1])
+    return np.array([[(m1 + m2) * l1 * l1, c], [c, m2 * l2 * l2]])
+
+
+def _force(t, q, v, *, m1, m2, l1, l2, g):
+    s = m2 * l1 * l2 * np.sin(q[0] - q[1])
+    return np.array([-s * v[1] ** 2 - (m1 + m2) * g * l1 * np.sin(q[0]),
+                     s * v[0] ** 2 - m2 * g * l2 * np.sin(q[1])])
+
+
+def _wall_gap(t, q, *, d, l1, l2):
+    return d - l1 * np.sin(q[0]) - l2 * np.sin(q[1])
+
+
+def _wall_gradient(t, q, *, l1, l2):
+    return np.array([-l1 * np.cos(q[0]), -l2 * np.cos(q[1])])
 
 
 def tip_position(q, lengths=(1.0, 1.0)):

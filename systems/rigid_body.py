@@ -15,6 +15,7 @@ at the point (slip velocity ẋ_p) and not on the centre. Gravity −m g acts on
 from __future__ import annotations
 
 from collections.abc import Callable
+from functools import partial
 
 import numpy as np
 
@@ -34,32 +35,45 @@ __all__ = ["block", "body", "rod"]
 def _point_constraint(a: float, b: float, law: Newton, friction: Coulomb | None,
                       name: str) -> Constraint:
     """The floor constraint y_p ≥ 0 of the body point (a, b), with its tangent row and γ."""
+    return Constraint(partial(_gap, a=a, b=b), partial(_gradient, a=a, b=b), law=law, name=name,
+                      vectorized=True, friction=friction, tangent=partial(_tangent, a=a, b=b),
+                      gamma=partial(_gamma, a=a, b=b))
 
-    def gap(t, q):
-        return q[1] + a * np.sin(q[2]) + b * np.cos(q[2])
 
-    def gradient(t, q):  # shapes (3,) or, vectorized, (3, m)
-        c = a * np.cos(q[2]) - b * np.sin(q[2])
-        return np.stack([np.zeros_like(c), np.ones_like(c), c])
+# module-level callables bound with functools.partial: the systems pickle (hybrid.sweep)
 
-    def tangent(t, q):
-        return np.array([1.0, 0.0, -a * np.sin(q[2]) - b * np.cos(q[2])])
+def _gap(t, q, *, a, b):
+    return q[1] + a * np.sin(q[2]) + b * np.cos(q[2])
 
-    def gamma(t, q, v):
-        return -(a * np.sin(q[2]) + b * np.cos(q[2])) * v[2] ** 2
 
-    return Constraint(gap, gradient, law=law, name=name, vectorized=True, friction=friction,
-                      tangent=tangent, gamma=gamma)
+def _gradient(t, q, *, a, b):  # shapes (3,) or, vectorized, (3, m)
+    c = a * np.cos(q[2]) - b * np.sin(q[2])
+    return np.stack([np.zeros_like(c), np.ones_like(c), c])
+
+
+def _tangent(t, q, *, a, b):
+    return np.array([1.0, 0.0, -a * np.sin(q[2]) - b * np.cos(q[2])])
+
+
+def _gamma(t, q, v, *, a, b):
+    return -(a * np.sin(q[2]) + b * np.cos(q[2])) * v[2] ** 2
+
+
+def _constant(t, q, v, *, value):
+    return value
+
+
+def _force(t, q, v, *, weight, extra):
+    return weight + extra(t, q, v)
 
 
 def _load(load) -> Callable:
     """`load` as a callable (t, q, v) → shape (3,) (None: zero; an array: constant)."""
     if load is None:
-        return lambda t, q, v: 0.0
+        return partial(_constant, value=0.0)
     if callable(load):
         return load
-    const = check_vector(load, "load", 3)
-    return lambda t, q, v: const
+    return partial(_constant, value=check_vector(load, "load", 3))
 
 
 def body(points, mass, inertia, e, mu=None, *, g=9.81, load=None, names=None):
@@ -112,12 +126,7 @@ def body(points, mass, inertia, e, mu=None, *, g=9.81, load=None, names=None):
     names = [f"point {i}" for i in range(len(pts))] if names is None else list(names)
     if len(names) != len(pts) or not all(isinstance(s, str) for s in names):
         raise ValueError(f"`names` must hold {len(pts)} strings; got {names!r}.")
-    extra = _load(load)
-    weight = np.array([0.0, -m * g, 0.0])
-
-    def force(t, q, v):
-        return weight + extra(t, q, v)
-
+    force = partial(_force, weight=np.array([0.0, -m * g, 0.0]), extra=_load(load))
     constraints = [_point_constraint(a, b, law, friction, name)
                    for (a, b), name in zip(pts, names)]
     return MechanicalSystem(np.diag([m, m, inertia]), force, constraints)

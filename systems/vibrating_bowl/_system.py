@@ -5,6 +5,7 @@ from __future__ import annotations
 import dataclasses
 import math
 from dataclasses import dataclass, field
+from functools import partial
 
 import numpy as np
 
@@ -126,35 +127,15 @@ class VibratingBowl:
         return dataclasses.replace(self, rho=rho)
 
     def _build(self) -> MechanicalSystem:
-        a, om, shape, n = self.amplitude, self.omega, self.shape, self.dim
-
-        def gap(t, q):
-            q = np.asarray(q, dtype=float)
-            r = np.sqrt(np.sum(q[:-1] ** 2, axis=0))
-            return q[-1] - a * np.sin(om * t) - shape.height(r)
-
-        def gradient(t, q):
-            q = np.asarray(q, dtype=float)
-            r = np.sqrt(np.sum(q[:-1] ** 2, axis=0))
-            out = np.empty_like(q)
-            out[:-1] = -shape.slope_over_r(r) * q[:-1]
-            out[-1] = 1.0
-            return out
-
-        def velocity(t, q):
-            out = np.zeros(np.shape(q))
-            out[-1] = a * om * np.cos(om * t)
-            return out
-
-        surface = Constraint(gap, gradient, velocity, law=self.law, name="surface",
+        a, om, n = self.amplitude, self.omega, self.dim
+        surface = Constraint(partial(_gap, a=a, om=om, shape=self.shape),
+                             partial(_gradient, shape=self.shape),
+                             partial(_velocity, a=a, om=om), law=self.law, name="surface",
                              vectorized=True)
         force = np.zeros(n)
         force[-1] = -self.g
-
-        def gravity(t, q, v):
-            return force
-
-        return MechanicalSystem(np.eye(n), gravity, [surface], period=2.0 * math.pi / om)
+        return MechanicalSystem(np.eye(n), partial(_gravity, force=force), [surface],
+                                period=2.0 * math.pi / om)
 
     # -- the axial orbit --------------------------------------------------------------------
 
@@ -276,6 +257,34 @@ class VibratingBowl:
                              f"over {orbit.trajectory.t[-1] - orbit.trajectory.t[0]:.6g}, not "
                              f"the axial period-{m} orbit.")
         return AxialOrbit.from_orbit(orbit, m, self.dim)
+
+
+# The callables of the surface are module-level functions bound with functools.partial, so
+# that a bowl and its system pickle (hybrid.sweep).
+
+def _gap(t, q, *, a, om, shape):
+    q = np.asarray(q, dtype=float)
+    r = np.sqrt(np.sum(q[:-1] ** 2, axis=0))
+    return q[-1] - a * np.sin(om * t) - shape.height(r)
+
+
+def _gradient(t, q, *, shape):
+    q = np.asarray(q, dtype=float)
+    r = np.sqrt(np.sum(q[:-1] ** 2, axis=0))
+    out = np.empty_like(q)
+    out[:-1] = -shape.slope_over_r(r) * q[:-1]
+    out[-1] = 1.0
+    return out
+
+
+def _velocity(t, q, *, a, om):
+    out = np.zeros(np.shape(q))
+    out[-1] = a * om * np.cos(om * t)
+    return out
+
+
+def _gravity(t, q, v, *, force):
+    return force
 
 
 @dataclass(frozen=True, init=False)

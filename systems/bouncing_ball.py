@@ -123,8 +123,7 @@ def fixed_floor(restitution, g=9.81):
     """
     r = check_restitution(restitution, "restitution")
     g = check_positive(g, "g")
-    floor = Constraint(_height, partial(_constant, value=np.array([1.0])), law=Newton(r),
-                       name="floor")
+    floor = Constraint(_height, _unit_gradient, law=Newton(r), name="floor", vectorized=True)
     return MechanicalSystem(np.eye(1), partial(_constant, value=np.array([-g])), [floor])
 
 

@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from hybrid._bracket import IllinoisBracket
+from hybrid._bracket import IllinoisBracket, IllinoisBrackets
 
 
 def _iterations(fun, root, update):
@@ -63,3 +63,28 @@ def test_the_other_end_is_halved_after_two_moves_on_one_side():
 
 def test_secant_falls_back_to_the_midpoint_on_equal_values():
     assert IllinoisBracket(0.0, 2.0, 1.0, 1.0).secant() == 1.0
+
+
+@pytest.mark.parametrize("fun", [lambda x: x**10 - 0.5, lambda x: np.cos(x) - x,
+                                 lambda x: np.exp(x) - 2.0, lambda x: 0.3 - x])
+def test_array_brackets_follow_the_scalar_iterates(fun):
+    """IllinoisBrackets on shifted copies of a bracket takes exactly the scalar's trials."""
+    shifts = np.array([0.0, 0.01, -0.02])
+    many = IllinoisBrackets(shifts, 1.0 + shifts, fun(0.0) + 0 * shifts, fun(1.0) + 0 * shifts)
+    ones = [IllinoisBracket(s, 1.0 + s, fun(0.0), fun(1.0)) for s in shifts]
+    idx = np.arange(shifts.size)
+    for _ in range(12):
+        trials = many.secant(idx)
+        assert np.array_equal(trials, [b.secant() for b in ones])
+        values = fun(trials - shifts)
+        many.update(idx, trials, values)
+        for b, t, v in zip(ones, trials, values):
+            b.update(float(t), float(v))
+        assert np.array_equal(many.flo, [b.flo for b in ones])
+        assert np.array_equal(many.fhi, [b.fhi for b in ones])
+
+
+def test_array_brackets_move_only_the_brackets_given():
+    many = IllinoisBrackets([0.0, 0.0], [1.0, 1.0], [-1.0, -1.0], [1.0, 1.0])
+    many.update(np.array([1]), np.array([0.5]), np.array([-0.25]))
+    assert many.lo.tolist() == [0.0, 0.5] and many.flo.tolist() == [-1.0, -0.25]

@@ -1,0 +1,227 @@
+"""simulate_ensemble: the vectorized exact flights against closed forms and the engine."""
+
+import numpy as np
+import pytest
+
+import hybrid
+from hybrid import ParabolicFlow, Status
+from hybrid.relief import Sawtooth
+from systems.bouncing_ball import (
+    exact_table_impacts,
+    fixed_floor,
+    floor_impact_times,
+    vibrating_table,
+)
+from systems.rigid_body import rod
+from systems.vibrating_bowl import RoughBowl
+
+G, OMEGA = 9.81, 2 * np.pi
+STOP = hybrid.EngineOptions(contact=hybrid.ContactHandling.STOP)
+
+
+def _table_starts(gamma, M, seed=1):
+    a = gamma * G / OMEGA**2
+    rng = np.random.default_rng(seed)
+    return (a + rng.uniform(0.01, 0.5, M))[:, None], rng.uniform(-1.0, 3.0, M)[:, None]
+
+
+@pytest.fixture(scope="module")
+def period5_window():
+    """40 members in the period-5 window (r = 0.5, Γ = 3.2), 60 impacts, chattering included."""
+    q0, v0 = _table_starts(3.2, 40)
+    ens = hybrid.simulate_ensemble(vibrating_table(0.5, 3.2), q0, v0, (0.0, 400.0),
+                                   max_impacts=60, flow=ParabolicFlow())
+    return q0, v0, ens
+
+
+def test_every_flight_is_the_exact_parabola_to_1e10(period5_window):
+    """From each recorded post-impact state the next impact is that of the exact flight
+    (exact_table_impacts, root finding on the parabola from the table position) to 1e-10 in
+    t, v⁻, v⁺. Flights leaving the table at under 1e-2 are left out: the gap is evaluated to
+    ~1e-14 at these times (sin ωt at t ~ 100), which moves the end of a flight by 1e-14/ḟ₊ and
+    its velocities by Γg ≈ 31 times that, for any method (the next test bounds the gap)."""
+    _, _, ens = period5_window
+    a = 3.2 * G / OMEGA**2
+    worst, checked = 0.0, 0
+    for i in range(len(ens)):
+        for k in range(ens.count[i] - 1):
+            t, w = ens.t[i, k], ens.v_plus[i, k, 0]
+            if w - a * OMEGA * np.cos(OMEGA * t) < 1e-2:
+                continue
+            te, wm, wp = exact_table_impacts(0.5, 3.2, t, a * np.sin(OMEGA * t), w, 1)
+            worst = max(worst, abs(te[0] - ens.t[i, k + 1]), abs(wm[0] - ens.v_minus[i, k + 1, 0]),
+                        abs(wp[0] - ens.v_plus[i, k + 1, 0]))
+            checked += 1
+    assert checked > 1000 and worst <= 1e-10
+
+
+def test_every_recorded_impact_is_on_the_table_to_round_off(period5_window):
+    _, _, ens = period5_window
+    a = 3.2 * G / OMEGA**2
+    assert np.nanmax(np.abs(ens.q[..., 0] - a * np.sin(OMEGA * ens.t))) <= 1e-12
+
+
+def test_first_impacts_from_the_starts_are_exact(period5_window):
+    q0, v0, ens = period5_window
+    for i in range(len(ens)):
+        te, wm, wp = exact_table_impacts(0.5, 3.2, 0.0, q0[i, 0], v0[i, 0], 1)
+        assert abs(te[0] - ens.t[i, 0]) <= 1e-12 and abs(wp[0] - ens.v_plus[i, 0, 0]) <= 1e-11
+
+
+def test_stable_orbit_sequence_matches_the_exact_reference():
+    """On the stable period-1 orbit (r = 0.8, Γ = 0.9) errors do not grow: the whole sequence
+    of 40 impacts equals exact_table_impacts' from the same start."""
+    q0, v0 = np.array([[0.3], [0.5]]), np.array([[1.0], [0.0]])
+    ens = hybrid.simulate_ensemble(vibrating_table(0.8, 0.9), q0, v0, (0.0, 100.0),
+                                   max_impacts=40, flow=ParabolicFlow())
+    for i in range(2):
+        te, wm, wp = exact_table_impacts(0.8, 0.9, 0.0, q0[i, 0], v0[i, 0], 40)
+        assert np.max(np.abs(te - ens.t[i])) <= 1e-10
+        assert np.max(np.abs(wp - ens.v_plus[i, :, 0])) <= 1e-10
+
+
+def test_same_impacts_as_the_numeric_engine(period5_window):
+    """simulate (DOP853, rtol 1e-10) from the same starts, member by member: the same impacts
+    to 1e-7 over the first 20 (the numeric flight errors are amplified by the chaotic map)."""
+    q0, v0, ens = period5_window
+    system = vibrating_table(0.5, 3.2)
+    for i in range(6):
+        traj = hybrid.simulate(system, q0[i], v0[i], (0.0, 400.0), max_impacts=20, options=STOP)
+        ts = traj.impact_times
+        k = min(ts.size, ens.count[i], 20)
+        assert k >= 10 and np.max(np.abs(ts[:k] - ens.t[i, :k])) <= 1e-7
+
+
+def test_floor_impacts_are_the_closed_form_until_zeno():
+    """A ball dropped on a fixed floor (r = 0.5): impact times of floor_impact_times to 1e-11;
+    the impacts accumulate and each member ends with Status.ZENO before max_impacts."""
+    h = np.array([0.3, 1.0, 2.0])
+    ens = hybrid.simulate_ensemble(fixed_floor(0.5), h[:, None], np.zeros((3, 1)), (0.0, 50.0),
+                                   max_impacts=200, flow=ParabolicFlow(max_step=0.05))
+    assert all(s is Status.ZENO for s in ens.status) and np.all(ens.count >= 15)
+    for i in range(3):
+        ref = floor_impact_times(h[i], 0.5, ens.count[i])
+        assert np.max(np.abs(ref - ens.t[i, :ens.count[i]])) <= 1e-11
+
+
+def test_records_are_nan_padded_after_each_members_count(period5_window):
+    _, _, ens = period5_window
+    assert ens.t.shape == (40, 60) and ens.q.shape == ens.v_minus.shape == (40, 60, 1)
+    for i in range(len(ens)):
+        k = ens.count[i]
+        assert np.all(np.isfinite(ens.t[i, :k])) and np.all(np.isnan(ens.t[i, k:]))
+        for arr in (ens.q, ens.v_minus, ens.v_plus):
+            assert np.all(np.isfinite(arr[i, :k])) and np.all(np.isnan(arr[i, k:]))
+        assert np.all(ens.constraint[i, :k] == 0) and np.all(ens.constraint[i, k:] == -1)
+
+
+def test_status_says_how_each_member_ended(period5_window):
+    _, _, ens = period5_window
+    full = ens.count == 60
+    assert all(s is Status.MAX_IMPACTS for s in ens.status[full])
+    assert all(s is Status.ZENO for s in ens.status[~full]) and (~full).any()
+
+
+def test_members_that_reach_the_end_of_t_span_complete():
+    q0, v0 = np.array([[0.5], [0.7], [1.0]]), np.zeros((3, 1))  # none of them chatters
+    ens = hybrid.simulate_ensemble(vibrating_table(0.8, 0.9), q0, v0, (0.0, 3.0),
+                                   max_impacts=500, flow=ParabolicFlow())
+    assert all(s is Status.COMPLETED for s in ens.status)
+    assert np.nanmax(ens.t) <= 3.0 and np.all(ens.count < 500)
+
+
+def test_the_result_is_read_only(period5_window):
+    with pytest.raises(ValueError, match="read-only"):
+        period5_window[2].t[0, 0] = 1.0
+
+
+def test_two_constraints_of_a_rod_match_the_engine():
+    """A tilted rod falling on the floor (2 end constraints, n = 3): the same impacts, ends
+    and velocities as simulate with the same ParabolicFlow, member by member."""
+    system = rod(1.0, 1.0, 0.7)
+    q0 = np.array([[0.0, 0.8, 0.3], [0.0, 1.0, -0.5], [0.0, 0.6, 1.2]])
+    v0 = np.array([[0.1, 0.0, 1.0], [0.0, 0.0, 0.0], [0.0, 0.0, -2.0]])
+    flow = ParabolicFlow(max_step=0.02)
+    ens = hybrid.simulate_ensemble(system, q0, v0, (0.0, 5.0), max_impacts=15, flow=flow)
+    for i in range(3):
+        traj = hybrid.simulate(system, q0[i], v0[i], (0.0, 5.0), max_impacts=15, flow=flow,
+                               options=STOP)
+        assert [imp.constraint for imp in traj.impacts] == ens.constraint[i].tolist()
+        assert np.max(np.abs(traj.impact_times - ens.t[i])) <= 1e-12
+        vp = np.array([imp.v_plus for imp in traj.impacts])
+        assert np.max(np.abs(vp - ens.v_plus[i])) <= 1e-9
+
+
+def test_a_law_other_than_newton_is_applied_member_by_member():
+    """The rough bowl (RoughImpact (2.8), 3-D, curved vibrating surface): the same impacts as
+    simulate with ParabolicFlow."""
+    bowl = RoughBowl(2.0, 1.2, Sawtooth(0.4), 0.8)
+    q0 = np.array([[0.05, 0.0, 0.5], [0.0, -0.1, 0.8]])
+    v0 = np.array([[0.0, 0.1, 0.0], [0.05, 0.0, 0.5]])
+    flow = ParabolicFlow(max_step=bowl.period / 32)
+    ens = hybrid.simulate_ensemble(bowl.system, q0, v0, (0.0, 60.0), max_impacts=12, flow=flow)
+    for i in range(2):
+        traj = hybrid.simulate(bowl.system, q0[i], v0[i], (0.0, 60.0), max_impacts=12,
+                               flow=flow, options=STOP)
+        k = len(traj.impacts)
+        assert k == ens.count[i] == 12
+        assert np.max(np.abs(traj.impact_times - ens.t[i])) <= 1e-9
+        vp = np.array([imp.v_plus for imp in traj.impacts])
+        assert np.max(np.abs(vp - ens.v_plus[i])) <= 1e-8
+
+
+@pytest.mark.parametrize("workers", [1, 2])
+def test_numeric_flows_run_member_by_member_through_simulate(workers):
+    """Without ParabolicFlow every member is simulate's run: the same impacts and status."""
+    q0, v0 = _table_starts(3.2, 3)
+    system = vibrating_table(0.5, 3.2)
+    ens = hybrid.simulate_ensemble(system, q0, v0, (0.0, 50.0), max_impacts=8, workers=workers)
+    for i in range(3):
+        traj = hybrid.simulate(system, q0[i], v0[i], (0.0, 50.0), max_impacts=8, options=STOP)
+        assert np.array_equal(traj.impact_times, ens.t[i, :ens.count[i]])
+        assert traj.status is ens.status[i]
+
+
+@pytest.mark.parametrize("q0, v0, match", [
+    ([0.5], [[0.0]], r"`q0` must have shape \(M, n\) \(one row per member\); got shape \(1,\)"),
+    ([[0.5]], [[0.0], [1.0]], r"`q0` and `v0` must have the same shape"),
+    ([[0.5, 0.1]], [[0.0, 0.0]], r"`q0` must have shape \(M, 1\) for this system"),
+    ([[0.5], [np.nan]], [[0.0], [0.0]], r"`q0` must be finite; row 1"),
+    ([[0.5]], [[np.inf]], r"`v0` must be finite; row 0"),
+    ([[0.5], [-0.5]], [[0.0], [0.0]], r"`q0\[1\]` violates constraint 0 \('table'\)"),
+    ("ab", [[0.0]], r"`q0` must be an array of shape \(M, n\) of real numbers"),
+])
+def test_bad_starts_are_rejected_naming_the_argument(q0, v0, match):
+    with pytest.raises(ValueError, match=match):
+        hybrid.simulate_ensemble(vibrating_table(0.5, 0.0), q0, v0, (0.0, 1.0), max_impacts=3,
+                                 flow=ParabolicFlow())
+
+
+@pytest.mark.parametrize("k", [0, -2, 2.5, True, None])
+def test_max_impacts_must_be_a_positive_int(k):
+    with pytest.raises(ValueError, match="`max_impacts` must be"):
+        hybrid.simulate_ensemble(vibrating_table(0.5, 1.0), [[0.5]], [[0.0]], (0.0, 1.0),
+                                 max_impacts=k)
+
+
+def test_a_closed_form_flow_without_a_time_scale_is_rejected():
+    with pytest.raises(ValueError, match=r"give `flow=ParabolicFlow\(max_step=...\)`"):
+        hybrid.simulate_ensemble(fixed_floor(0.5), [[1.0]], [[0.0]], (0.0, 1.0), max_impacts=3,
+                                 flow=ParabolicFlow())
+
+
+def test_a_force_that_changes_is_rejected_on_the_closed_form_path():
+    table = vibrating_table(0.5, 1.0)
+    system = hybrid.MechanicalSystem(np.eye(1), lambda t, q, v: np.array([-G - 0.1 * t]),
+                                     table.constraints, period=1.0)
+    with pytest.raises(ValueError, match="ParabolicFlow needs a constant acceleration"):
+        hybrid.simulate_ensemble(system, [[0.5]], [[0.0]], (0.0, 5.0), max_impacts=3,
+                                 flow=ParabolicFlow())
+
+
+def test_system_and_flow_are_checked():
+    with pytest.raises(ValueError, match="`system` must be a hybrid.MechanicalSystem"):
+        hybrid.simulate_ensemble("table", [[0.5]], [[0.0]], (0.0, 1.0), max_impacts=3)
+    with pytest.raises(ValueError, match="`flow` must be a hybrid Flow"):
+        hybrid.simulate_ensemble(vibrating_table(0.5, 1.0), [[0.5]], [[0.0]], (0.0, 1.0),
+                                 max_impacts=3, flow="parabolic")

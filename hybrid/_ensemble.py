@@ -40,10 +40,11 @@ from ._validate import check_int, check_span
 
 __all__ = ["Ensemble", "simulate_ensemble"]
 
-#: samples per window of the flight grid, and per period of a forced system
-_WINDOW = 32
+#: samples per period of a forced system, and per window of the flight grid
+_PER_PERIOD = 16
+_WINDOW = 24
 #: samples of the geometric head after an impact
-_HEAD = 10
+_HEAD = 8
 _EPS = np.finfo(float).eps
 _MAX_ITER = 200
 
@@ -225,7 +226,7 @@ class _Vectorized:
     """The members advancing together on exact parabolas (see the module docstring)."""
 
     def __init__(self, system: MechanicalSystem, flow: ParabolicFlow, t0, t1, K):
-        steps = [flow.max_step] + ([system.period / _WINDOW] if system.period else [])
+        steps = [flow.max_step] + ([system.period / _PER_PERIOD] if system.period else [])
         self.h = min(steps)
         if not math.isfinite(self.h):
             raise ValueError("simulate_ensemble with ParabolicFlow samples each flight on a "
@@ -250,13 +251,17 @@ class _Vectorized:
         n = Q.shape[-1]
         return self.cons[c].sample(T.ravel(), Q.reshape(-1, n)).reshape(tau.shape)
 
-    def _rate(self, c, rows, tau):
-        """ġ = ḟ along the flights of `rows` at times `tau` (m, S)."""
+    def _both(self, c, rows, tau):
+        """The gap and its rate ġ = ḟ along the flights of `rows` at times `tau` (m, S)."""
         T, Q = self._flight(rows, tau)
         V = self.v[rows][:, None, :] + self.a[rows][:, None, :] * tau[..., None]
         n = Q.shape[-1]
-        return self.cons[c].sample(T.ravel(), Q.reshape(-1, n), V.reshape(-1, n))[1].reshape(
-            tau.shape)
+        f, fdot = self.cons[c].sample(T.ravel(), Q.reshape(-1, n), V.reshape(-1, n))
+        return f.reshape(tau.shape), fdot.reshape(tau.shape)
+
+    def _rate(self, c, rows, tau):
+        """ġ = ḟ along the flights of `rows` at times `tau` (m, S)."""
+        return self._both(c, rows, tau)[1]
 
     def run(self, Q0, V0) -> Ensemble:
         M, n = Q0.shape
@@ -431,31 +436,53 @@ class _Vectorized:
         return root
 
     def _refine(self, fun, c, rows, lo, hi, flo, fhi, *, rough=False):
-        """A root of `fun` in each bracket by the Illinois rule (shape (m,)).
+        """A root of `fun` in each bracket (shape (m,)).
 
-        `fun(c, rows, tau)` is the gap (or its rate) along the flights. A trial where |fun| is
-        at round-off, or a bracket 4 ulp wide in t + τ (then its end on the side of fun ≤ 0),
-        ends the search; `rough`: brackets of 1e-9 h suffice (to locate a minimum of the gap).
+        `fun` is :meth:`_gap`: the trials are Newton steps with ġ wherever they fall inside
+        the bracket, Illinois points elsewhere; a Newton step below 4 ulp of t + τ (or below
+        4000 ulp with the gap at round-off) ends the search. Or `fun` is :meth:`_rate`: the
+        Illinois rule alone, until the rate is at round-off. A bracket 4 ulp wide (`rough`:
+        1e-9 h, enough to locate a minimum of the gap) also ends it, at its end on the side of
+        fun ≤ 0.
         """
         br = IllinoisBrackets(lo, hi, flo, fhi)
         out = np.where(flo == 0, lo, hi)
         floor = 1e-9 * self.h if rough else 1e-300
         ftol = 4 * _EPS * (1.0 + np.abs(self.q[rows]).max(axis=1))
         t = self.t[rows]
+        newton = fun == self._gap
         idx = np.flatnonzero((flo != 0) & (fhi != 0))
+        trial = br.secant(idx)
         for _ in range(_MAX_ITER):
             if not idx.size:
                 break
-            s = br.secant(idx)
-            val = fun(c, rows[idx], s[:, None])[:, 0]
-            br.update(idx, s, val)
-            small = np.abs(val) <= ftol[idx]
-            out[idx[small]] = s[small]
-            idx = idx[~small]
+            if newton:
+                val, slope = self._both(c, rows[idx], trial[:, None])
+                val, slope = val[:, 0], slope[:, 0]
+            else:
+                val = fun(c, rows[idx], trial[:, None])[:, 0]
+            br.update(idx, trial, val)
             xtol = np.maximum(4 * _EPS * (np.abs(t[idx]) + br.hi[idx]), floor)
-            wide = br.hi[idx] - br.lo[idx] > xtol
-            out[idx[~wide]] = br.hi[idx[~wide]]
-            idx = idx[wide]
+            done = val == 0
+            if newton:  # a Newton step below 4 ulp, or g at round-off and a step below 4000 ulp
+                with np.errstate(divide="ignore", invalid="ignore"):
+                    step = np.abs(val / slope)
+                done |= (step <= xtol) | ((np.abs(val) <= ftol[idx]) & (step <= 1e3 * xtol))
+            else:
+                done |= np.abs(val) <= ftol[idx]
+            out[idx[done]] = trial[done]
+            narrow = ~done & (br.hi[idx] - br.lo[idx] <= xtol)
+            out[idx[narrow]] = br.hi[idx[narrow]]
+            keep = ~done & ~narrow
+            idx = idx[keep]
+            secant = br.secant(idx)
+            if newton:
+                with np.errstate(divide="ignore", invalid="ignore"):
+                    step = trial[keep] - val[keep] / slope[keep]
+                inside = (br.lo[idx] < step) & (step < br.hi[idx])
+                trial = np.where(inside, step, secant)
+            else:
+                trial = secant
         return out
 
     # -- the reset ---------------------------------------------------------------------------

@@ -1,6 +1,7 @@
 """Figure 5: bifurcation diagram of the ball on a vibrating table (impact phase versus Γ).
 
-Grey: brute force — for each Γ one long run from a fixed start; after a transient the impact
+Grey: brute force — for each Γ one long run from a fixed start (the runs in parallel,
+:func:`hybrid.sweep`); after a transient the impact
 phases ωt mod 2π are plotted (runs that end in chattering, status ZENO or CONTACT, are kept
 up to where they stopped, transient excluded). On top: the period-1 branch continued with
 :func:`hybrid.continue_orbit` in both directions from Γ = 0.6 (through the fold at Γ₁ onto the
@@ -11,6 +12,8 @@ the attractors survive long enough to be seen.
 """
 
 from __future__ import annotations
+
+from functools import partial
 
 import numpy as np
 
@@ -33,17 +36,20 @@ def _wrap(phi):
     return (phi + np.pi) % (2 * np.pi) - np.pi
 
 
+def _long_run(gamma, n_impacts, transient):
+    """The impact times after the transient of one long run at Γ (one point of the sweep)."""
+    a = gamma * G / OMEGA**2
+    traj = hybrid.simulate(vibrating_table(R, gamma), [a + 1.25], [0.0], (0.0, 400.0),
+                           max_impacts=n_impacts)
+    return traj.impact_times[transient:]
+
+
 def brute_force(n_gamma=N_GAMMA, n_impacts=160, transient=100):
-    """(Γ, phase) pairs of the impacts after the transient."""
-    xs, ys = [], []
-    for gamma in np.linspace(*GAMMAS, n_gamma):
-        sysm = vibrating_table(R, gamma)
-        a = gamma * G / OMEGA**2
-        traj = hybrid.simulate(sysm, [a + 1.25], [0.0], (0.0, 400.0), max_impacts=n_impacts)
-        ts = traj.impact_times[transient:]
-        xs.append(np.full(ts.shape, gamma))
-        ys.append(_wrap(OMEGA * ts))
-    return np.concatenate(xs), np.concatenate(ys)
+    """(Γ, phase) pairs of the impacts after the transient (the runs on all cores)."""
+    gammas = np.linspace(*GAMMAS, n_gamma)
+    runs = hybrid.sweep(partial(_long_run, n_impacts=n_impacts, transient=transient), gammas)
+    xs = [np.full(ts.shape, gamma) for gamma, ts in zip(gammas, runs)]
+    return np.concatenate(xs), np.concatenate([_wrap(OMEGA * ts) for ts in runs])
 
 
 def branches():

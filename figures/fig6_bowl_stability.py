@@ -3,8 +3,8 @@
 The axial period-m orbit is transversally stable iff 0 < 1/ρ < B, B = (2 − λ)(1 + κ) /
 (2π²m²(1 + κ − λ)) (ρ in units of g/ω²), with λ, κ of (4.1)–(4.2). Curves: B from the relief's
 moments. Markers: the 1/ρ where the full numerical monodromy of the 2-D or 3-D system loses a
-transverse multiplier through −1 (:func:`systems.vibrating_bowl.critical_curvature`). Γ is set
-per (κ, m) in the middle of the vertical stable band, where the vertical multipliers are ±iκ:
+transverse multiplier through −1 (:func:`systems.vibrating_bowl.critical_curvature`), the
+points of each curve in parallel (:func:`hybrid.sweep`). Γ is set per (κ, m) in the middle of the vertical stable band, where the vertical multipliers are ±iκ:
 Γ = √(Γ_m² + ((1 + κ²)/(1 + κ)²)²), Γ_m = πm(1 − κ)/(1 + κ).
 
 (a) sawtooth (the paper's example), 2-D and ridged 3-D; (b) isotropic constant tilt in 3-D;
@@ -14,10 +14,12 @@ friction law of /6/ with κ = 0.5 fixed and λ given.
 
 from __future__ import annotations
 
+from functools import partial
+
 import numpy as np
 
 from figures._style import COLORS, figure, save, sized
-from hybrid import ViscousFriction
+from hybrid import ViscousFriction, sweep
 from hybrid.relief import ConstantSlope, Profile, Sawtooth, SlopeDistribution
 from systems.vibrating_bowl import (
     RoughBowl,
@@ -50,20 +52,22 @@ def _bound_curve(make, s, dim, m):
     return B, no_rebound, no_stable
 
 
+def _critical(s, make, dim, m, law):
+    """The critical 1/ρ of the monodromy at one slope parameter s (one point of a sweep)."""
+    if law is None:
+        relief = make(s)
+        lam, kappa = impact_parameters(relief, E, dim)
+        bowl = RoughBowl(1.0, centered_gamma(kappa, m), relief, E, dim=dim)
+    else:
+        lam, kappa = s, law
+        bowl = VibratingBowl(1.0, centered_gamma(kappa, m), ViscousFriction(kappa, lam),
+                             dim=dim)
+    return critical_curvature(bowl, m)[0]
+
+
 def _numeric(make, s_points, dim, m, law=None):
-    out = []
-    for s in s_points:
-        if law is None:
-            relief = make(s)
-            lam, kappa = impact_parameters(relief, E, dim)
-            bowl = RoughBowl(1.0, centered_gamma(kappa, m), relief, E, dim=dim)
-        else:
-            lam, kappa = s, law
-            bowl = VibratingBowl(1.0, centered_gamma(kappa, m), ViscousFriction(kappa, lam),
-                                 dim=dim)
-        x, _ = critical_curvature(bowl, m)
-        out.append(x)
-    return np.array(out)
+    """The critical 1/ρ at each of `s_points`, on all cores (:func:`hybrid.sweep`)."""
+    return np.array(sweep(partial(_critical, make=make, dim=dim, m=m, law=law), s_points))
 
 
 def _unstable_everywhere(make, s_points, dim, m=1):

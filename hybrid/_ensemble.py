@@ -245,12 +245,6 @@ class _Vectorized:
             0.5 * self.a[rows][:, None, :] * tt * tt)
         return T, Q
 
-    def _gap(self, c, rows, tau):
-        """The gap of constraint `c` along the flights of `rows` at times `tau` (m, S)."""
-        T, Q = self._flight(rows, tau)
-        n = Q.shape[-1]
-        return self.cons[c].sample(T.ravel(), Q.reshape(-1, n)).reshape(tau.shape)
-
     def _both(self, c, rows, tau):
         """The gap and its rate ġ = ḟ along the flights of `rows` at times `tau` (m, S)."""
         T, Q = self._flight(rows, tau)
@@ -258,10 +252,6 @@ class _Vectorized:
         n = Q.shape[-1]
         f, fdot = self.cons[c].sample(T.ravel(), Q.reshape(-1, n), V.reshape(-1, n))
         return f.reshape(tau.shape), fdot.reshape(tau.shape)
-
-    def _rate(self, c, rows, tau):
-        """ġ = ḟ along the flights of `rows` at times `tau` (m, S)."""
-        return self._both(c, rows, tau)[1]
 
     def run(self, Q0, V0) -> Ensemble:
         M, n = Q0.shape
@@ -335,8 +325,8 @@ class _Vectorized:
         # a geometric head from there to h (ratio ≤ 8), so that a short flight is not missed
         first = np.clip(first, 1e-9 * self.h, self.h)
         head = first[:, None] * (self.h / first[:, None]) ** (np.arange(_HEAD) / _HEAD)
-        grid = np.concatenate((head, np.broadcast_to(self.h * np.arange(1, _WINDOW + 2),
-                                                     (m, _WINDOW + 1))), axis=1)
+        grid = np.concatenate((head, np.broadcast_to(self.h * np.arange(1, _WINDOW + 1),
+                                                     (m, _WINDOW))), axis=1)
         pending = pending[~zeno[pending]]
         taus = grid[pending]
         start = 0
@@ -344,11 +334,11 @@ class _Vectorized:
             best = np.full(pending.size, np.inf)
             which = np.full(pending.size, -1)
             for c in range(len(self.cons)):
-                G = self._gap(c, rows[pending], taus)
+                G, D = self._both(c, rows[pending], taus)
                 if start == 0:  # the first sample must be above round-off
                     low = G[:, 0] <= self._noise(rows[pending])
                     zeno[pending[low]] = True
-                root = self._first_root(c, rows[pending], taus, G, np.zeros(pending.size, int))
+                root = self._first_root(c, rows[pending], taus, G, D)
                 better = root < best
                 best[better], which[better] = root[better], c
             found = np.isfinite(best) & ~zeno[pending]
@@ -357,8 +347,8 @@ class _Vectorized:
             keep = ~found & ~zeno[pending] & (taus[:, -1] < horizon)
             pending = pending[keep]
             start += _WINDOW
-            taus = np.broadcast_to(self.h * np.arange(start, start + _WINDOW + 2),
-                                   (pending.size, _WINDOW + 2))
+            taus = np.broadcast_to(self.h * np.arange(start, start + _WINDOW + 1),
+                                   (pending.size, _WINDOW + 1))
         return tau, con, np.where(zeno, 2, np.where(self.t[rows] + tau <= self.t1, 0, 1))
 
     def _noise(self, rows):
@@ -380,109 +370,124 @@ class _Vectorized:
             now = (f <= self._noise(r)) & (fdot < -64 * _EPS * scale)
             tau[sel[now]], con[sel[now]] = 0.0, c
 
-    def _first_root(self, c, rows, taus, G, first):
-        """First root of the gap of `c` on the sampled windows, after the samples `first`.
+    def _first_root(self, c, rows, taus, G, D):
+        """First root of the gap of `c` on sampled windows (g and ġ at the samples `taus`).
 
-        A sign change g > 0 → g ≤ 0 between samples is refined; a sampled minimum that could
-        reach zero (g_j < g_{j−1} + g_{j+1} − 2 g_j, eight times the reach of the quadratic
-        through the three samples) is located by ġ and tested, and scanning goes on after it
-        when it stays positive. Returns shape (m,), inf where there is none.
+        An interval between samples holds the first root when g changes sign there
+        (g > 0 → g ≤ 0, refined by :meth:`_refine`), or when the cubic Hermite interpolant of
+        (g, ġ) at its ends has an interior minimum below half the smaller end value: that
+        minimum is tested on the true gap (:meth:`_dip_root`) and scanning goes on after the
+        interval when the gap stays positive. Returns shape (m,), inf where there is none.
         """
         m, S = G.shape
+        dt = np.diff(taus, axis=1)
+        gl, gr = G[:, :-1], G[:, 1:]
+        dg = gr - gl
+        a1, b1 = D[:, :-1] * dt, D[:, 1:] * dt  # the end slopes in u = (τ − τ_l)/Δ
+        # P(u) = (1−u) g_l + u g_r + u(1−u)((1−u)(a1 − dg) − u(b1 − dg)) stays above
+        # min(g_l, g_r) − max|a1 − dg, b1 − dg|/4: only those intervals can dip to half of it
+        low = np.minimum(gl, gr)
+        cand = np.flatnonzero((gr > 0) & (2 * low < np.maximum(np.abs(a1 - dg),
+                                                                np.abs(b1 - dg))))
+        u = np.full(gl.shape, np.nan)
+        curv = np.full(gl.shape, np.nan)
+        dip = np.zeros(gl.shape, dtype=bool)
+        if cand.size:
+            A1, B1, DG, GL = (x.ravel()[cand] for x in (a1, b1, dg, gl))
+            A2, A3 = 3 * DG - 2 * A1 - B1, A1 + B1 - 2 * DG
+            with np.errstate(divide="ignore", invalid="ignore"):
+                disc = A2 * A2 - 3 * A1 * A3
+                U = -A1 / (A2 + np.sqrt(disc))  # the root of P′ where P″ > 0
+                pmin = GL + U * (A1 + U * (A2 + U * A3))
+                ok = (disc >= 0) & (U > 0) & (U < 1) & (pmin < 0.5 * low.ravel()[cand])
+                u.ravel()[cand], curv.ravel()[cand] = U, 2 * A2 + 6 * A3 * U
+            dip.ravel()[cand] = ok
+        cross = gr <= 0
+        event = cross | dip
         root = np.full(m, np.inf)
+        cols = np.arange(S - 1)
         todo = np.arange(m)
-        st = first.copy()
-        cols = np.arange(S)
+        st = np.zeros(m, dtype=int)
         while todo.size:
-            g = G[todo]
-            after = cols[None, :] > st[todo][:, None]
-            cross = after & (g <= 0)
-            jc = np.where(cross.any(axis=1), cross.argmax(axis=1), S)
-            mid = g[:, 1:-1]
-            dip = ((mid <= g[:, :-2]) & (mid < g[:, 2:]) & (mid > 0)
-                   & (mid < g[:, 2:] + g[:, :-2] - 2 * mid) & after[:, 1:-1])
-            jm = np.where(dip.any(axis=1), dip.argmax(axis=1) + 1, S)
-            # sign changes
-            sc = jc < jm
-            r = todo[sc]
+            ev = event[todo] & (cols[None, :] >= st[todo][:, None])
+            has = ev.any(axis=1)
+            todo, i = todo[has], ev[has].argmax(axis=1)
+            at = cross[todo, i]
+            r, k = todo[at], i[at]
             if r.size:
-                j = jc[sc]
-                lo, hi = taus[r, j - 1], taus[r, j]
-                root[r] = self._refine(self._gap, c, rows[r], lo, hi, G[r, j - 1], G[r, j])
-            # minima to test
-            dm = jm < jc
-            r, j = todo[dm], jm[dm]
-            nxt = np.empty(0, dtype=int)
+                root[r] = self._refine(c, rows[r], taus[r, k], taus[r, k + 1], G[r, k],
+                                       G[r, k + 1])
+            r, k = todo[~at], i[~at]
             if r.size:
-                lo, hi = taus[r, j - 1], taus[r, j + 1]
-                d_lo = self._rate(c, rows[r], lo[:, None])[:, 0]
-                d_hi = self._rate(c, rows[r], hi[:, None])[:, 0]
-                ok = (d_lo < 0) & (d_hi > 0)
-                tm = np.full(r.size, np.nan)
-                if ok.any():
-                    tm[ok] = self._refine(self._rate, c, rows[r[ok]], lo[ok], hi[ok], d_lo[ok],
-                                          d_hi[ok], rough=True)
-                gm = np.full(r.size, np.inf)
-                if ok.any():
-                    gm[ok] = self._gap(c, rows[r[ok]], tm[ok][:, None])[:, 0]
-                neg = gm <= 0
-                if neg.any():
-                    rn = r[neg]
-                    root[rn] = self._refine(self._gap, c, rows[rn], lo[neg], tm[neg],
-                                            G[rn, j[neg] - 1], gm[neg])
-                st[r[~neg]] = j[~neg]
-                nxt = r[~neg]
-            todo = nxt
+                found = self._dip_root(c, rows[r], taus[r, k], taus[r, k + 1], G[r, k],
+                                       u[r, k], curv[r, k])
+                root[r] = found
+                stays = ~np.isfinite(found)
+                st[r[stays]] = k[stays] + 1
+                r = r[stays]
+            todo = r
         return root
 
-    def _refine(self, fun, c, rows, lo, hi, flo, fhi, *, rough=False):
-        """A root of `fun` in each bracket (shape (m,)).
+    def _dip_root(self, c, rows, lo, hi, glo, u, curv):
+        """The first root in [lo, hi] where the interpolant dips (inf where g stays > 0).
 
-        `fun` is :meth:`_gap`: the trials are Newton steps with ġ wherever they fall inside
-        the bracket, Illinois points elsewhere; a Newton step below 4 ulp of t + τ (or below
-        4000 ulp with the gap at round-off) ends the search. Or `fun` is :meth:`_rate`: the
-        Illinois rule alone, until the rate is at round-off. A bracket 4 ulp wide (`rough`:
-        1e-9 h, enough to locate a minimum of the gap) also ends it, at its end on the side of
-        fun ≤ 0.
+        From the interpolant's minimum lo + uΔ, a few Newton steps on ġ = 0 with the
+        interpolant's curvature `curv` (in u) locate the true minimum; as soon as the gap is
+        ≤ 0 there, the root is refined between lo and that point.
+        """
+        width = hi - lo
+        tau = lo + u * width
+        slope = curv / (width * width)  # g̈ near the minimum
+        root = np.full(lo.size, np.inf)
+        act = np.arange(lo.size)
+        for _ in range(4):
+            g, d = self._both(c, rows[act], tau[act][:, None])
+            g, d = g[:, 0], d[:, 0]
+            neg = g <= 0
+            if neg.any():
+                a = act[neg]
+                root[a] = self._refine(c, rows[a], lo[a], tau[a], glo[a], g[neg])
+            act, d = act[~neg], d[~neg]
+            step = d / slope[act]
+            moving = np.abs(step) > 1e-6 * width[act]
+            act, step = act[moving], step[moving]
+            if not act.size:
+                break
+            tau[act] = np.clip(tau[act] - step, lo[act], hi[act])
+        return root
+
+    def _refine(self, c, rows, lo, hi, flo, fhi):
+        """The root of the gap in each bracket (shape (m,)).
+
+        Newton steps with ġ wherever they fall inside the bracket, Illinois points elsewhere;
+        a Newton step below 4 ulp of t + τ (or below 4000 ulp with the gap at round-off), or
+        a bracket 4 ulp wide (then its end on the side g ≤ 0), ends the search.
         """
         br = IllinoisBrackets(lo, hi, flo, fhi)
         out = np.where(flo == 0, lo, hi)
-        floor = 1e-9 * self.h if rough else 1e-300
         ftol = 4 * _EPS * (1.0 + np.abs(self.q[rows]).max(axis=1))
         t = self.t[rows]
-        newton = fun == self._gap
         idx = np.flatnonzero((flo != 0) & (fhi != 0))
         trial = br.secant(idx)
         for _ in range(_MAX_ITER):
             if not idx.size:
                 break
-            if newton:
-                val, slope = self._both(c, rows[idx], trial[:, None])
-                val, slope = val[:, 0], slope[:, 0]
-            else:
-                val = fun(c, rows[idx], trial[:, None])[:, 0]
+            val, slope = self._both(c, rows[idx], trial[:, None])
+            val, slope = val[:, 0], slope[:, 0]
             br.update(idx, trial, val)
-            xtol = np.maximum(4 * _EPS * (np.abs(t[idx]) + br.hi[idx]), floor)
-            done = val == 0
-            if newton:  # a Newton step below 4 ulp, or g at round-off and a step below 4000 ulp
-                with np.errstate(divide="ignore", invalid="ignore"):
-                    step = np.abs(val / slope)
-                done |= (step <= xtol) | ((np.abs(val) <= ftol[idx]) & (step <= 1e3 * xtol))
-            else:
-                done |= np.abs(val) <= ftol[idx]
+            xtol = 4 * _EPS * (np.abs(t[idx]) + br.hi[idx])
+            with np.errstate(divide="ignore", invalid="ignore"):
+                step = val / slope
+            done = (val == 0) | (np.abs(step) <= xtol) | (
+                (np.abs(val) <= ftol[idx]) & (np.abs(step) <= 1e3 * xtol))
             out[idx[done]] = trial[done]
             narrow = ~done & (br.hi[idx] - br.lo[idx] <= xtol)
             out[idx[narrow]] = br.hi[idx[narrow]]
             keep = ~done & ~narrow
-            idx = idx[keep]
-            secant = br.secant(idx)
-            if newton:
-                with np.errstate(divide="ignore", invalid="ignore"):
-                    step = trial[keep] - val[keep] / slope[keep]
-                inside = (br.lo[idx] < step) & (step < br.hi[idx])
-                trial = np.where(inside, step, secant)
-            else:
-                trial = secant
+            idx, trial, step = idx[keep], trial[keep], step[keep]
+            newton = trial - step
+            inside = (br.lo[idx] < newton) & (newton < br.hi[idx])
+            trial = np.where(inside, newton, br.secant(idx))
         return out
 
     # -- the reset ---------------------------------------------------------------------------

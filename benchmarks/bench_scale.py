@@ -1,0 +1,135 @@
+"""Ensembles and sweeps: simulate_ensemble against the hand-written loop and simulate, sweep speed-up.
+
+Ensemble: M trajectories of the ball on the vibrating table from random starts (height 0.01–0.5
+above the table's mean, velocity −1…3), up to K impacts each, with ``ParabolicFlow`` (the
+vectorized exact flights), against the hand-written ``solve_ivp`` loop of
+:mod:`benchmarks.bench_engine` and against :func:`hybrid.simulate` (numeric engine, and
+ParabolicFlow) on the first members, same process, CPU time. Each ensemble flight of the first
+50 members that leaves the table at ≥ 1e-2 is checked against the exact flight
+(:func:`systems.bouncing_ball.exact_table_impacts` from the recorded post-impact state).
+
+Sweep: the brute-force run of Fig. 5 (one long run per Γ) through :func:`hybrid.sweep`, in this
+process (``workers=1``) and on all cores, wall time.
+"""
+
+from __future__ import annotations
+
+import os
+import time
+from functools import partial
+
+import numpy as np
+
+import hybrid
+from benchmarks import SMOKE, best_cpu
+from benchmarks.bench_engine import handwritten_loop
+from systems.bouncing_ball import exact_table_impacts, vibrating_table
+
+G, OMEGA = 9.81, 2 * np.pi
+M, K = (100, 20) if SMOKE else (2000, 100)
+N_LOOP = 3 if SMOKE else 20          # members through the loop and simulate (numeric)
+N_PARABOLIC = 2 if SMOKE else 3      # members through simulate with ParabolicFlow
+CASES = [(0.8, 1.2), (0.5, 3.2)]     # tame (period 2) and the period-5 window (chattering)
+
+
+def _starts(gamma, m, seed=1):
+    a = gamma * G / OMEGA**2
+    rng = np.random.default_rng(seed)
+    return (a + rng.uniform(0.01, 0.5, m))[:, None], rng.uniform(-1.0, 3.0, m)[:, None]
+
+
+def _ensemble(r, gamma, q0, v0):
+    return hybrid.simulate_ensemble(vibrating_table(r, gamma), q0, v0, (0.0, 1e4),
+                                    max_impacts=K, flow=hybrid.ParabolicFlow())
+
+
+def _loop(r, gamma, q0, v0):
+    return sum(handwritten_loop(r, gamma, q[0], v[0], K, "DOP853", 1e-10, 1e-12)[0].size
+               for q, v in zip(q0, v0))
+
+
+def _simulate(r, gamma, q0, v0, flow=None):
+    system = vibrating_table(r, gamma)
+    return sum(len(hybrid.simulate(system, q, v, (0.0, 1e4), max_impacts=K, flow=flow).impacts)
+               for q, v in zip(q0, v0))
+
+
+def _flight_error(r, gamma, ens, members=50):
+    """(max error in t, v⁻, v⁺ of the well-conditioned flights, number of flights checked)."""
+    a = gamma * G / OMEGA**2
+    worst, checked = 0.0, 0
+    for i in range(min(members, len(ens))):
+        for k in range(ens.count[i] - 1):
+            t, w = ens.t[i, k], ens.v_plus[i, k, 0]
+            if w - a * OMEGA * np.cos(OMEGA * t) < 1e-2:
+                continue
+            te, wm, wp = exact_table_impacts(r, gamma, t, a * np.sin(OMEGA * t), w, 1, OMEGA, G)
+            worst = max(worst, abs(te[0] - ens.t[i, k + 1]),
+                        abs(wm[0] - ens.v_minus[i, k + 1, 0]), abs(wp[0] - ens.v_plus[i, k + 1, 0]))
+            checked += 1
+    return worst, checked
+
+
+def _ensemble_rows():
+    rows = ["| r, Γ | members × impacts | ensemble impacts/s | loop impacts/s | simulate "
+            "impacts/s (numeric / ParabolicFlow) | ensemble / loop | ensemble / simulate "
+            "(numeric) | max flight error (flights checked) | members ending ZENO |",
+            "|---|---|---|---|---|---|---|---|---|"]
+    for r, gamma in CASES:
+        q0, v0 = _starts(gamma, M)
+        te, ens = best_cpu(_ensemble, r, gamma, q0, v0, repeat=1 if SMOKE else 3)
+        tl, n_loop = best_cpu(_loop, r, gamma, q0[:N_LOOP], v0[:N_LOOP])
+        ts, n_sim = best_cpu(_simulate, r, gamma, q0[:N_LOOP], v0[:N_LOOP])
+        parabolic = hybrid.ParabolicFlow(max_step=1 / 16)
+        tp, n_par = best_cpu(_simulate, r, gamma, q0[:N_PARABOLIC], v0[:N_PARABOLIC], parabolic)
+        rate_e, rate_l, rate_s, rate_p = (int(ens.count.sum()) / te, n_loop / tl, n_sim / ts,
+                                          n_par / tp)
+        err, checked = _flight_error(r, gamma, ens)
+        zeno = sum(s is hybrid.Status.ZENO for s in ens.status)
+        rows.append(f"| {r}, {gamma} | {M} × {K} ({int(ens.count.sum())} impacts) | "
+                    f"{rate_e:,.0f} | {rate_l:,.0f} | {rate_s:,.0f} / {rate_p:,.0f} | "
+                    f"{rate_e / rate_l:.0f} | {rate_e / rate_s:.0f} | {err:.1e} ({checked}) | "
+                    f"{zeno} |")
+    return rows
+
+
+def brute_force_point(gamma, r=0.8, n_impacts=160):
+    """One brute-force run of Fig. 5: the impact times of a long run at Γ."""
+    a = gamma * G / OMEGA**2
+    traj = hybrid.simulate(vibrating_table(r, gamma), [a + 1.25], [0.0], (0.0, 400.0),
+                           max_impacts=n_impacts)
+    return traj.impact_times
+
+
+def _sweep_rows():
+    points = list(np.linspace(0.3, 1.45, 4 if SMOKE else 16))
+    fn = partial(brute_force_point, n_impacts=40 if SMOKE else 160)
+    cores = os.cpu_count() or 1
+    walls = {}
+    for workers in (1, cores):
+        t0 = time.perf_counter()
+        out = hybrid.sweep(fn, points, workers=workers, progress=False)
+        walls[workers] = time.perf_counter() - t0
+    assert all(np.array_equal(a, b) for a, b in zip(out, [fn(p) for p in points[:1]]))
+    return ["", "| sweep | points | workers=1 [s] | workers=" + str(cores) + " [s] | speed-up |",
+            "|---|---|---|---|---|",
+            f"| Fig. 5 brute force (simulate, {160 if not SMOKE else 40} impacts per Γ) | "
+            f"{len(points)} | {walls[1]:.2f} | {walls[cores]:.2f} | "
+            f"{walls[1] / walls[cores]:.2f} on {cores} cores |"]
+
+
+def main() -> str:
+    """The markdown tables of the ensemble and of the sweep."""
+    rows = _ensemble_rows()
+    rows.append("")
+    rows.append(f"Impacts/s from CPU time (ensemble: best of 3); the loop and simulate run the "
+                f"first {N_LOOP} members ({N_PARABOLIC} with ParabolicFlow, max_step T/16), "
+                "K impacts each. Members of the period-5 window that chatter end with ZENO "
+                "(fewer impacts). Flight error: max over t, v⁻, v⁺ of the flights leaving at "
+                "≥ 1e-2 (slower ones are ill-conditioned for any method).")
+    rows += _sweep_rows()
+    return "\n".join(rows)
+
+
+if __name__ == "__main__":
+    print(main())

@@ -1,4 +1,4 @@
-"""Ensembles and sweeps: simulate_ensemble against the hand-written loop and simulate, sweep speed-up.
+"""Ensembles and sweeps: simulate_ensemble against the hand-written loop, sweep speed-up.
 
 Ensemble: M trajectories of the ball on the vibrating table from random starts (height 0.01–0.5
 above the table's mean, velocity −1…3), up to K impacts each, with ``ParabolicFlow`` (the
@@ -102,7 +102,9 @@ def brute_force_point(gamma, r=0.8, n_impacts=160):
 
 
 def _sweep_rows():
-    points = list(np.linspace(0.3, 1.45, 4 if SMOKE else 16))
+    # Γ ≥ 0.6: no run ends resting on the table (the contact mode to t = 400 takes 100× longer,
+    # which would measure the imbalance of the points, not the sweep)
+    points = list(np.linspace(0.6, 1.45, 4 if SMOKE else 16))
     fn = partial(brute_force_point, n_impacts=40 if SMOKE else 160)
     cores = os.cpu_count() or 1
     walls = {}

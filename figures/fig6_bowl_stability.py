@@ -4,7 +4,8 @@ The axial period-m orbit is transversally stable iff 0 < 1/ρ < B, B = (2 − λ
 (2π²m²(1 + κ − λ)) (ρ in units of g/ω²), with λ, κ of (4.1)–(4.2). Curves: B from the relief's
 moments. Markers: the 1/ρ where the full numerical monodromy of the 2-D or 3-D system loses a
 transverse multiplier through −1 (:func:`systems.vibrating_bowl.critical_curvature`), the
-points of each curve in parallel (:func:`hybrid.sweep`). Γ is set per (κ, m) in the middle of the vertical stable band, where the vertical multipliers are ±iκ:
+points of each curve in parallel (:func:`hybrid.sweep`). Γ is set per (κ, m) in the middle
+of the vertical stable band, where the vertical multipliers are ±iκ:
 Γ = √(Γ_m² + ((1 + κ²)/(1 + κ)²)²), Γ_m = πm(1 − κ)/(1 + κ).
 
 (a) sawtooth (the paper's example), 2-D and ridged 3-D; (b) isotropic constant tilt in 3-D;

@@ -4,12 +4,15 @@ For a closed-form flow (:class:`ParabolicFlow`: constant A, constant force) and 
 constraints the members advance together, one impact per member per round, in numpy:
 
 * **the next impact** of each member is the first root of its gap along the exact parabola,
-  g(τ) = f(t + τ, q + vτ + aτ²/2). It is bracketed on a time grid of spacing
-  h = min(``flow.max_step``, ``system.period``/32), preceded after every impact by a geometric
-  head h·4⁻¹⁵ … h/4 that lets the gap of the surface just hit separate from its round-off;
-  two crossings between samples are found at sampled minima of g that could reach zero (the
-  minimum is located by its sign change of ġ = ḟ and tested). Each bracket is refined by the
-  Illinois rule (:class:`~hybrid._bracket.IllinoisBrackets`) to a few ulp of the impact time;
+  g(τ) = f(t + τ, q + vτ + aτ²/2). g and ġ = ḟ are sampled on a time grid of spacing
+  h = min(``flow.max_step``, ``system.period``/16), preceded after every impact by a geometric
+  head of 8 samples from where the surface just hit has separated to 1000× round-off
+  (1000 · 64ε(1 + |q|)/ḟ₊) up to h, so that a short flight is not missed. A root is bracketed
+  by a sign change g > 0 → g ≤ 0 between samples, or found at an interior minimum of the cubic
+  Hermite interpolant of (g, ġ) that dips below half its end values (two crossings between
+  samples), located by Newton steps on ġ = 0 and tested on the true gap. Each bracket is
+  refined by Newton steps safeguarded by the Illinois rule
+  (:class:`~hybrid._bracket.IllinoisBrackets`) to a few ulp of the impact time;
 * **the reset** is the constraint's law applied to v − w: for :class:`Newton`, vectorized in
   the metric of A, v⁺ = v − (1 + e) (∇f·(v − w)) / (∇fᵀA⁻¹∇f) A⁻¹∇f; any other law member by
   member;

@@ -225,3 +225,22 @@ def test_system_and_flow_are_checked():
     with pytest.raises(ValueError, match="`flow` must be a hybrid Flow"):
         hybrid.simulate_ensemble(vibrating_table(0.5, 1.0), [[0.5]], [[0.0]], (0.0, 1.0),
                                  max_impacts=3, flow="parabolic")
+
+
+def _pulse(t, c=5.025, s=0.03):
+    return 1.5 * np.exp(-(((t - c) / s) ** 2))
+
+
+def test_a_surface_pulse_between_two_samples_is_found_at_its_closed_form_time():
+    """A ball at rest at q = 1 (no force) and a surface s(t) = 1.5 exp(−((t − c)/σ)²) that
+    rises through it between two samples of the grid (h = 0.05, samples at 5.0 and 5.05 where
+    the gap is still 0.25): the impact is at s(t) = 1, t = c − σ √(ln 1.5)."""
+    surface = hybrid.Constraint(
+        gap=lambda t, q: q[0] - _pulse(t),
+        gradient=lambda t, q: np.ones_like(q),
+        velocity=lambda t, q: np.reshape(-2 * (t - 5.025) / 0.03**2 * _pulse(t), np.shape(q)),
+        vectorized=True)
+    system = hybrid.MechanicalSystem(np.eye(1), lambda t, q, v: np.zeros(1), [surface])
+    ens = hybrid.simulate_ensemble(system, [[1.0]], [[0.0]], (0.0, 10.0), max_impacts=1,
+                                   flow=ParabolicFlow(max_step=0.05))
+    assert abs(ens.t[0, 0] - (5.025 - 0.03 * np.sqrt(np.log(1.5)))) <= 1e-12

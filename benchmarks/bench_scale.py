@@ -49,9 +49,12 @@ def _loop(r, gamma, q0, v0):
 
 
 def _simulate(r, gamma, q0, v0, flow=None):
+    """Impacts of simulate from each start; chattering ends the run with ZENO, as it ends an
+    ensemble member (``ContactHandling.STOP``: no contact mode)."""
     system = vibrating_table(r, gamma)
-    return sum(len(hybrid.simulate(system, q, v, (0.0, 1e4), max_impacts=K, flow=flow).impacts)
-               for q, v in zip(q0, v0))
+    stop = hybrid.EngineOptions(contact=hybrid.ContactHandling.STOP)
+    return sum(len(hybrid.simulate(system, q, v, (0.0, 1e4), max_impacts=K, flow=flow,
+                                   options=stop).impacts) for q, v in zip(q0, v0))
 
 
 def _flight_error(r, gamma, ens, members=50):

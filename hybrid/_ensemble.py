@@ -225,6 +225,21 @@ class _Record:
 
 # -- the vectorized path -----------------------------------------------------------------------
 
+def _hermite_root(gl, gr, a1, b1):
+    """The root in (0, 1) of the cubic Hermite interpolant P(u) of a crossing interval.
+
+    P(0) = gl > 0 ≥ P(1) = gr, P′(0) = a1, P′(1) = b1 (slopes in u); three Newton steps on P
+    from the secant point, kept inside (0, 1): the start of the root search on the true gap.
+    """
+    a2, a3 = 3 * (gr - gl) - 2 * a1 - b1, a1 + b1 - 2 * (gr - gl)
+    u = gl / (gl - gr)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        for _ in range(3):
+            step = (gl + u * (a1 + u * (a2 + u * a3))) / (a1 + u * (2 * a2 + 3 * u * a3))
+            u = np.clip(np.where(np.isfinite(step), u - step, u), 0.0, 1.0)
+    return u
+
+
 class _Vectorized:
     """The members advancing together on exact parabolas (see the module docstring)."""
 
@@ -418,8 +433,10 @@ class _Vectorized:
             at = cross[todo, i]
             r, k = todo[at], i[at]
             if r.size:
-                root[r] = self._refine(c, rows[r], taus[r, k], taus[r, k + 1], G[r, k],
-                                       G[r, k + 1])
+                guess = _hermite_root(G[r, k], G[r, k + 1], a1[r, k], b1[r, k])
+                lo, hi = taus[r, k], taus[r, k + 1]
+                root[r] = self._refine(c, rows[r], lo, hi, G[r, k], G[r, k + 1],
+                                       lo + guess * (hi - lo))
             r, k = todo[~at], i[~at]
             if r.size:
                 found = self._dip_root(c, rows[r], taus[r, k], taus[r, k + 1], G[r, k],
@@ -459,10 +476,11 @@ class _Vectorized:
             tau[act] = np.clip(tau[act] - step, lo[act], hi[act])
         return root
 
-    def _refine(self, c, rows, lo, hi, flo, fhi):
+    def _refine(self, c, rows, lo, hi, flo, fhi, guess=None):
         """The root of the gap in each bracket (shape (m,)).
 
-        Newton steps with ġ wherever they fall inside the bracket, Illinois points elsewhere;
+        From `guess` (where inside the bracket; default: its secant point), Newton steps with
+        ġ wherever they fall inside the bracket, Illinois points elsewhere;
         a Newton step below 4 ulp of t + τ (or below 4000 ulp with the gap at round-off), or
         a bracket 4 ulp wide (then its end on the side g ≤ 0), ends the search.
         """
@@ -472,6 +490,9 @@ class _Vectorized:
         t = self.t[rows]
         idx = np.flatnonzero((flo != 0) & (fhi != 0))
         trial = br.secant(idx)
+        if guess is not None:
+            g0 = guess[idx]
+            trial = np.where((lo[idx] < g0) & (g0 < hi[idx]), g0, trial)
         for _ in range(_MAX_ITER):
             if not idx.size:
                 break

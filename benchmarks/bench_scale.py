@@ -4,9 +4,11 @@ Ensemble: M trajectories of the ball on the vibrating table from random starts (
 above the table's mean, velocity −1…3), up to K impacts each, with ``ParabolicFlow`` (the
 vectorized exact flights), against the hand-written ``solve_ivp`` loop of
 :mod:`benchmarks.bench_engine` and against :func:`hybrid.simulate` (numeric engine, and
-ParabolicFlow) on the first members, same process, CPU time. Each ensemble flight of the first
-50 members that leaves the table at ≥ 1e-2 is checked against the exact flight
-(:func:`systems.bouncing_ball.exact_table_impacts` from the recorded post-impact state).
+ParabolicFlow) on the first members, same process, CPU time. Every ensemble flight of the
+first 300 members that leaves the table at ≥ 1e-4 is checked against the exact flight
+(:func:`systems.bouncing_ball.exact_table_impacts` from the recorded post-impact state):
+missed (the exact next impact comes earlier) or spurious (later, or none), and the largest
+error of the well-conditioned ones (leaving at ≥ 1e-2).
 
 Sweep: the brute-force run of Fig. 5 (one long run per Γ) through :func:`hybrid.sweep`, in this
 process (``workers=1``) and on all cores, wall time.
@@ -29,7 +31,9 @@ G, OMEGA = 9.81, 2 * np.pi
 M, K = (100, 20) if SMOKE else (2000, 100)
 N_LOOP = 3 if SMOKE else 20          # members through the loop and simulate (numeric)
 N_PARABOLIC = 2 if SMOKE else 3      # members through simulate with ParabolicFlow
-CASES = [(0.8, 1.2), (0.5, 3.2)]     # tame (period 2) and the period-5 window (chattering)
+FLIGHT_MEMBERS = 20 if SMOKE else 300  # members whose every flight is checked
+# tame (period 2), the period-5 window and strong forcing (both chattering), below Γ = 1
+CASES = [(0.8, 1.2), (0.5, 3.2), (0.5, 6.0), (0.8, 0.9)]
 
 
 def _starts(gamma, m, seed=1):
@@ -49,35 +53,52 @@ def _loop(r, gamma, q0, v0):
 
 
 def _simulate(r, gamma, q0, v0, flow=None):
-    """Impacts of simulate from each start; chattering ends the run with ZENO, as it ends an
-    ensemble member (``ContactHandling.STOP``: no contact mode)."""
+    """The number of impacts of simulate from each start.
+
+    Chattering ends the run with ZENO, as it ends an ensemble member (``ContactHandling.STOP``:
+    no contact mode).
+    """
     system = vibrating_table(r, gamma)
     stop = hybrid.EngineOptions(contact=hybrid.ContactHandling.STOP)
     return sum(len(hybrid.simulate(system, q, v, (0.0, 1e4), max_impacts=K, flow=flow,
                                    options=stop).impacts) for q, v in zip(q0, v0))
 
 
-def _flight_error(r, gamma, ens, members=50):
-    """(max error in t, v⁻, v⁺ of the well-conditioned flights, number of flights checked)."""
+def _flight_check(r, gamma, ens, members=FLIGHT_MEMBERS):
+    """Every flight of the first `members` members leaving at ≥ 1e-4, against the exact one.
+
+    Returns (max error in t, v⁻, v⁺ over the well-conditioned flights, leaving at ≥ 1e-2; their
+    number; missed: the exact next impact comes more than 1e-6 earlier; spurious: later; the
+    number of flights checked).
+    """
     a = gamma * G / OMEGA**2
-    worst, checked = 0.0, 0
+    worst, good, missed, spurious, checked = 0.0, 0, 0, 0, 0
     for i in range(min(members, len(ens))):
         for k in range(ens.count[i] - 1):
             t, w = ens.t[i, k], ens.v_plus[i, k, 0]
-            if w - a * OMEGA * np.cos(OMEGA * t) < 1e-2:
+            rel = w - a * OMEGA * np.cos(OMEGA * t)
+            if rel < 1e-4:
                 continue
             te, wm, wp = exact_table_impacts(r, gamma, t, a * np.sin(OMEGA * t), w, 1, OMEGA, G)
-            worst = max(worst, abs(te[0] - ens.t[i, k + 1]),
-                        abs(wm[0] - ens.v_minus[i, k + 1, 0]), abs(wp[0] - ens.v_plus[i, k + 1, 0]))
             checked += 1
-    return worst, checked
+            if not te.size or te[0] > ens.t[i, k + 1] + 1e-6:
+                spurious += 1
+            elif te[0] < ens.t[i, k + 1] - 1e-6:
+                missed += 1
+            if rel >= 1e-2 and te.size:
+                good += 1
+                worst = max(worst, abs(te[0] - ens.t[i, k + 1]),
+                            abs(wm[0] - ens.v_minus[i, k + 1, 0]),
+                            abs(wp[0] - ens.v_plus[i, k + 1, 0]))
+    return worst, good, missed, spurious, checked
 
 
 def _ensemble_rows():
     rows = ["| r, Γ | members × impacts | ensemble impacts/s | loop impacts/s | simulate "
             "impacts/s (numeric / ParabolicFlow) | ensemble / loop | ensemble / simulate "
-            "(numeric) | max flight error (flights checked) | members ending ZENO |",
-            "|---|---|---|---|---|---|---|---|---|"]
+            "(numeric) | max flight error (flights) | missed / spurious (flights checked) | "
+            "members ending ZENO |",
+            "|---|---|---|---|---|---|---|---|---|---|"]
     for r, gamma in CASES:
         q0, v0 = _starts(gamma, M)
         te, ens = best_cpu(_ensemble, r, gamma, q0, v0, repeat=1 if SMOKE else 3)
@@ -87,12 +108,12 @@ def _ensemble_rows():
         tp, n_par = best_cpu(_simulate, r, gamma, q0[:N_PARABOLIC], v0[:N_PARABOLIC], parabolic)
         rate_e, rate_l, rate_s, rate_p = (int(ens.count.sum()) / te, n_loop / tl, n_sim / ts,
                                           n_par / tp)
-        err, checked = _flight_error(r, gamma, ens)
+        err, good, missed, spurious, checked = _flight_check(r, gamma, ens)
         zeno = sum(s is hybrid.Status.ZENO for s in ens.status)
         rows.append(f"| {r}, {gamma} | {M} × {K} ({int(ens.count.sum())} impacts) | "
                     f"{rate_e:,.0f} | {rate_l:,.0f} | {rate_s:,.0f} / {rate_p:,.0f} | "
-                    f"{rate_e / rate_l:.0f} | {rate_e / rate_s:.0f} | {err:.1e} ({checked}) | "
-                    f"{zeno} |")
+                    f"{rate_e / rate_l:.0f} | {rate_e / rate_s:.0f} | {err:.1e} ({good}) | "
+                    f"{missed} / {spurious} ({checked}) | {zeno} |")
     return rows
 
 
@@ -131,7 +152,9 @@ def main() -> str:
                 f"first {N_LOOP} members ({N_PARABOLIC} with ParabolicFlow, max_step T/16), "
                 "K impacts each. Members of the period-5 window that chatter end with ZENO "
                 "(fewer impacts). Flight error: max over t, v⁻, v⁺ of the flights leaving at "
-                "≥ 1e-2 (slower ones are ill-conditioned for any method).")
+                "≥ 1e-2 (slower ones are ill-conditioned for any method); missed / spurious: "
+                f"every flight of the first {FLIGHT_MEMBERS} members leaving at ≥ 1e-4, "
+                "tolerance 1e-6.")
     rows += _sweep_rows()
     return "\n".join(rows)
 

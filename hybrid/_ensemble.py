@@ -69,8 +69,9 @@ class Ensemble:
     count : ndarray of int, shape (M,)
         Number of impacts of each member.
     status : ndarray of Status, shape (M,)
-        How each member ended: MAX_IMPACTS, COMPLETED (end of `t_span`), ZENO (fast path: the
-        surface did not separate after an impact), or what :func:`simulate` returned.
+        How each member ended: MAX_IMPACTS, COMPLETED (end of `t_span`), ZENO (vectorized
+        path: the surface did not separate after an impact), FAILED (vectorized path: the reset
+        gave a non-finite velocity, e.g. a zero gradient), or what :func:`simulate` returned.
     """
 
     t: np.ndarray
@@ -339,8 +340,9 @@ class _Vectorized:
         # the first sample: where the surface just hit has separated 1000× above round-off
         with np.errstate(divide="ignore"):
             first = 1e3 * self._noise(rows) / self.sep[rows]
-        zeno[~(first < self.h)] = True
-        # a geometric head from there to h (ratio ≤ 8), so that a short flight is not missed
+        zeno[pending[~(first[pending] < self.h)]] = True
+        # a geometric head from there to h (ratio ≤ 1e9^(1/8) ≈ 13), so that a short flight is
+        # not missed
         first = np.clip(first, 1e-9 * self.h, self.h)
         head = first[:, None] * (self.h / first[:, None]) ** (np.arange(_HEAD) / _HEAD)
         grid = np.concatenate((head, np.broadcast_to(self.h * np.arange(1, _WINDOW + 1),

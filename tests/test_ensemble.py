@@ -244,3 +244,18 @@ def test_a_surface_pulse_between_two_samples_is_found_at_its_closed_form_time():
     ens = hybrid.simulate_ensemble(system, [[1.0]], [[0.0]], (0.0, 10.0), max_impacts=1,
                                    flow=ParabolicFlow(max_step=0.05))
     assert abs(ens.t[0, 0] - (5.025 - 0.03 * np.sqrt(np.log(1.5)))) <= 1e-12
+
+
+def test_simultaneous_impacts_are_resolved_in_constraint_order_as_the_engine_does():
+    """A rod falling flat hits the floor with both ends at once: the impacts at that instant
+    (end 0, end 1, end 0) and the flights after them are simulate's (ImpactKind.SIMULTANEOUS)."""
+    system = rod(1.0, 1.0, 0.5)
+    flow = ParabolicFlow(max_step=0.02)
+    ens = hybrid.simulate_ensemble(system, [[0.0, 0.5, 0.0]], [[0.0, 0.0, 0.0]], (0.0, 2.0),
+                                   max_impacts=12, flow=flow)
+    traj = hybrid.simulate(system, [0.0, 0.5, 0.0], [0.0, 0.0, 0.0], (0.0, 2.0), max_impacts=12,
+                           flow=flow, options=STOP)
+    assert [imp.kind for imp in traj.impacts[:3]] == [hybrid.ImpactKind.SIMULTANEOUS] * 3
+    assert [imp.constraint for imp in traj.impacts] == ens.constraint[0].tolist()
+    assert np.max(np.abs(traj.impact_times - ens.t[0])) <= 1e-12
+    assert np.max(np.abs(np.array([imp.v_plus for imp in traj.impacts]) - ens.v_plus[0])) <= 1e-9

@@ -67,12 +67,12 @@ def _simulate(r, gamma, q0, v0, flow=None):
 def _flight_check(r, gamma, ens, members=FLIGHT_MEMBERS):
     """Every flight of the first `members` members leaving at ≥ 1e-4, against the exact one.
 
-    Returns (max error in t, v⁻, v⁺ over the well-conditioned flights, leaving at ≥ 1e-2; their
-    number; missed: the exact next impact comes more than 1e-6 earlier; spurious: later; the
-    number of flights checked).
+    Returns (max error in t and max error in v⁻, v⁺ over the well-conditioned flights, leaving
+    at ≥ 1e-2; their number; missed: the exact next impact comes more than 1e-6 earlier;
+    spurious: later; the number of flights checked).
     """
     a = gamma * G / OMEGA**2
-    worst, good, missed, spurious, checked = 0.0, 0, 0, 0, 0
+    worst, worst_v, good, missed, spurious, checked = 0.0, 0.0, 0, 0, 0, 0
     for i in range(min(members, len(ens))):
         for k in range(ens.count[i] - 1):
             t, w = ens.t[i, k], ens.v_plus[i, k, 0]
@@ -87,16 +87,16 @@ def _flight_check(r, gamma, ens, members=FLIGHT_MEMBERS):
                 missed += 1
             if rel >= 1e-2 and te.size:
                 good += 1
-                worst = max(worst, abs(te[0] - ens.t[i, k + 1]),
-                            abs(wm[0] - ens.v_minus[i, k + 1, 0]),
-                            abs(wp[0] - ens.v_plus[i, k + 1, 0]))
-    return worst, good, missed, spurious, checked
+                worst = max(worst, abs(te[0] - ens.t[i, k + 1]))
+                worst_v = max(worst_v, abs(wm[0] - ens.v_minus[i, k + 1, 0]),
+                              abs(wp[0] - ens.v_plus[i, k + 1, 0]))
+    return worst, worst_v, good, missed, spurious, checked
 
 
 def _ensemble_rows():
     rows = ["| r, Γ | members × impacts | ensemble impacts/s | loop impacts/s | simulate "
             "impacts/s (numeric / ParabolicFlow) | ensemble / loop | ensemble / simulate "
-            "(numeric) | max flight error (flights) | missed / spurious (flights checked) | "
+            "(numeric) | max flight error t / v (flights) | missed / spurious (flights checked) | "
             "members ending ZENO |",
             "|---|---|---|---|---|---|---|---|---|---|"]
     for r, gamma in CASES:
@@ -108,26 +108,28 @@ def _ensemble_rows():
         tp, n_par = best_cpu(_simulate, r, gamma, q0[:N_PARABOLIC], v0[:N_PARABOLIC], parabolic)
         rate_e, rate_l, rate_s, rate_p = (int(ens.count.sum()) / te, n_loop / tl, n_sim / ts,
                                           n_par / tp)
-        err, good, missed, spurious, checked = _flight_check(r, gamma, ens)
+        err, err_v, good, missed, spurious, checked = _flight_check(r, gamma, ens)
         zeno = sum(s is hybrid.Status.ZENO for s in ens.status)
         rows.append(f"| {r}, {gamma} | {M} × {K} ({int(ens.count.sum())} impacts) | "
                     f"{rate_e:,.0f} | {rate_l:,.0f} | {rate_s:,.0f} / {rate_p:,.0f} | "
-                    f"{rate_e / rate_l:.0f} | {rate_e / rate_s:.0f} | {err:.1e} ({good}) | "
-                    f"{missed} / {spurious} ({checked}) | {zeno} |")
+                    f"{rate_e / rate_l:.0f} | {rate_e / rate_s:.0f} | "
+                    f"{err:.1e} / {err_v:.1e} ({good}) | {missed} / {spurious} ({checked}) | "
+                    f"{zeno} |")
     return rows
 
 
 def brute_force_point(gamma, r=0.8, n_impacts=160):
-    """One brute-force run of Fig. 5: the impact times of a long run at Γ."""
+    """A brute-force run of Fig. 5 without its contact phases: impact times of a run at Γ."""
     a = gamma * G / OMEGA**2
     traj = hybrid.simulate(vibrating_table(r, gamma), [a + 1.25], [0.0], (0.0, 400.0),
-                           max_impacts=n_impacts)
+                           max_impacts=n_impacts,
+                           options=hybrid.EngineOptions(contact=hybrid.ContactHandling.STOP))
     return traj.impact_times
 
 
 def _sweep_rows():
-    # Γ ≥ 0.6: no run ends resting on the table (the contact mode to t = 400 takes 100× longer,
-    # which would measure the imbalance of the points, not the sweep)
+    # Γ ≥ 0.6 and ContactHandling.STOP: no run rides on the table (the contact mode to t = 400
+    # takes 100× longer, which would measure the imbalance of the points, not the sweep)
     points = list(np.linspace(0.6, 1.45, 4 if SMOKE else 16))
     fn = partial(brute_force_point, n_impacts=40 if SMOKE else 160)
     cores = os.cpu_count() or 1
@@ -139,7 +141,8 @@ def _sweep_rows():
     assert all(np.array_equal(a, b) for a, b in zip(out, [fn(p) for p in points[:1]]))
     return ["", "| sweep | points | workers=1 [s] | workers=" + str(cores) + " [s] | speed-up |",
             "|---|---|---|---|---|",
-            f"| Fig. 5 brute force (simulate, {160 if not SMOKE else 40} impacts per Γ) | "
+            f"| Fig. 5 brute force (simulate, {160 if not SMOKE else 40} impacts per Γ, "
+            "contact: STOP) | "
             f"{len(points)} | {walls[1]:.2f} | {walls[cores]:.2f} | "
             f"{walls[1] / walls[cores]:.2f} on {cores} cores |"]
 
@@ -151,8 +154,10 @@ def main() -> str:
     rows.append(f"Impacts/s from CPU time (ensemble: best of 3); the loop and simulate run the "
                 f"first {N_LOOP} members ({N_PARABOLIC} with ParabolicFlow, max_step T/16), "
                 "K impacts each. Members of the period-5 window that chatter end with ZENO "
-                "(fewer impacts). Flight error: max over t, v⁻, v⁺ of the flights leaving at "
-                "≥ 1e-2 (slower ones are ill-conditioned for any method); missed / spurious: "
+                "(fewer impacts). Flight error: max over the flights leaving at ≥ 1e-2 of the "
+                "error in t and in v⁻, v⁺ (the gap is evaluated to ~1e-14 (1 + |ωt|): that "
+                "moves a flight's end by about that over ḟ₊, and its velocities by Γg times "
+                "more, whatever the method); missed / spurious: "
                 f"every flight of the first {FLIGHT_MEMBERS} members leaving at ≥ 1e-4, "
                 "tolerance 1e-6.")
     rows += _sweep_rows()

@@ -2,7 +2,9 @@
 
 Data flows one way: a system (:class:`MechanicalSystem`, :class:`Constraint`) → the engine
 (:func:`simulate`) → a trajectory (:class:`Trajectory`, :class:`Impact`) → return maps and
-orbits (:class:`PoincareMap`, :func:`find_periodic_orbit`, :func:`continue_orbit`). Impact laws
+orbits (:class:`PoincareMap`, :func:`find_periodic_orbit`, :func:`continue_orbit`); many runs at
+once: :func:`simulate_ensemble` (one system, many starts) and :func:`sweep` (a function over
+parameter points, on processes or a dask cluster). Impact laws
 (:class:`Newton`, :class:`RoughImpact`, :class:`KelvinVoigt`, ...) and micro-reliefs
 (:mod:`hybrid.relief`) are leaves that the engine calls.
 

@@ -139,12 +139,16 @@ def _sweep_rows():
         out = hybrid.sweep(fn, points, workers=workers, progress=False)
         walls[workers] = time.perf_counter() - t0
     assert all(np.array_equal(a, b) for a, b in zip(out, [fn(p) for p in points[:1]]))
-    return ["", "| sweep | points | workers=1 [s] | workers=" + str(cores) + " [s] | speed-up |",
-            "|---|---|---|---|---|",
+    load = os.getloadavg()[0] if hasattr(os, "getloadavg") else float("nan")
+    return ["", "| sweep | points | workers=1 [s] | workers=" + str(cores) + " [s] | speed-up "
+            "| load average (1 min) after |",
+            "|---|---|---|---|---|---|",
             f"| Fig. 5 brute force (simulate, {160 if not SMOKE else 40} impacts per Γ, "
             "contact: STOP) | "
             f"{len(points)} | {walls[1]:.2f} | {walls[cores]:.2f} | "
-            f"{walls[1] / walls[cores]:.2f} on {cores} cores |"]
+            f"{walls[1] / walls[cores]:.2f} on {cores} cores | {load:.1f} |", "",
+            "Wall time. The speed-up is bounded by the cores free at the time: the load average "
+            "counts every process of the machine (other users' included)."]
 
 
 def main() -> str:

@@ -1029,3 +1029,76 @@ def test_guard_work_does_not_grow_with_the_time_origin():
         assert traj.status is Status.COMPLETED and len(traj.contacts) == 4
         counts.append(calls[0])
     assert counts[1] < 1.3 * counts[0]
+
+
+def _sticking_table_run(t0, span=3.0):
+    a = 1.02 * 9.81 / (2 * np.pi) ** 2
+    phase = 2 * np.pi * t0
+    return simulate(bb.vibrating_table(0.5, 1.02), [a * np.sin(phase)],
+                    [a * 2 * np.pi * np.cos(phase)], (t0, t0 + span))
+
+
+@pytest.mark.parametrize("t0", [4500.0, 20000.0])
+def test_chattering_late_in_a_long_run_ends_as_early_in_it(t0):
+    """The table's sticking motion (r = 0.5, Γ = 1.02) started 4500 or 20000 periods later:
+    at large t the table's gap carries a round-off ε |t| |∂f/∂t| (1e-11 m at t = 4500), the
+    hops of the chattering sequence fall below it after about 11 impacts, and without
+    ending the sequence there the ball went on hopping at noise level (55 more impacts per
+    period at t = 4500). The sequence ends when its hop is below the gap's round-off floor:
+    no more impacts than at t = 0, the same contact phases (lift-offs to 1e-11 s, the
+    accumulation times to 1e-6 s: the last flights are below the gap's resolution)."""
+    early, late = _sticking_table_run(0.0), _sticking_table_run(t0)
+    assert len(late.impacts) <= len(early.impacts)
+    spans = [np.array([(c.t_start - s, c.t_end - s) for c in traj.contacts])
+             for traj, s in ((early, 0.0), (late, t0))]
+    assert spans[0].shape == spans[1].shape == (4, 2)
+    np.testing.assert_allclose(spans[1][:, 1], spans[0][:, 1], atol=1e-11)
+    np.testing.assert_allclose(spans[1][:, 0], spans[0][:, 0], atol=1e-6)
+
+
+# ------------------------------------------------------------------ grazing (issue 13)
+_ZETA, _OMEGA_F = 0.05, 2.0
+
+
+def _oscillator_with_stop(d, e=0.8):
+    """x'' + 2ζx' + x = cos ωt with a rigid stop at x = d (f = d − x ≥ 0)."""
+    return hybrid.MechanicalSystem(
+        np.eye(1), lambda t, q, v: np.array([np.cos(_OMEGA_F * t) - q[0] - 2 * _ZETA * v[0]]),
+        [hybrid.Constraint(lambda t, q: d - q[0], lambda t, q: -np.ones(1), law=Newton(e),
+                           name="stop")], period=2 * np.pi / _OMEGA_F)
+
+
+def _free_response(t):
+    """The non-impacting periodic response X cos(ωt − φ) and its velocity (closed form)."""
+    re, im = 1.0 - _OMEGA_F**2, 2 * _ZETA * _OMEGA_F
+    amplitude, phase = 1.0 / np.hypot(re, im), np.arctan2(im, re)
+    return (amplitude * np.cos(_OMEGA_F * t - phase),
+            -amplitude * _OMEGA_F * np.sin(_OMEGA_F * t - phase), amplitude)
+
+
+def test_exact_grazing_stays_on_the_free_response():
+    """At d = X (the stop exactly at the amplitude of the free response), started on that
+    response, the motion touches the stop once a period with ḟ = 0 up to round-off: each
+    touch is a GRAZING record (no impulse) and the motion stays on the closed-form response
+    to 1e-7 over 40 periods (before, a round-off impact with v₋ ≈ 4e-6 and a velocity jump
+    0.12 threw it 6e-2 off)."""
+    x0, v0, amplitude = _free_response(0.0)
+    period = 2 * np.pi / _OMEGA_F
+    traj = simulate(_oscillator_with_stop(amplitude), [x0], [v0], (0.0, 40 * period))
+    assert traj.status is Status.COMPLETED
+    assert {imp.kind for imp in traj.impacts} <= {ImpactKind.GRAZING}
+    jumps = [abs(imp.v_plus[0] - imp.v_minus[0]) for imp in traj.impacts]
+    assert max(jumps, default=0.0) <= 1e-6
+    t = np.linspace(0.0, 40 * period, 2001)
+    q, v = traj(t)
+    x, xdot, _ = _free_response(t)
+    assert np.max(np.abs(q[:, 0] - x)) <= 1e-7 and np.max(np.abs(v[:, 0] - xdot)) <= 1e-7
+
+
+def test_a_landing_is_not_a_graze():
+    """A slow landing that gravity presses on (f̈ < 0) stays an impact, however slow: the ball
+    dropped from 1e-12 m lands at 4.4e-6 m/s and bounces with e v."""
+    traj = simulate(bb.fixed_floor(0.5), [1e-12], [0.0], (0.0, 1e-5), max_impacts=1)
+    assert traj.impacts[0].kind is ImpactKind.IMPACT
+    assert traj.impacts[0].v_plus[0] == pytest.approx(-0.5 * traj.impacts[0].v_minus[0],
+                                                      rel=1e-12)

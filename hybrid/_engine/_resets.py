@@ -16,6 +16,8 @@ plastic impulse LCP (also CAPTURE).
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 import numpy as np
 
 from .._metric import ContactFrame
@@ -32,7 +34,8 @@ def frame_of(system, i, t, q) -> ContactFrame:
     grad = c.gradient_value(t, q)
     try:
         check_vector(grad, "gradient", q.shape[0])
-        return ContactFrame.from_cholesky(system.mass_matrix(t, q), system.cholesky(t, q), grad)
+        return ContactFrame.from_cholesky(system.mass_matrix(t, q), system.cholesky(t, q), grad,
+                                          c.tangent_value(t, q))
     except ValueError as err:
         raise ValueError(f"constraint {i} ({c.name!r}) at t={t:.17g}: {err}") from None
 
@@ -48,7 +51,7 @@ def project_onto(system, t, q, indices, iterations: int = 2) -> np.ndarray:
     return q
 
 
-def resolve(system, options, t, q, v_minus, hit, touching, capture=False):
+def resolve(system, options, t, q, v_minus, hit, touching, capture=False, depth=None):
     """Apply the impact laws at time t.
 
     Parameters
@@ -66,6 +69,10 @@ def resolve(system, options, t, q, v_minus, hit, touching, capture=False):
     capture : bool
         Remove a sub-grazing approach of the fired constraints (a disarmed constraint that
         sinks into its surface: the motion is held at f = 0 instead).
+    depth : dict of int to float, optional
+        Gap tolerance δᵢ of each fired constraint (the integration's resolution of f): a
+        fired constraint whose motion turns away by itself (f̈ > 0) within that depth, ḟ₋² ≤
+        2 f̈ δᵢ, is a grazing minimum of f, not an impact (:func:`_grazes`).
 
     Returns
     -------
@@ -83,12 +90,16 @@ def resolve(system, options, t, q, v_minus, hit, touching, capture=False):
     v = v_minus.copy()
     new: list[Impact] = []
     pending_grazing = set(hit)
+    grazes = {i for i in hit if depth is not None
+              and _grazes(system, t, q, frames[i], i, v, depth.get(i, 0.0))}
     settled = False
     for _ in range(10 * len(group)):
         changed = False
         for i in group:
             fdot, threshold, w = _approach(system, options, t, q, frames[i], i, v)
-            if fdot < -threshold:
+            if i in grazes and i in pending_grazing:
+                v = _grazing(system, t, q, frames[i], i, v, fdot, capture, new)
+            elif fdot < -threshold:
                 v = _law_impact(system, options, t, q, frames[i], i, v, w, new)
                 changed = True
                 pending_grazing.discard(i)
@@ -115,6 +126,23 @@ def _approach(system, options, t, q, frame, i, v):
     return fdot, options.grazing_rtol * np.sqrt(frame.norm2 * frame.dot(v_rel, v_rel)), w
 
 
+def _grazes(system, t, q, frame, i, v, depth) -> bool:
+    """The motion at constraint `i` is a minimum of f within `depth`: f̈ > 0, ḟ² ≤ 2 f̈ δ.
+
+    Then the free motion would dip at most ḟ²/(2f̈) ≤ δ below the surface and turn back by
+    itself (f̈ = ∇f·q̈ + γ, the free acceleration): a grazing contact, which gets no impulse,
+    in any dimension (the incidence-angle test cannot see it in one degree of freedom, where
+    the velocity is purely normal).
+    """
+    c = system.constraints[i]
+    fdot = frame.normal_speed(v - c.surface_velocity(t, q))
+    if fdot >= 0.0 or depth <= 0.0:
+        return False
+    acc = system.acceleration(t, q, v)
+    fddot = float(frame.grad @ acc) + c.gamma_value(t, q, v)
+    return fddot > 0.0 and fdot * fdot <= 2.0 * fddot * depth
+
+
 def _law_impact(system, options, t, q, frame, i, v, w, new):
     """The velocity after the law's impact on constraint `i` (recorded in `new`).
 
@@ -122,12 +150,14 @@ def _law_impact(system, options, t, q, frame, i, v, w, new):
     its normal approach is removed by a plastic impulse (a second record, CAPTURE).
     """
     c = system.constraints[i]
-    v_plus = c.law.post_velocity(frame, v - w) + w
-    new.append(Impact(t, q, v.copy(), v_plus, i, c.name, ImpactKind.IMPACT))
+    result = c.law.resolve(frame, v - w)
+    v_plus = result.v_plus + w
+    new.append(_record(frame, t, q, v.copy(), v_plus, i, c.name, ImpactKind.IMPACT,
+                       result.regime))
     fdot_plus, thr_plus, _ = _approach(system, options, t, q, frame, i, v_plus)
     if fdot_plus < -thr_plus:
         captured = v_plus - fdot_plus / frame.norm2 * frame.N
-        new.append(Impact(t, q, v_plus, captured, i, c.name, ImpactKind.CAPTURE))
+        new.append(_record(frame, t, q, v_plus, captured, i, c.name, ImpactKind.CAPTURE))
         v_plus = captured
     return v_plus
 
@@ -138,10 +168,10 @@ def _grazing(system, t, q, frame, i, v, fdot, capture, new):
     With `capture`, a grazing motion that would sink (ḟ < 0) has ḟ removed (CAPTURE).
     """
     name = system.constraints[i].name
-    new.append(Impact(t, q, v.copy(), v.copy(), i, name, ImpactKind.GRAZING))
+    new.append(_record(frame, t, q, v.copy(), v.copy(), i, name, ImpactKind.GRAZING))
     if capture and fdot < 0.0:  # the grazing motion would sink: remove ḟ < 0
         v_plus = v - fdot / frame.norm2 * frame.N
-        new.append(Impact(t, q, v.copy(), v_plus, i, name, ImpactKind.CAPTURE))
+        new.append(_record(frame, t, q, v.copy(), v_plus, i, name, ImpactKind.CAPTURE))
         return v_plus
     return v
 
@@ -150,9 +180,8 @@ def _simultaneous(new, hit):
     """The records relabelled SIMULTANEOUS when several constraints fired or took impulses."""
     impulsive = {imp.constraint for imp in new if imp.kind is not ImpactKind.GRAZING}
     if len(impulsive) > 1 or len(hit) > 1:
-        return [Impact(imp.t, imp.q, imp.v_minus, imp.v_plus, imp.constraint, imp.name,
-                       ImpactKind.SIMULTANEOUS) if imp.kind is ImpactKind.IMPACT else imp
-                for imp in new]
+        return [replace(imp, kind=ImpactKind.SIMULTANEOUS) if imp.kind is ImpactKind.IMPACT
+                else imp for imp in new]
     return new
 
 
@@ -167,5 +196,13 @@ def _plastic_completion(system, t, q, v, group, frames, new):
     v_new = v + np.linalg.solve(L.T, X @ P)
     for i, p in zip(group, P):
         if p > 0.0:
-            new.append(Impact(t, q, v.copy(), v_new, i, cons[i].name, ImpactKind.CAPTURE))
+            tangent = None if frames[i].tangent is None else np.zeros(frames[i].tangent.shape[0])
+            new.append(Impact(t, q, v.copy(), v_new, i, cons[i].name, ImpactKind.CAPTURE,
+                              p * frames[i].grad, float(p), tangent))
     return v_new
+
+
+def _record(frame, t, q, v_minus, v_plus, i, name, kind, regime=None) -> Impact:
+    """An Impact record with its impulse A(v⁺ − v⁻) and contact components from `frame`."""
+    impulse, normal, tangent = frame.impulse_components(v_plus - v_minus)
+    return Impact(t, q, v_minus, v_plus, i, name, kind, impulse, normal, tangent, regime)

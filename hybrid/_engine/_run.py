@@ -42,6 +42,9 @@ from ._zeno import ZenoMonitor
 __all__ = ["Run"]
 
 _EPS = np.finfo(float).eps
+_TINY = np.finfo(float).tiny
+#: approaches slower than this fraction of the motion's speed scale are tested for grazing
+_GRAZE_SPEED = 1e-3
 #: a step whose stages fail (e.g. the force is undefined beyond a surface) is retried this
 #: many times, each 4× shorter
 _RETRIES = 40
@@ -61,6 +64,7 @@ class Run:
     def __init__(self, system, flow, options, max_impacts, events=()):
         self.system = system
         self.flow = flow
+        self.stepper = None  # the last phase's solver, which the flow may reuse
         self.opt = options
         self.max_impacts = max_impacts
         self.user_events = tuple(events)
@@ -205,10 +209,14 @@ class Run:
         dyn = ContactDynamics(self.system, self.mode, self.time_scale) if self.mode else None
         field = self.system if dyn is None else dyn
         self.mode_armed = None
-        stepper = self.flow.start(field, t, y, t1, first_step)
+        if self.stepper is None or first_step is None:
+            stepper = self.flow.start(field, t, y, t1, first_step)
+        else:  # the flow may reuse the previous phase's solver (NumericFlow.restart)
+            stepper = self.flow.restart(self.stepper, field, t, y, t1, first_step)
         t_cur, y_cur = t, y
         while True:
             stepper, message, outcome = self._step(stepper, field, t_cur, y_cur, t1)
+            self.stepper = stepper
             if outcome is not None:
                 return outcome
             if stepper.status == "failed":
@@ -462,11 +470,43 @@ class Run:
                 h = min(h, 0.25 * u / -a_n)  # an eighth of the predicted flight 2u/|a_n|
         return h
 
+    def _slow(self, i, t, q, v) -> bool:
+        """|ḟ| ≤ 10⁻³ of the motion's speed scale: an approach slow enough to be a graze."""
+        fdot, scale = self._normal_speed_and_scale(i, t, q, v)
+        return abs(fdot) <= _GRAZE_SPEED * scale
+
+    def _depth(self, i, t, q) -> float:
+        """How deep gap i is resolved near (t, q): Σ|∂f/∂qⱼ|(atol + rtol|qⱼ|), or its floor.
+
+        The flow's local error tolerance carried to f (a closed-form flow, without
+        tolerances: the gap's round-off floor).
+        """
+        rtol, atol = getattr(self.flow, "rtol", 0.0), getattr(self.flow, "atol", 0.0)
+        grad = np.abs(self.cons[i].gradient_value(t, q))
+        return max(self._floor(i, t, q), float(grad @ (atol + rtol * np.abs(q))))
+
+    def _hop_below_floor(self, i, t, q, v) -> bool:
+        """The flight after an impact on constraint i rises no higher than the gap's round-off.
+
+        The hop height u²/(2|f̈|) (u = ḟ₊, f̈ = ∇f·q̈ + γ < 0) at most the round-off floor of
+        the gap: the flight cannot be resolved (late in a long run on a moving surface, whose
+        gap carries an error ε|t||∂f/∂t|, chattering would otherwise go on at noise level);
+        it is the end of the accumulating sequence.
+        """
+        c = self.cons[i]
+        u = c.normal_speed(t, q, v)
+        if u <= 0.0 or self._resting(i, t, q, v):  # a plastic impact: a plain contact entry
+            return False
+        acc = self.system.acceleration(t, q, v)
+        a_n = float(c.gradient_value(t, q) @ acc) + c.gamma_value(t, q, v, self.time_scale)
+        return a_n < 0.0 and u * u <= 2.0 * -a_n * self._floor(i, t, q)
+
     def _impact(self, t, y, hit, touching, capture=False):
         """Resolve an impact at (t, y₋); record both sides; then select the next mode."""
         n = self.n
         q, v_minus = y[:n], y[n:].copy()
-        q, v, new = resolve(self.system, self.opt, t, q, v_minus, hit, touching, capture)
+        depth = {i: self._depth(i, t, q) for i in hit if self._slow(i, t, q, v_minus)}
+        q, v, new = resolve(self.system, self.opt, t, q, v_minus, hit, touching, capture, depth)
         self._record(t, np.concatenate((q, v_minus)))
         self._record(t, np.concatenate((q, v)))
         self.pending = None  # both sides are recorded: a later failure must not re-add y₋
@@ -480,7 +520,11 @@ class Run:
             c = self.cons[imp.constraint]
             if imp.kind is not ImpactKind.CAPTURE:
                 speed = c.normal_speed(t, q, imp.v_plus)
-                t_acc = self.zeno[imp.constraint].update(t, speed)
+                landing = abs(c.normal_speed(t, q, imp.v_minus))
+                resolution = self._floor(imp.constraint, t, q) / max(landing, _TINY)
+                t_acc = self.zeno[imp.constraint].update(t, speed, resolution)
+                if t_acc is None and self._hop_below_floor(imp.constraint, t, q, imp.v_plus):
+                    t_acc = self.zeno[imp.constraint].accumulation()
                 if t_acc is not None and zeno_at is None:
                     zeno_at = (imp.constraint, t_acc)
             self._impact_events(t, q, imp)
@@ -495,10 +539,10 @@ class Run:
             self.rec_y[-1] = np.concatenate((q, v))
             self.zeno[i].reset()
             self._select(t, self.rec_y[-1], group, entered_by=ContactStart.ZENO,
-                         zeno=(i, t_acc))
+                         zeno=(i, t_acc), impulsive=True)
         else:
             self._select(t, self.rec_y[-1], group, entered_by=ContactStart.IMPACT,
-                         ended_by=ContactEnd.IMPACT)
+                         ended_by=ContactEnd.IMPACT, impulsive=True)
         if self.max_impacts is not None and self.n_impacts >= self.max_impacts:
             raise _Stop(Status.MAX_IMPACTS,
                         f"stopped after max_impacts={self.max_impacts} impacts.")
@@ -519,14 +563,19 @@ class Run:
                                 f"impact(s) on constraint {ev.constraint}.")
 
     def _select(self, t, y, candidates, *, entered_by, ended_by=ContactEnd.LIFT_OFF,
-                released=(), zeno=None, slipping=(), stopping=()):
-        """Choose the mode at (t, y) among `candidates` and update the contact records."""
+                released=(), zeno=None, slipping=(), stopping=(), impulsive=False):
+        """Choose the mode at (t, y) among `candidates` and update the contact records.
+
+        The active contacts stay candidates (held at ḟ = 0 by the mode's projection), except
+        after an impulse (`impulsive`): then every candidate must be resting, and an active
+        contact that the impulse made separate ends (a rocking block's old pivot).
+        """
         n = self.n
         q, v = y[:n], y[n:]
         if self.opt.contact is ContactHandling.STOP:
             cands = []
         else:
-            held = {ac.index for ac in self.mode}  # held at ḟ = 0 by the mode's projection
+            held = set() if impulsive else {ac.index for ac in self.mode}
             cands = [i for i in candidates if i in held or self._resting(i, t, q, v)]
         previous = {ac.index: ac for ac in self.mode}
         try:
@@ -577,17 +626,25 @@ class Run:
 
     def _resting(self, i, t, q, v) -> bool:
         """Constraint i is at f = 0 with |ḟ| below the contact tolerance."""
+        fdot, scale = self._normal_speed_and_scale(i, t, q, v)
+        return abs(fdot) <= self.opt.contact_vtol * scale
+
+    def _normal_speed_and_scale(self, i, t, q, v) -> tuple[float, float]:
+        """ḟ of constraint i, and the speed scale of the motion it is compared with.
+
+        The scale is |N| (|q̇ − w| + |w|) (metric of A) plus the normal speed the free
+        forces build up over the time scale, |∇f·q̈| T.
+        """
         c = self.cons[i]
         frame = frame_of(self.system, i, t, q)
         w = c.surface_velocity(t, q)
         v_rel = v - w
         fdot = frame.normal_speed(v_rel)
-        # speeds of the motion, and the normal speed the forces build up over the time scale
         acc = float(frame.grad @ self.system.acceleration(t, q, v))
         scale = (math.sqrt(frame.norm2) * (math.sqrt(max(frame.dot(v_rel, v_rel), 0.0))
                                            + math.sqrt(max(frame.dot(w, w), 0.0)))
                  + abs(acc) * self.time_scale)
-        return abs(fdot) <= self.opt.contact_vtol * scale
+        return fdot, scale
 
     # ------------------------------------------------------------------ events
     def _user_events(self, nodes, Y, sol, t_end):

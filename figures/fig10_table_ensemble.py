@@ -1,4 +1,4 @@
-"""Figure 9: the ball on the vibrating table at scale, on the ensemble path.
+"""Figure 10: the ball on the vibrating table at scale, on the ensemble path.
 
 Restitution r = 0.8. (a) Brute-force bifurcation diagram: for each Γ an ensemble of
 `MEMBERS` random starts (:func:`hybrid.simulate_ensemble` with the exact parabolic flights),
@@ -144,7 +144,7 @@ def main():
     fig.suptitle(f"Ball on a vibrating table at scale (Newton r = {R}): "
                  "hybrid.simulate_ensemble with exact parabolic flights, hybrid.sweep on all "
                  "cores", fontsize=10)
-    return save(fig, "fig9_table_ensemble")
+    return save(fig, "fig10_table_ensemble")
 
 
 if __name__ == "__main__":

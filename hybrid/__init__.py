@@ -2,9 +2,11 @@
 
 Data flows one way: a system (:class:`MechanicalSystem`, :class:`Constraint`) → the engine
 (:func:`simulate`) → a trajectory (:class:`Trajectory`, :class:`Impact`) → return maps and
-orbits (:class:`PoincareMap`, :func:`find_periodic_orbit`, :func:`continue_orbit`). Impact laws
-(:class:`Newton`, :class:`RoughImpact`, :class:`CoulombImpact`, :class:`KelvinVoigt`, ...) and
-micro-reliefs (:mod:`hybrid.relief`) are leaves that the engine calls.
+orbits (:class:`PoincareMap`, :func:`find_periodic_orbit`, :func:`continue_orbit`); many runs at
+once: :func:`simulate_ensemble` (one system, many starts) and :func:`sweep` (a function over
+parameter points, on processes or a dask cluster). Impact laws (:class:`Newton`,
+:class:`RoughImpact`, :class:`CoulombImpact`, :class:`KelvinVoigt`, ...) and micro-reliefs
+(:mod:`hybrid.relief`) are leaves that the engine calls.
 
 One layout convention: private modules for singletons (``_engine``, ``_orbits``, ...), private
 subpackages for families (``_laws``), and the public API re-exported explicitly here, grouped by
@@ -37,6 +39,9 @@ from ._laws import kelvin_voigt_restitution as kelvin_voigt_restitution
 from ._engine import ContactHandling as ContactHandling
 from ._engine import EngineOptions as EngineOptions
 from ._engine import simulate as simulate
+from ._ensemble import Ensemble as Ensemble
+from ._ensemble import simulate_ensemble as simulate_ensemble
+from ._sweep import sweep as sweep
 from ._events import Direction as Direction
 from ._events import Event as Event
 from ._events import EventRecord as EventRecord
@@ -78,6 +83,7 @@ from ._errors import ConvergenceError as ConvergenceError
 from ._errors import HybridError as HybridError
 from ._errors import NoReturnError as NoReturnError
 from ._errors import SimulationError as SimulationError
+from ._errors import SweepError as SweepError
 
 # --- argument checks, for users' own systems, laws and reliefs (a ValueError naming the
 # argument; the package's own checks) ---

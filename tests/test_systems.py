@@ -12,6 +12,7 @@ import hybrid
 import systems
 from hybrid.relief import Sawtooth
 from systems.bouncing_ball import fixed_floor, vibrating_table
+from systems.impact_oscillator import free_response, impact_oscillator
 from systems.pendulum import pendulum_wall
 from systems.rigid_body import block, body, disc, rod
 from systems.vibrating_bowl import RoughBowl, VibratingBowl
@@ -28,6 +29,8 @@ CASES = [
     ("body", lambda: body([[0.0, -0.1]], 1.0, 0.1, 0.7), [0.0, 0.5, 0.2], [0.0, 0.0, 0.0],
      2.0),
     ("disc", lambda: disc(0.2, 1.0, hybrid.Newton(0.6)), [0.0, 0.5, 0.0], [0.3, 0.0, 1.0], 2.0),
+    ("impact_oscillator", lambda: impact_oscillator(0.9 * free_response().amplitude),
+     [0.0], [0.0], 20.0),
     pytest.param("cone_pendulum", lambda: _cone(), [1.0, 0.0], [0.0, 1.5], 2.0,
                  marks=pytest.mark.xfail(strict=True, reason=(
                      "built by hybrid.symbolic, whose generated callables are not module-level "
@@ -50,6 +53,8 @@ NOT_FACTORIES = {
     "MultiplierKind", "bob_position", "Paraboloid", "Shape", "SphericalCap", "centered_gamma",
     "critical_curvature", "impact_parameters", "law_parameters", "stability_bound",
     "transverse_matrix", "vertical_band", "vertical_matrix", "check_dim", "check_m",
+    "FreeResponse", "ImpactingOrbit", "free_response", "grazing_distance", "period_one_orbit",
+    "period_doubling_distance",
 }
 
 

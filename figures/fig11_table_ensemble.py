@@ -144,7 +144,7 @@ def main():
     fig.suptitle(f"Ball on a vibrating table at scale (Newton r = {R}): "
                  "hybrid.simulate_ensemble with exact parabolic flights, hybrid.sweep on all "
                  "cores", fontsize=10)
-    return save(fig, "fig10_table_ensemble")
+    return save(fig, "fig11_table_ensemble")
 
 
 if __name__ == "__main__":

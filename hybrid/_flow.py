@@ -112,6 +112,18 @@ class Flow(ABC):
         """
         return self.start(system, t0, y0, t_bound, first_step)
 
+    def contact_flow(self) -> Flow:
+        """The flow that integrates the phases in contact (the mode's constrained field).
+
+        The default is this flow itself; a closed-form flow whose solution holds only for
+        the free motion returns a numerical one.
+
+        Returns
+        -------
+        Flow
+        """
+        return self
+
     @abstractmethod
     def _start(self, system, t0: float, y0: np.ndarray, t_bound: float,
                first_step: float | None):
@@ -250,6 +262,15 @@ class ParabolicFlow(Flow):
     def __post_init__(self):
         object.__setattr__(self, "max_step",
                            check_positive(self.max_step, "max_step", allow_inf=True))
+
+    def contact_flow(self) -> Flow:
+        """`NumericFlow` with the same `max_step`: a constrained motion is no parabola.
+
+        Returns
+        -------
+        NumericFlow
+        """
+        return NumericFlow(max_step=self.max_step)
 
     def _start(self, system, t0, y0, t_bound, first_step):
         if system.dim is None:

@@ -3,6 +3,7 @@
 import numpy as np
 import pytest
 
+import hybrid
 from hybrid import Flow, NumericFlow, ParabolicFlow, simulate
 from systems import bouncing_ball as bb
 
@@ -140,3 +141,17 @@ def test_implicit_methods_use_the_exact_field_jacobian(method):
     b = simulate(base, [0.0], [-3.0], (0.0, 5.0), method=method, rtol=1e-9, atol=1e-12)
     assert calls and len(a.impacts) == len(b.impacts) == 1
     assert a.impacts[0].t == pytest.approx(b.impacts[0].t, abs=1e-7)
+
+
+def test_parabolic_flow_continues_in_contact_with_a_numerical_flow():
+    """The closed form holds only in free flight: in contact the engine integrates the mode
+    with `ParabolicFlow.contact_flow()` (a NumericFlow). The ball dropped from 1 m (e = 0.8)
+    chatters to rest at t∞ = √(2/g)(1 + e)/(1 − e) and rests there to the end."""
+    e, g = 0.8, 9.81
+    traj = simulate(bb.fixed_floor(e), [1.0], [0.0], (0.0, 10.0), flow=ParabolicFlow())
+    assert ParabolicFlow(max_step=0.5).contact_flow() == NumericFlow(max_step=0.5)
+    assert traj.status is hybrid.Status.COMPLETED
+    assert traj.contacts[0].t_start == pytest.approx(np.sqrt(2 / g) * (1 + e) / (1 - e),
+                                                     rel=1e-9)
+    q, v = traj(9.0)
+    assert q[0] == pytest.approx(0.0, abs=1e-12) and v[0] == pytest.approx(0.0, abs=1e-12)

@@ -63,7 +63,8 @@ class Run:
 
     def __init__(self, system, flow, options, max_impacts, events=()):
         self.system = system
-        self.flow = flow
+        self.free_flow = flow  # the user's flow, for free flight
+        self.flow = flow  # the flow of the current phase (Flow.contact_flow in contact)
         self.stepper = None  # the last phase's solver, which the flow may reuse
         self.opt = options
         self.max_impacts = max_impacts
@@ -208,6 +209,7 @@ class Run:
         """Integrate the current mode from (t, y) until a transition or the end."""
         dyn = ContactDynamics(self.system, self.mode, self.time_scale) if self.mode else None
         field = self.system if dyn is None else dyn
+        self.flow = self.free_flow if dyn is None else self.free_flow.contact_flow()
         self.mode_armed = None
         if self.stepper is None or first_step is None:
             stepper = self.flow.start(field, t, y, t1, first_step)

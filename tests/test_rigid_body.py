@@ -317,6 +317,9 @@ def test_rocking_block_pivots_on_one_sticking_corner_per_half_cycle():
         assert [c.constraint for c in spans] == [first.constraint]
         assert spans[0].t_end == second.t and spans[0].ended_by is hybrid.ContactEnd.IMPACT
         assert [iv.state for iv in spans[0].slip] == [SlipState.STICK]
+    # the run stops at max_impacts with the last pivot's contact open: it ends STOPPED
+    assert traj.status is hybrid.Status.MAX_IMPACTS
+    assert traj.contacts[-1].ended_by is hybrid.ContactEnd.STOPPED
 
 
 # ------------------------------------------------------------------ the disc and the sphere

@@ -127,7 +127,6 @@ class Run:
         """Simulate from (t0, q, v) to t1; return the Trajectory."""
         self.n = n = q.shape[0]
         self.dense = PiecewiseChebyshev(2 * n)
-        self.t1 = t1
         y = np.concatenate((q, v))
         self._record(t0, y)
         self.floors = [self._floor(i, t0, q) for i in range(self.m)]

@@ -17,8 +17,11 @@ process (``workers=1``) and on all cores, wall time.
 from __future__ import annotations
 
 import os
+import subprocess
+import sys
 import time
 from functools import partial
+from pathlib import Path
 
 import numpy as np
 
@@ -151,8 +154,44 @@ def _sweep_rows():
             "counts every process of the machine (other users' included)."]
 
 
+#: impacts of the long runs whose peak memory is measured
+MEMORY_RUNS = (1_000, 3_000) if SMOKE else (10_000, 100_000)
+
+_MEMORY_RUN = """
+import resource, sys, time
+import hybrid
+from systems.bouncing_ball import vibrating_table
+base = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
+n = int(sys.argv[1])
+t0 = time.process_time()
+traj = hybrid.simulate(vibrating_table(0.8, 5.0), [0.05], [2.0], (0.0, 1e7), max_impacts=n)
+cpu = time.process_time() - t0
+peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
+print(len(traj.impacts), len(traj.t), base, peak, cpu)
+"""
+
+
+def _memory_rows() -> list[str]:
+    """Peak RSS of a long chaotic run of `simulate` (a fresh process each), per impact."""
+    rows = ["", "| run (simulate, r = 0.8, Γ = 5, default flow) | impacts | stored points "
+            "| peak RSS [MB] | RSS after imports [MB] | growth per impact [kB] | CPU [s] |",
+            "|---|---|---|---|---|---|---|"]
+    root = Path(__file__).resolve().parent.parent
+    for n in MEMORY_RUNS:
+        out = subprocess.run([sys.executable, "-c", _MEMORY_RUN, str(n)], cwd=root, check=True,
+                             capture_output=True, text=True).stdout.split()
+        impacts, points, base, peak = (int(x) for x in out[:4])
+        rows.append(f"| {n:,} impacts | {impacts:,} | {points:,} | {peak / 1024:.0f} | "
+                    f"{base / 1024:.0f} | {(peak - base) / impacts:.2f} | {float(out[4]):.0f} |")
+    rows.append("")
+    rows.append("Peak resident set (ru_maxrss, Linux: kB) of a fresh Python process running one "
+                "`simulate`; the growth per impact is (peak − RSS after the imports) / impacts: "
+                "the record (both sides of each impact, the dense output) and the caches.")
+    return rows
+
+
 def main() -> str:
-    """The markdown tables of the ensemble and of the sweep."""
+    """The markdown tables of the ensemble, of the sweep and of a long run's memory."""
     rows = _ensemble_rows()
     rows.append("")
     rows.append(f"Impacts/s from CPU time (ensemble: best of 3); the loop and simulate run the "
@@ -165,6 +204,7 @@ def main() -> str:
                 f"every flight of the first {FLIGHT_MEMBERS} members leaving at ≥ 1e-4, "
                 "tolerance 1e-6.")
     rows += _sweep_rows()
+    rows += _memory_rows()
     return "\n".join(rows)
 
 

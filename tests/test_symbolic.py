@@ -375,3 +375,19 @@ def test_given_surface_velocity_drives_a_box_on_a_belt():
     traj = hybrid.simulate(sym, q0=[0.0, 0.0], v0=[0.0, 0.0], t_span=(0.0, 1.0))
     speeds = [traj(s)[1][0] for s in (0.2, 0.4, 0.8, 1.0)]
     np.testing.assert_allclose(speeds, [mu * g * 0.2, mu * g * 0.4, V, V], atol=1e-8)
+
+
+@pytest.mark.parametrize("make, q0, v0", [(lambda: _double_pendulum(e=0.8)[2], [0.2, 0.1],
+                                             [1.5, 2.0]), (_table, [0.3], [1.0])],
+                         ids=["double-pendulum", "table"])
+def test_a_system_from_its_lagrangian_pickles_and_simulates_identically(make, q0, v0):
+    """The generated callables pickle as their source (hybrid.sweep sends systems to other
+    processes): the copy's run is bitwise the original's, field Jacobian included."""
+    import pickle
+    system = make()
+    copy = pickle.loads(pickle.dumps(system))
+    a, b = (hybrid.simulate(s, q0, v0, (0.0, 3.0)) for s in (system, copy))
+    assert len(a.impacts) > 0 and np.array_equal(a.impact_times, b.impact_times)
+    assert np.array_equal(a.q, b.q) and np.array_equal(a.v, b.v)
+    y = np.concatenate((q0, v0))
+    assert np.array_equal(system.field_jacobian(0.4, y), copy.field_jacobian(0.4, y))

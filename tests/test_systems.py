@@ -31,10 +31,7 @@ CASES = [
     ("disc", lambda: disc(0.2, 1.0, hybrid.Newton(0.6)), [0.0, 0.5, 0.0], [0.3, 0.0, 1.0], 2.0),
     ("impact_oscillator", lambda: impact_oscillator(0.9 * free_response().amplitude),
      [0.0], [0.0], 20.0),
-    pytest.param("cone_pendulum", lambda: _cone(), [1.0, 0.0], [0.0, 1.5], 2.0,
-                 marks=pytest.mark.xfail(strict=True, reason=(
-                     "built by hybrid.symbolic, whose generated callables are not module-level "
-                     "functions: they do not pickle (to be changed in hybrid.symbolic)"))),
+    ("cone_pendulum", lambda: _cone(), [1.0, 0.0], [0.0, 1.5], 2.0),
     ("VibratingBowl", lambda: VibratingBowl(2.0, 1.2, hybrid.Newton(0.8)).system,
      [0.1, 0.0, 0.5], [0.0, 0.1, 0.0], 20.0),
     ("RoughBowl", lambda: RoughBowl(2.0, 1.2, Sawtooth(0.4), 0.8).system, [0.1, 0.0, 0.5],

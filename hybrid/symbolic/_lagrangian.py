@@ -13,6 +13,7 @@ is ∂a/∂q_k = A⁻¹(∂F/∂q_k − (∂A/∂q_k) a), ∂a/∂v = A⁻¹ ∂
 from __future__ import annotations
 
 from collections.abc import Mapping
+from functools import partial
 
 import numpy as np
 import sympy as sp
@@ -187,20 +188,23 @@ def lagrangian_system(L, q, t, *, constraints=(), forces=None, params=None, peri
     dA = sp.Array([A.diff(qk).tolist() for qk in s.q])
     parts = compile_function("field_parts", s.args("t", "q", "v"), [A, sp.Array(F), Fq, Fv, dA])
     n = s.n
-
-    def field_jacobian(t, y):
-        A_, F_, Fq_, Fv_, dA_ = parts(t, y[:n], y[n:])
-        a = np.linalg.solve(A_, F_)
-        D = np.zeros((2 * n, 2 * n))
-        D[:n, n:] = np.eye(n)
-        D[n:] = np.linalg.solve(A_, np.hstack((Fq_ - (dA_ @ a).T, Fv_)))
-        return D
+    field_jacobian = partial(_field_jacobian, parts, n)
 
     if isinstance(constraints, Gap) or not hasattr(constraints, "__iter__"):
         constraints = [constraints]
     cons = [_constraint(g, i, s, A) for i, g in enumerate(constraints)]
     mass = np.asarray(mass_fun(0.0, np.zeros(n))) if constant else mass_fun
     return MechanicalSystem(mass, force, cons, period=period, field_jacobian=field_jacobian)
+
+
+def _field_jacobian(parts, n, t, y):
+    """∂ẏ/∂y: ∂q̈/∂q = A⁻¹(∂F/∂q − (∂A/∂q)q̈), ∂q̈/∂q̇ = A⁻¹∂F/∂q̇ (module level: picklable)."""
+    A_, F_, Fq_, Fv_, dA_ = parts(t, y[:n], y[n:])
+    a = np.linalg.solve(A_, F_)
+    D = np.zeros((2 * n, 2 * n))
+    D[:n, n:] = np.eye(n)
+    D[n:] = np.linalg.solve(A_, np.hstack((Fq_ - (dA_ @ a).T, Fv_)))
+    return D
 
 
 def _forces(forces, s: _Symbols) -> list:
@@ -252,11 +256,14 @@ def _constraint(gap, i: int, s: _Symbols, A: sp.Matrix) -> Constraint:
 
 
 def _tangent_callable(point_parts, name):
-    def tangent(t, q):
-        g, J = point_parts(t, q)
-        T = _geometry.tangent_rows(J[None], _geometry.world_normal(J[None], g[None], name))[0]
-        return T[0] if T.shape[0] == 1 else T
-    return tangent
+    return partial(_tangent, point_parts, name)
+
+
+def _tangent(point_parts, name, t, q):
+    """The contact point's tangent rows T = t̂ᵀ ∂p/∂q (module level: picklable)."""
+    g, J = point_parts(t, q)
+    T = _geometry.tangent_rows(J[None], _geometry.world_normal(J[None], g[None], name))[0]
+    return T[0] if T.shape[0] == 1 else T
 
 
 def _batched(x: np.ndarray, core: int) -> np.ndarray:
@@ -279,18 +286,20 @@ def _velocity_callable(gap: Gap, where: str, s: _Symbols, f, ft, grad, A, point_
     if ft == 0:
         return None
     parts = compile_function("velocity_parts", tq, [A, sp.Array(grad), -ft], vectorized=True)
+    return partial(_velocity, parts, point_parts, gap.name)
 
-    def velocity(t, q):
-        A_, g, rhs = parts(t, q)
-        single = np.ndim(q) == 1
-        A_, g, rhs = _batched(A_, 2), _batched(g, 1), np.reshape(rhs, (-1, 1))
-        C = g[:, None, :]
-        if point_parts is not None:
-            g2, J = point_parts(t, q)
-            J = _batched(J, 2)
-            T = _geometry.tangent_rows(J, _geometry.world_normal(J, g, gap.name))
-            C = np.concatenate((C, T), axis=1)
-            rhs = np.concatenate((rhs, np.zeros((rhs.shape[0], T.shape[1]))), axis=1)
-        w = _geometry.surface_velocity(A_, C, rhs)
-        return w[0] if single else w.T
-    return velocity
+
+def _velocity(parts, point_parts, name, t, q):
+    """The A-smallest w with ∇f·w = −∂f/∂t (and T w = 0 with a contact point); picklable."""
+    A_, g, rhs = parts(t, q)
+    single = np.ndim(q) == 1
+    A_, g, rhs = _batched(A_, 2), _batched(g, 1), np.reshape(rhs, (-1, 1))
+    C = g[:, None, :]
+    if point_parts is not None:
+        _, J = point_parts(t, q)
+        J = _batched(J, 2)
+        T = _geometry.tangent_rows(J, _geometry.world_normal(J, g, name))
+        C = np.concatenate((C, T), axis=1)
+        rhs = np.concatenate((rhs, np.zeros((rhs.shape[0], T.shape[1]))), axis=1)
+    w = _geometry.surface_velocity(A_, C, rhs)
+    return w[0] if single else w.T

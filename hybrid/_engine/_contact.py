@@ -32,7 +32,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.optimize import nnls
 
-from .._metric import householder_complement as _householder_complement
+from .._metric import complement_tangent
 from .._system import directional_rate
 from .._trajectory import SlipState
 
@@ -106,10 +106,7 @@ class ContactDynamics:
                 T = c.tangent_value(t, q)
                 if T is None:
                     default = True
-                    y = np.linalg.solve(L, grad)
-                    ny = np.sqrt(y @ y)
-                    B = _householder_complement(y / ny)
-                    T = ny * (B.T @ L.T)
+                    T = complement_tangent(L, grad)
             out.append(_Geometry(grad, w, T, default))
         return out
 

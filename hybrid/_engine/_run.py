@@ -496,11 +496,13 @@ class Run:
         """
         c = self.cons[i]
         u = c.normal_speed(t, q, v)
-        if u <= 0.0 or self._resting(i, t, q, v):  # a plastic impact: a plain contact entry
+        if u <= 0.0:
             return False
         acc = self.system.acceleration(t, q, v)
         a_n = float(c.gradient_value(t, q) @ acc) + c.gamma_value(t, q, v, self.time_scale)
-        return a_n < 0.0 and u * u <= 2.0 * -a_n * self._floor(i, t, q)
+        if a_n >= 0.0 or u * u > 2.0 * -a_n * self._floor(i, t, q):
+            return False
+        return not self._resting(i, t, q, v)  # a plastic impact: a plain contact entry
 
     def _impact(self, t, y, hit, touching, capture=False):
         """Resolve an impact at (t, y₋); record both sides; then select the next mode."""

@@ -35,6 +35,7 @@ import numpy as np
 
 from ._bracket import IllinoisBrackets
 from ._engine import ContactHandling, EngineOptions, simulate
+from ._exact import hermite_root, interval_events
 from ._flow import Flow, NumericFlow, ParabolicFlow
 from ._laws import Newton
 from ._system import MechanicalSystem
@@ -226,21 +227,6 @@ class _Record:
 
 # -- the vectorized path -----------------------------------------------------------------------
 
-def _hermite_root(gl, gr, a1, b1):
-    """The root in (0, 1) of the cubic Hermite interpolant P(u) of a crossing interval.
-
-    P(0) = gl > 0 ≥ P(1) = gr, P′(0) = a1, P′(1) = b1 (slopes in u); three Newton steps on P
-    from the secant point, kept inside (0, 1): the start of the root search on the true gap.
-    """
-    a2, a3 = 3 * (gr - gl) - 2 * a1 - b1, a1 + b1 - 2 * (gr - gl)
-    u = gl / (gl - gr)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        for _ in range(3):
-            step = (gl + u * (a1 + u * (a2 + u * a3))) / (a1 + u * (2 * a2 + 3 * u * a3))
-            u = np.clip(np.where(np.isfinite(step), u - step, u), 0.0, 1.0)
-    return u
-
-
 class _Vectorized:
     """The members advancing together on exact parabolas (see the module docstring)."""
 
@@ -400,30 +386,8 @@ class _Vectorized:
         interval when the gap stays positive. Returns shape (m,), inf where there is none.
         """
         m, S = G.shape
-        dt = np.diff(taus, axis=1)
-        gl, gr = G[:, :-1], G[:, 1:]
-        dg = gr - gl
-        a1, b1 = D[:, :-1] * dt, D[:, 1:] * dt  # the end slopes in u = (τ − τ_l)/Δ
-        # P(u) = (1−u) g_l + u g_r + u(1−u)((1−u)(a1 − dg) − u(b1 − dg)) stays above
-        # min(g_l, g_r) − max|a1 − dg, b1 − dg|/4: only those intervals can dip to half of it
-        low = np.minimum(gl, gr)
-        cand = np.flatnonzero((gr > 0) & (2 * low < np.maximum(np.abs(a1 - dg),
-                                                                np.abs(b1 - dg))))
-        u = np.full(gl.shape, np.nan)
-        curv = np.full(gl.shape, np.nan)
-        dip = np.zeros(gl.shape, dtype=bool)
-        if cand.size:
-            A1, B1, DG, GL = (x.ravel()[cand] for x in (a1, b1, dg, gl))
-            A2, A3 = 3 * DG - 2 * A1 - B1, A1 + B1 - 2 * DG
-            with np.errstate(divide="ignore", invalid="ignore"):
-                disc = A2 * A2 - 3 * A1 * A3
-                U = -A1 / (A2 + np.sqrt(disc))  # the root of P′ where P″ > 0
-                pmin = GL + U * (A1 + U * (A2 + U * A3))
-                ok = (disc >= 0) & (U > 0) & (U < 1) & (pmin < 0.5 * low.ravel()[cand])
-                u.ravel()[cand], curv.ravel()[cand] = U, 2 * A2 + 6 * A3 * U
-            dip.ravel()[cand] = ok
-        cross = gr <= 0
-        event = cross | dip
+        ev = interval_events(G, D, taus)
+        cross, event, u, curv, a1, b1 = ev.cross, ev.cross | ev.dip, ev.u, ev.curv, ev.a1, ev.b1
         root = np.full(m, np.inf)
         cols = np.arange(S - 1)
         todo = np.arange(m)
@@ -435,7 +399,7 @@ class _Vectorized:
             at = cross[todo, i]
             r, k = todo[at], i[at]
             if r.size:
-                guess = _hermite_root(G[r, k], G[r, k + 1], a1[r, k], b1[r, k])
+                guess = hermite_root(G[r, k], G[r, k + 1], a1[r, k], b1[r, k])
                 lo, hi = taus[r, k], taus[r, k + 1]
                 root[r] = self._refine(c, rows[r], lo, hi, G[r, k], G[r, k + 1],
                                        lo + guess * (hi - lo))

@@ -112,6 +112,28 @@ class Flow(ABC):
         """
         return self.start(system, t0, y0, t_bound, first_step)
 
+    def exact_flight(self, system, t: float, q: np.ndarray, v: np.ndarray):
+        """The free flight from (t, q, v) in closed form, or None (the default: numerical).
+
+        A flow that knows its solution returns an object with ``t``, ``q`` and the methods
+        ``at(tau)`` (times (S,), configurations and velocities (S, n) at the flight times
+        `tau`, shape (S,)), ``state(tau)`` ((q, v) at one flight time) and
+        ``coefficients(tau)`` (the exact Chebyshev coefficients of (q, v) on [t, t + tau]);
+        :func:`~hybrid.simulate` then finds the crossings of such flights itself instead of
+        stepping them (:mod:`hybrid._exact`).
+
+        Parameters
+        ----------
+        system : MechanicalSystem
+        t : float
+        q, v : ndarray, shape (n,)
+
+        Returns
+        -------
+        object or None
+        """
+        return None
+
     def contact_flow(self) -> Flow:
         """The flow that integrates the phases in contact (the mode's constrained field).
 
@@ -271,6 +293,20 @@ class ParabolicFlow(Flow):
         NumericFlow
         """
         return NumericFlow(max_step=self.max_step)
+
+    def exact_flight(self, system, t, q, v):
+        """The parabola q + vτ + aτ²/2 from (t, q, v), a = A⁻¹F(t, q, v).
+
+        Returns
+        -------
+        Parabola or None
+            None for a callable mass matrix (the engine then raises the stepper's error).
+        """
+        if system.dim is None:
+            return None
+        from ._exact import Parabola
+
+        return Parabola(t, q, v, system.acceleration(t, q, v))
 
     def _start(self, system, t0, y0, t_bound, first_step):
         if system.dim is None:

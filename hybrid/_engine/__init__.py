@@ -9,9 +9,12 @@ contact forces (an LCP solved by non-negative least squares), stick and slip, an
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from .._events import Event, ImpactEvent
+from .._exact import ExactRun, sampling_step
 from .._flow import Flow, NumericFlow
 from .._system import MechanicalSystem
 from .._trajectory import Trajectory
@@ -95,12 +98,22 @@ def simulate(system, q0, v0, t_span, *, max_impacts=None, method="DOP853", rtol=
         if isinstance(ev, ImpactEvent) and ev.constraint >= len(system.constraints):
             raise ValueError(f"`events[{k}].constraint` must index one of the "
                              f"{len(system.constraints)} constraints; got {ev.constraint}.")
+    q, v = _validated_start(system, t0, q0, v0)
+    if not events and flow.exact_flight(system, t0, q, v) is not None:
+        h = sampling_step(flow, system, options)
+        if math.isfinite(h):  # the flow finds its own crossings (hybrid._exact)
+            return ExactRun(system, flow, options, max_impacts, h).run(t0, t1, q, v)
+    return Run(system, flow, options, max_impacts, events).run(t0, t1, q, v)
+
+
+def _validated_start(system, t0, q0, v0):
+    """(q, v) of an admissible start, with every law's dimension checked."""
     q, v = system.validate_state(t0, q0, v0)
     for i, c in enumerate(system.constraints):
         try:
             c.law.check_dimension(q.shape[0])
         except ValueError as err:
             raise ValueError(f"constraint {i} ({c.name!r}): {err}") from None
-    return Run(system, flow, options, max_impacts, events).run(t0, t1, q, v)
+    return q, v
 
 

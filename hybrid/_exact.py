@@ -1,0 +1,581 @@
+"""Runs of a flow that knows its free flights in closed form: it finds its own crossings.
+
+A flow whose free motion is known exactly (:class:`~hybrid.ParabolicFlow`: q(τ) = q + vτ + aτ²/2
+with a = A⁻¹F constant) returns it from :meth:`~hybrid.Flow.exact_flight`. :func:`simulate`
+then does not step such a flight: :class:`ExactRun` goes from impact to impact, each next
+impact being the first root of the gap along the exact flight, g(τ) = f(t + τ, q(τ)):
+
+* **sampling**: g and ġ = ḟ are sampled in windows of a time grid of spacing h =
+  min(``flow.max_step``, ``system.period``/16, ``options.sample_spacing``), the first window
+  preceded by τ = 0 and a geometric head of 8 samples from where the surface just hit has
+  separated to 1000× its round-off floor (1000 δ/ḟ₊) up to h, so that a short flight is not
+  missed. An interval between samples holds a crossing when g > 0 → g ≤ 0, or when the cubic
+  Hermite interpolant of (g, ġ) dips below half its smaller end value inside it (two
+  crossings between samples; :func:`interval_events`), tested on the true gap. This is the
+  detector of :func:`~hybrid.simulate_ensemble`, one member at a time;
+* **refinement**: a secant iteration on the gap alone, from the root of the Hermite
+  interpolant, safeguarded by the bracket's Illinois point, to a few ulp of t + τ;
+* **memory** grows with the impacts only: one flight is a few arrays of h-spaced samples
+  whatever its length, and the record holds both sides of each impact and one exact
+  quadratic piece of dense output per flight (whatever ``t_span``);
+* **everything else is the engine's** (:mod:`hybrid._engine`): where a flight is not a plain
+  free flight to a single clean impact — a start on a surface, a flight ending on the
+  constraint it left after less than h (chattering), a slow approach (a graze, |ḟ₋| ≤ 10⁻³
+  of the speed scale), an impact that leaves the surface resting or captured, several
+  constraints at once — the run continues in the engine from the start of that flight, with
+  the same flow and options, to its end; the engine's record is appended to this one.
+
+The reset at each impact is the constraint's own law (:meth:`ImpactLaw.resolve
+<hybrid.ImpactLaw.resolve>`) in the metric of the constant A, recorded with its impulse.
+"""
+
+from __future__ import annotations
+
+import copy
+import math
+from typing import NamedTuple
+
+import numpy as np
+
+from ._bracket import IllinoisBracket
+from ._dense import PiecewiseChebyshev, lobatto_nodes, samples_to_coefficients
+from ._engine._zeno import ZenoMonitor
+from ._errors import SimulationError
+from ._metric import ContactFrame
+from ._trajectory import Impact, ImpactKind, Status, Trajectory
+
+__all__ = ["ExactRun", "Parabola", "gap_floor", "hermite_root", "interval_events",
+           "sampling_step", "speed_scale"]
+
+_EPS = np.finfo(float).eps
+#: samples per period of a forced system, per window of the grid, of the geometric head
+_PER_PERIOD = 16
+_WINDOW = 48
+_HEAD = 8
+_MAX_ITER = 100
+#: approaches slower than this fraction of the speed scale go to the engine (grazing test)
+_GRAZE_SPEED = 1e-3
+
+
+class Parabola:
+    """The exact free flight from (t, q, v) under the constant acceleration `a`.
+
+    Parameters
+    ----------
+    t : float
+    q, v, a : ndarray, shape (n,)
+    """
+
+    __slots__ = ("t", "q", "v", "a")
+
+    def __init__(self, t: float, q: np.ndarray, v: np.ndarray, a: np.ndarray):
+        self.t, self.q, self.v, self.a = t, q, v, a
+
+    def at(self, tau: np.ndarray):
+        """Times (S,), configurations and velocities (S, n) at the flight times `tau` (S,)."""
+        tt = tau[:, None]
+        return (self.t + tau, self.q + self.v * tt + 0.5 * self.a * (tt * tt),
+                self.v + self.a * tt)
+
+    def state(self, tau: float):
+        """(q, v), shapes (n,), at the flight time `tau`."""
+        return self.q + self.v * tau + 0.5 * self.a * (tau * tau), self.v + self.a * tau
+
+    def coefficients(self, tau: float) -> np.ndarray:
+        """Chebyshev coefficients, shape (3, 2n), of y = (q, v) on [t, t + tau] (exact)."""
+        nodes = tau * lobatto_nodes(3)
+        _, Q, V = self.at(nodes)
+        return samples_to_coefficients(np.concatenate((Q, V), axis=1))
+
+
+def sampling_step(flow, system, options) -> float:
+    """The spacing h of the crossing search (inf: none).
+
+    The smallest of the flow's `max_step`, a sixteenth of the system's period and the
+    options' `sample_spacing`.
+    """
+    steps = [getattr(flow, "max_step", math.inf)]
+    if system.period is not None:
+        steps.append(system.period / _PER_PERIOD)
+    if options.sample_spacing is not None:
+        steps.append(options.sample_spacing)
+    return min(steps)
+
+
+def gap_floor(f: float, grad, w, t: float, q) -> float:
+    """Round-off floor of a gap near (t, q): 64 ε (|f| + |∇f| (1 + |q| + |t| |w|)).
+
+    The last term is the round-off of a moving surface's gap carried by t itself: f(t, q)
+    evaluates the surface at a rounded t (e.g. sin ωt with ωt rounded to ε ω |t|), so its
+    error grows like ε |t| |∂f/∂t|.
+    """
+    return 64 * _EPS * (abs(f) + math.sqrt(float(grad @ grad)) * (
+        1.0 + math.sqrt(float(q @ q)) + abs(t) * math.sqrt(float(w @ w))))
+
+
+def speed_scale(frame: ContactFrame, v_rel, w, acc_n: float, time_scale: float) -> float:
+    """The speed a normal speed ḟ is compared with: |N| (|v_rel| + |w|) + |∇f·q̈| T.
+
+    Norms in the metric of A; ``acc_n`` = ∇f·q̈ is the normal acceleration of the free
+    forces, which builds up |acc_n| T over the time scale T.
+    """
+    return (math.sqrt(frame.norm2) * (math.sqrt(max(frame.dot(v_rel, v_rel), 0.0))
+                                      + math.sqrt(max(frame.dot(w, w), 0.0)))
+            + abs(acc_n) * time_scale)
+
+
+# -- the crossing detector (shared with simulate_ensemble) -----------------------------------
+
+class Intervals(NamedTuple):
+    """The sample intervals of a window that may hold a crossing (shapes (..., S − 1))."""
+
+    #: g > 0 → g ≤ 0 across the interval (g at its left end may be anything: see below)
+    cross: np.ndarray
+    #: the Hermite interpolant dips below half the smaller end value inside the interval
+    dip: np.ndarray
+    #: where (in u = (τ − τ_l)/Δ) the interpolant has its minimum (NaN without a dip)
+    u: np.ndarray
+    #: the interpolant's curvature there (in u; NaN without a dip)
+    curv: np.ndarray
+    #: the end slopes of the interval in u: ġ_l Δ and ġ_r Δ
+    a1: np.ndarray
+    b1: np.ndarray
+
+
+def _dip_candidates(gl, gr, a1, b1):
+    """Intervals whose Hermite interpolant may dip to half its smaller end value.
+
+    P(u) = (1−u) g_l + u g_r + u(1−u)((1−u)(a1 − dg) − u(b1 − dg)) stays above
+    min(g_l, g_r) − max|a1 − dg, b1 − dg|/4: only those intervals can dip to half of it.
+    """
+    dg = gr - gl
+    return (gr > 0) & (2 * np.minimum(gl, gr) < np.maximum(np.abs(a1 - dg), np.abs(b1 - dg)))
+
+
+def _hermite_coefficients(gl, gr, a1, b1):
+    """The coefficients a2, a3 of the cubic Hermite interpolant P(u) = gl + a1 u + a2 u² + a3 u³.
+
+    P interpolates an interval with end values gl, gr and end slopes (in u) a1, b1.
+    """
+    dg = gr - gl
+    return 3 * dg - 2 * a1 - b1, a1 + b1 - 2 * dg
+
+
+def _dip_minimum(gl, gr, a1, b1):
+    """Whether the interpolant dips: an interior minimum below half min(gl, gr).
+
+    Returns (whether, where in u, the curvature there in u), elementwise.
+    """
+    a2, a3 = _hermite_coefficients(gl, gr, a1, b1)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        disc = a2 * a2 - 3 * a1 * a3
+        u = -a1 / (a2 + np.sqrt(disc))  # the root of P′ where P″ > 0
+        pmin = gl + u * (a1 + u * (a2 + u * a3))
+        ok = (disc >= 0) & (u > 0) & (u < 1) & (pmin < 0.5 * np.minimum(gl, gr))
+        return ok, u, 2 * a2 + 6 * a3 * u
+
+
+def interval_events(G: np.ndarray, D: np.ndarray, taus: np.ndarray) -> Intervals:
+    """Which intervals of sampled windows may hold the first crossing of a gap.
+
+    Parameters
+    ----------
+    G, D : ndarray, shape (..., S)
+        The gap g and its rate ġ at the samples.
+    taus : ndarray, shape (..., S)
+        The sample times (increasing along the last axis).
+
+    Returns
+    -------
+    Intervals
+        An interval holds the first root when g changes sign there (``cross``: the right
+        end g ≤ 0, the left one > 0 being the scan's invariant), or when the cubic Hermite
+        interpolant P(u) of (g, ġ) at its ends has an interior minimum below half the
+        smaller end value (``dip``): two crossings between samples, to be tested on the true
+        gap at the interpolant's minimum (`u`, `curv`).
+    """
+    dt = np.diff(taus, axis=-1)
+    gl, gr = G[..., :-1], G[..., 1:]
+    a1, b1 = D[..., :-1] * dt, D[..., 1:] * dt
+    cand = np.flatnonzero(_dip_candidates(gl, gr, a1, b1))
+    u = np.full(gl.shape, np.nan)
+    curv = np.full(gl.shape, np.nan)
+    dip = np.zeros(gl.shape, dtype=bool)
+    if cand.size:
+        ok, U, K = _dip_minimum(*(x.ravel()[cand] for x in (gl, gr, a1, b1)))
+        u.ravel()[cand], curv.ravel()[cand], dip.ravel()[cand] = U, K, ok
+    return Intervals(gr <= 0, dip, u, curv, a1, b1)
+
+
+def hermite_root(gl, gr, a1, b1):
+    """The root in (0, 1) of the cubic Hermite interpolant P(u) of crossing intervals.
+
+    P(0) = gl > 0 ≥ P(1) = gr, P′(0) = a1, P′(1) = b1 (slopes in u), arrays; three Newton
+    steps on P from the secant point, kept inside (0, 1): the start of the root search on the
+    true gap. :func:`_hermite_root_scalar` is the same for one interval, in floats.
+    """
+    a2, a3 = _hermite_coefficients(gl, gr, a1, b1)
+    u = gl / (gl - gr)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        for _ in range(3):
+            step = (gl + u * (a1 + u * (a2 + u * a3))) / (a1 + u * (2 * a2 + 3 * u * a3))
+            u = np.clip(np.where(np.isfinite(step), u - step, u), 0.0, 1.0)
+    return u
+
+
+def _hermite_root_scalar(gl: float, gr: float, a1: float, b1: float) -> tuple[float, float]:
+    """:func:`hermite_root` for one interval, in floats: (u, P′(u))."""
+    a2, a3 = _hermite_coefficients(gl, gr, a1, b1)
+    u = gl / (gl - gr)
+    slope = a1 + u * (2 * a2 + 3 * u * a3)
+    for _ in range(3):
+        if slope == 0.0:
+            break
+        u = min(max(u - (gl + u * (a1 + u * (a2 + u * a3))) / slope, 0.0), 1.0)
+        slope = a1 + u * (2 * a2 + 3 * u * a3)
+    return u, slope
+
+
+# -- the run ---------------------------------------------------------------------------------
+
+class _Handover(Exception):
+    """Internal: the flight from the last recorded state is the engine's."""
+
+
+class _Stop(Exception):
+    """Internal: the run ends with `status` and `message`."""
+
+    def __init__(self, status, message):
+        super().__init__(message)
+        self.status, self.message = status, message
+
+
+class ExactRun:
+    """One run of :func:`simulate` with a closed-form flow (see the module docstring).
+
+    Parameters
+    ----------
+    system : MechanicalSystem
+        With a constant mass matrix.
+    flow : Flow
+        A flow whose :meth:`~hybrid.Flow.exact_flight` gives the free flights.
+    options : EngineOptions
+    max_impacts : int or None
+    h : float
+        The sampling step (:func:`sampling_step`), finite.
+    """
+
+    def __init__(self, system, flow, options, max_impacts, h):
+        self.system, self.flow, self.opt = system, flow, options
+        self.max_impacts, self.h = max_impacts, h
+        self.cons = system.constraints
+        self.A = np.asarray(system.mass, dtype=float)
+        self.L = np.linalg.cholesky(self.A)
+        self.time_scale = system.period / (2 * np.pi) if system.period is not None else 1.0
+        self.rec_t: list[float] = []
+        self.rec_y: list[np.ndarray] = []
+        self.impacts: list[Impact] = []
+        #: the flights: (Parabola, duration)
+        self.flights: list[tuple[Parabola, float]] = []
+        #: the engine's Zeno monitors, fed the same impacts (handed over with the run)
+        self.zeno = [ZenoMonitor(options.zeno_impacts, options.zeno_speed_ratio)
+                     for _ in self.cons]
+
+    # -------------------------------------------------------------------- records
+    def _record(self, t, q, v):
+        self.rec_t.append(float(t))
+        self.rec_y.append(np.concatenate((q, v)))
+
+    def _dense(self, n) -> PiecewiseChebyshev:
+        """The exact quadratic pieces of the flights, as one piecewise Chebyshev."""
+        k = len(self.flights)
+        if not k:
+            return PiecewiseChebyshev(2 * n)
+        a = np.array([p.t for p, _ in self.flights])
+        b = a + np.array([tau for _, tau in self.flights])
+        C = np.array([p.coefficients(tau) for p, tau in self.flights])
+        return PiecewiseChebyshev.from_arrays(a, b, b.copy(), C)
+
+    def _trajectory(self, status, message) -> Trajectory:
+        n = self.A.shape[0]
+        Y = np.array(self.rec_y).reshape(-1, 2 * n)
+        return Trajectory(np.array(self.rec_t), Y[:, :n], Y[:, n:], self.impacts, status,
+                          message, self._dense(n), n_constraints=len(self.cons))
+
+    # ------------------------------------------------------------------------ run
+    def run(self, t0, t1, q, v) -> Trajectory:
+        """Simulate from (t0, q, v) to t1; return the Trajectory."""
+        self._record(t0, q, v)
+        try:
+            self._loop(t0, t1, q, v)
+        except _Stop as stop:
+            return self._trajectory(stop.status, stop.message)
+        except _Handover:
+            return self._handover(t1)
+        except SimulationError:
+            raise
+        except KeyboardInterrupt as err:
+            err.trajectory = self._trajectory(  # type: ignore[attr-defined]
+                Status.FAILED, "interrupted (KeyboardInterrupt)")
+            raise
+        except Exception as err:  # a model or user-callback error: keep what was computed
+            what = str(err) if isinstance(err, ValueError) else f"{type(err).__name__}: {err}"
+            msg = (f"{what} (the run stopped at t={self.rec_t[-1]:.17g}; .trajectory holds the "
+                   "record so far)")
+            raise SimulationError(msg, self._trajectory(Status.FAILED, msg)) from err
+        raise AssertionError("unreachable")
+
+    def _loop(self, t0, t1, q, v):
+        if any(abs(c.gap_value(t0, q)) <= self._floor(c, t0, q) for c in self.cons):
+            raise _Handover  # a start on a surface: the engine's start transition
+        t, last, sep, floor = t0, -1, math.inf, 0.0
+        while True:
+            flight = self.flow.exact_flight(self.system, t, q, v)
+            found = self._next_impact(flight, last, sep, floor, t1 - t)
+            if found is None:
+                self.flights.append((flight, t1 - t))
+                self._record(t1, *flight.state(t1 - t))
+                raise _Stop(Status.COMPLETED, "reached the end of t_span.")
+            tau, i = found
+            T = t + tau
+            Q, Vm = flight.state(tau)
+            acc = self._check_acceleration(flight, T, Q, Vm)
+            impact, sep, floor = self._reset(i, T, Q, Vm, acc)
+            self.flights.append((flight, tau))
+            self._record(T, Q, Vm)
+            self._record(T, Q, impact.v_plus)
+            self.impacts.append(impact)
+            if self.max_impacts is not None and len(self.impacts) >= self.max_impacts:
+                raise _Stop(Status.MAX_IMPACTS,
+                            f"stopped after max_impacts={self.max_impacts} impacts.")
+            t, q, v, last = T, Q, impact.v_plus, i
+
+    def _handover(self, t1) -> Trajectory:
+        """The engine from the last recorded state to `t1`; its record appended to this one."""
+        from ._engine._run import Run
+
+        n = self.A.shape[0]
+        t, y = self.rec_t[-1], self.rec_y[-1]
+        left = None if self.max_impacts is None else self.max_impacts - len(self.impacts)
+        try:
+            run = Run(self.system, self.flow, self.opt, left)
+            run.zeno = self.zeno  # the accumulating sequence goes on in the engine
+            tail = run.run(t, t1, y[:n].copy(), y[n:].copy())
+        except SimulationError as err:
+            raise SimulationError(str(err), self._joined(err.trajectory)) from err
+        except KeyboardInterrupt as err:
+            part = getattr(err, "trajectory", None)
+            if part is not None:
+                err.trajectory = self._joined(part)  # type: ignore[attr-defined]
+            raise
+        return self._joined(tail)
+
+    def _joined(self, tail: Trajectory) -> Trajectory:
+        """The record so far followed by the engine's `tail` (which starts at its last state)."""
+        n = self.A.shape[0]
+        head = self._dense(n).to_arrays()
+        rest = tail._dense.to_arrays()
+        C1, C2 = head["dense_c"], rest["dense_c"]
+        m = max(C1.shape[1], C2.shape[1])
+        C = np.zeros((C1.shape[0] + C2.shape[0], m, 2 * n))
+        C[: C1.shape[0], : C1.shape[1]] = C1
+        C[C1.shape[0]:, : C2.shape[1]] = C2
+        a, b, end = (np.concatenate((head[f"dense_{k}"], rest[f"dense_{k}"]))
+                     for k in ("a", "b", "end"))
+        dense = PiecewiseChebyshev.from_arrays(a, b, end, C)
+        Y = np.array(self.rec_y).reshape(-1, 2 * n)
+        t = np.concatenate((self.rec_t, tail.t[1:]))
+        return Trajectory(t, np.concatenate((Y[:, :n], tail.q[1:])),
+                          np.concatenate((Y[:, n:], tail.v[1:])), self.impacts + tail.impacts,
+                          tail.status, tail.message, dense, tail.events,
+                          contacts=tail.contacts, contact_force=tail._force,
+                          n_constraints=len(self.cons))
+
+    # ------------------------------------------------------------------ one flight
+    @staticmethod
+    def _floor(c, t, q) -> float:
+        return gap_floor(c.gap_value(t, q), c.gradient_value(t, q), c.surface_velocity(t, q),
+                         t, q)
+
+    def _next_impact(self, flight, last, sep, floor, horizon):
+        """(τ, constraint) of the first impact along `flight` within `horizon`, or None."""
+        h = self.h
+        first = 1e3 * floor / sep if last >= 0 else 0.0
+        if not first < h:
+            raise _Handover  # the surface just hit hardly separates: chattering, contact
+        first = max(first, 1e-9 * h)
+        head = first * (h / first) ** (np.arange(_HEAD) / _HEAD)
+        taus = np.concatenate(([0.0], head, h * np.arange(1, _WINDOW + 1)))
+        start = 0
+        while True:
+            T, Q, V = flight.at(taus)
+            best, which = math.inf, -1
+            for i, c in enumerate(self.cons):
+                G, D = c.sample(T, Q, V)
+                s = self._check_start(i, c, flight, G, last, floor) if start == 0 else 0
+                root = self._first_root(c, flight, taus[s:], G[s:], D[s:])
+                if root < best:
+                    if best - root <= self._window(flight.t + root):
+                        raise _Handover  # simultaneous crossings
+                    best, which = root, i
+                elif root - best <= self._window(flight.t + best):
+                    raise _Handover
+            if best <= horizon:
+                return best, which
+            if taus[-1] >= horizon:
+                return None
+            start += _WINDOW
+            taus = h * np.arange(start, start + _WINDOW + 1)
+
+    def _check_start(self, i, c, flight, G, last, floor) -> int:
+        """The first sample of the first window (which begins at τ = 0) of constraint `i`.
+
+        The constraint just hit starts from its second sample, which must be above
+        round-off; any other must not touch its surface at the flight's start.
+        """
+        if i == last:
+            if G[1] <= floor:
+                raise _Handover  # the first sample still at round-off
+            return 1
+        if G[0] <= 1e-6 * (1.0 + abs(G[0])) and G[0] <= self._floor(c, flight.t, flight.q):
+            raise _Handover  # another surface touched at the flight's start
+        return 0
+
+    def _window(self, t) -> float:
+        return self.opt.simultaneity_rtol * max(1.0, abs(t))
+
+    def _first_root(self, c, flight, taus, G, D) -> float:
+        """The first root of the gap of `c` on one window, inf where there is none.
+
+        The intervals of :func:`interval_events`, in floats up to the first candidate: a
+        crossing is refined (:meth:`_refine`), a dip tested (:meth:`_dip_root`), and the
+        scan goes on after a dip that stays above the surface.
+        """
+        dt = np.diff(taus)
+        a1, b1 = D[:-1] * dt, D[1:] * dt
+        gl, gr = G[:-1], G[1:]
+        for k in np.flatnonzero((gr <= 0) | _dip_candidates(gl, gr, a1, b1)).tolist():
+            lo, hi = float(taus[k]), float(taus[k + 1])
+            gk, gk1, ak, bk = float(G[k]), float(G[k + 1]), float(a1[k]), float(b1[k])
+            if gk1 <= 0.0:
+                u, slope = _hermite_root_scalar(gk, gk1, ak, bk)
+                return self._refine(c, flight, lo, hi, gk, gk1, lo + u * (hi - lo),
+                                    slope / (hi - lo))
+            ok, u, curv = _dip_minimum(gk, gk1, ak, bk)
+            if ok:
+                root = self._dip_root(c, flight, lo, hi, gk, float(u), float(curv))
+                if root < math.inf:
+                    return root
+        return math.inf
+
+    def _gap(self, c, flight, tau) -> float:
+        return c.gap_value(flight.t + tau, flight.state(tau)[0])
+
+    def _refine(self, c, flight, lo, hi, glo, ghi, x, slope) -> float:
+        """The root of the gap in [lo, hi] (g(lo) > 0 ≥ g(hi)) from the first guess `x`.
+
+        Secant steps (the first with `slope`, the interpolant's) wherever they fall inside
+        the bracket, its Illinois point elsewhere; a step below 4 ulp of t + τ (or below
+        4000 ulp with the gap at round-off), or a bracket 4 ulp wide (then its end on the
+        side g ≤ 0), ends the search.
+        """
+        if ghi == 0.0:
+            return float(hi)
+        br = IllinoisBracket(float(lo), float(hi), float(glo), float(ghi))
+        ftol = 4 * _EPS * (1.0 + float(np.max(np.abs(flight.q))))
+        t_abs = abs(flight.t)
+        if not br.lo < x < br.hi:
+            x = br.secant()
+        x_prev, g_prev = math.nan, math.nan
+        for _ in range(_MAX_ITER):
+            g = self._gap(c, flight, x)
+            if g == 0.0:
+                return x
+            br.update(x, g)
+            if g != g_prev and x != x_prev and not math.isnan(x_prev):
+                slope = (g - g_prev) / (x - x_prev)
+            xtol = 4 * _EPS * (t_abs + br.hi)
+            step = g / slope if slope else math.inf
+            if abs(step) <= xtol or (abs(g) <= ftol and abs(step) <= 1e3 * xtol):
+                return x
+            if br.width <= xtol:
+                return br.hi
+            x_prev, g_prev = x, g
+            x = x - step
+            if not br.lo < x < br.hi:
+                x = br.secant()
+        return br.hi
+
+    def _dip_root(self, c, flight, lo, hi, glo, u, curv) -> float:
+        """The first root in [lo, hi] where the interpolant dips (inf where g stays > 0).
+
+        From the interpolant's minimum, Newton steps on ġ = 0 with the interpolant's
+        curvature locate the true minimum; as soon as the gap is ≤ 0 there, the root is
+        refined between lo and that point.
+        """
+        width = hi - lo
+        tau = lo + u * width
+        fddot = curv / (width * width)
+        for _ in range(4):
+            T, Q, V = flight.at(np.array([tau]))
+            g, d = c.sample(T, Q, V)
+            if g[0] <= 0.0:
+                return self._refine(c, flight, lo, tau, glo, g[0], 0.5 * (lo + tau),
+                                    (g[0] - glo) / (tau - lo))
+            step = d[0] / fddot
+            if not abs(step) > 1e-6 * width:
+                break
+            tau = min(max(tau - step, lo), hi)
+        return math.inf
+
+    # ---------------------------------------------------------------------- reset
+    def _check_acceleration(self, flight, t, q, v) -> np.ndarray:
+        """A⁻¹F at (t, q, v), which must be the flight's (ParabolicFlow's condition)."""
+        acc = self.system.acceleration(t, q, v)
+        a = flight.a
+        if not (acc == a).all() and not float(np.max(np.abs(acc - a) - 1e-12 * np.abs(a))) <= (
+                1e-12 * float(np.max(np.abs(a)))):
+            raise ValueError(f"ParabolicFlow needs a constant acceleration A⁻¹F; it changed "
+                             f"from {a} to {acc} over [{flight.t:.17g}, {t:.17g}] (use "
+                             "NumericFlow).")
+        return acc
+
+    def _reset(self, i, t, q, v_minus, acc):
+        """The law of constraint `i` at (t, q, v₋): (the Impact, ḟ₊, the gap's floor).
+
+        Hands the flight over to the engine where the engine would do more than apply the
+        law: a slow (grazing) approach, another surface touched, an output that rests on the
+        surface or still approaches it, an impact that ends an accumulating sequence (its
+        Zeno monitor, as the engine's, or a hop below the gap's round-off).
+        """
+        c = self.cons[i]
+        grad = c.gradient_value(t, q)
+        w = c.surface_velocity(t, q)
+        frame = ContactFrame.from_cholesky(self.A, self.L, grad, c.tangent_value(t, q))
+        acc_n = float(grad @ acc)
+        fdot = frame.normal_speed(v_minus - w)
+        scale = speed_scale(frame, v_minus - w, w, acc_n, self.time_scale)
+        if -fdot <= _GRAZE_SPEED * scale:
+            raise _Handover
+        for j, other in enumerate(self.cons):
+            if j != i and abs(other.gap_value(t, q)) <= self._floor(other, t, q):
+                raise _Handover
+        result = c.law.resolve(frame, v_minus - w)
+        v_plus = result.v_plus + w
+        sep = frame.normal_speed(result.v_plus)
+        # the laws dissipate, |v_rel| does not grow: the scale after is at most `scale`
+        if sep <= self.opt.contact_vtol * scale and sep <= self.opt.contact_vtol * speed_scale(
+                frame, result.v_plus, w, acc_n, self.time_scale):
+            raise _Handover
+        floor = gap_floor(c.gap_value(t, q), grad, w, t, q)
+        monitor = copy.copy(self.zeno[i])
+        if monitor.update(t, sep, floor / -fdot) is not None:
+            raise _Handover
+        if sep <= _GRAZE_SPEED * scale:  # is the hop below the gap's round-off?
+            a_n = acc_n + c.gamma_value(t, q, v_plus, self.time_scale)
+            if a_n < 0.0 and sep * sep <= 2.0 * -a_n * floor:
+                raise _Handover
+        self.zeno[i] = monitor
+        impulse, normal, tangent = frame.impulse_components(v_plus - v_minus)
+        return (Impact(t, q, v_minus, v_plus, i, c.name, ImpactKind.IMPACT, impulse, normal,
+                       tangent, result.regime), sep, floor)

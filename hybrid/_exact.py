@@ -31,7 +31,6 @@ The reset at each impact is the constraint's own law (:meth:`ImpactLaw.resolve
 
 from __future__ import annotations
 
-import copy
 import math
 from typing import NamedTuple
 
@@ -39,6 +38,8 @@ import numpy as np
 
 from ._bracket import IllinoisBracket
 from ._dense import PiecewiseChebyshev, lobatto_nodes, samples_to_coefficients
+from ._engine._run import Run
+from ._engine._run import _Stop as _EngineStop
 from ._engine._zeno import ZenoMonitor
 from ._errors import SimulationError
 from ._metric import ContactFrame
@@ -52,6 +53,7 @@ _EPS = np.finfo(float).eps
 _PER_PERIOD = 16
 _WINDOW = 48
 _HEAD = 8
+_HEAD_POWERS = np.arange(_HEAD) / _HEAD
 _MAX_ITER = 100
 #: approaches slower than this fraction of the speed scale go to the engine (grazing test)
 _GRAZE_SPEED = 1e-3
@@ -175,6 +177,17 @@ def _dip_minimum(gl, gr, a1, b1):
         return ok, u, 2 * a2 + 6 * a3 * u
 
 
+def _dip_minimum_scalar(gl: float, gr: float, a1: float, b1: float):
+    """:func:`_dip_minimum` for one interval, in floats."""
+    a2, a3 = _hermite_coefficients(gl, gr, a1, b1)
+    disc = a2 * a2 - 3 * a1 * a3
+    if disc < 0.0 or a2 + math.sqrt(disc) == 0.0:
+        return False, math.nan, math.nan
+    u = -a1 / (a2 + math.sqrt(disc))
+    pmin = gl + u * (a1 + u * (a2 + u * a3))
+    return 0.0 < u < 1.0 and pmin < 0.5 * min(gl, gr), u, 2 * a2 + 6 * a3 * u
+
+
 def interval_events(G: np.ndarray, D: np.ndarray, taus: np.ndarray) -> Intervals:
     """Which intervals of sampled windows may hold the first crossing of a gap.
 
@@ -238,6 +251,10 @@ def _hermite_root_scalar(gl: float, gr: float, a1: float, b1: float) -> tuple[fl
 
 # -- the run ---------------------------------------------------------------------------------
 
+#: the message of an engine leg that hands the run back to the exact flights
+_BACK = "handed back to the exact flights"
+
+
 class _Handover(Exception):
     """Internal: the flight from the last recorded state is the engine's."""
 
@@ -268,6 +285,8 @@ class ExactRun:
     def __init__(self, system, flow, options, max_impacts, h):
         self.system, self.flow, self.opt = system, flow, options
         self.max_impacts, self.h = max_impacts, h
+        #: τ = 0, the head (filled per flight), the grid h, 2h, ..., W h
+        self.first_window = np.concatenate((np.zeros(_HEAD + 1), h * np.arange(1, _WINDOW + 1)))
         self.cons = system.constraints
         self.A = np.asarray(system.mass, dtype=float)
         self.L = np.linalg.cholesky(self.A)
@@ -275,8 +294,13 @@ class ExactRun:
         self.rec_t: list[float] = []
         self.rec_y: list[np.ndarray] = []
         self.impacts: list[Impact] = []
-        #: the flights: (Parabola, duration)
+        #: the flights since the last engine leg: (Parabola, duration)
         self.flights: list[tuple[Parabola, float]] = []
+        #: dense output so far, as arrays of PiecewiseChebyshev.to_arrays (flights, legs)
+        self.pieces: list[dict[str, np.ndarray]] = []
+        #: what the engine legs recorded: contact phases, contact-force pieces
+        self.contacts: list = []
+        self.forces: list[dict[str, np.ndarray]] = []
         #: the engine's Zeno monitors, fed the same impacts (handed over with the run)
         self.zeno = [ZenoMonitor(options.zeno_impacts, options.zeno_speed_ratio)
                      for _ in self.cons]
@@ -286,32 +310,45 @@ class ExactRun:
         self.rec_t.append(float(t))
         self.rec_y.append(np.concatenate((q, v)))
 
-    def _dense(self, n) -> PiecewiseChebyshev:
-        """The exact quadratic pieces of the flights, as one piecewise Chebyshev."""
-        k = len(self.flights)
-        if not k:
-            return PiecewiseChebyshev(2 * n)
-        a = np.array([p.t for p, _ in self.flights])
-        b = a + np.array([tau for _, tau in self.flights])
-        C = np.array([p.coefficients(tau) for p, tau in self.flights])
-        return PiecewiseChebyshev.from_arrays(a, b, b.copy(), C)
+    def _flush_flights(self):
+        """The flights so far as exact quadratic pieces of dense output."""
+        if self.flights:
+            a = np.array([p.t for p, _ in self.flights])
+            b = a + np.array([tau for _, tau in self.flights])
+            C = np.array([p.coefficients(tau) for p, tau in self.flights])
+            self.pieces.append({"dense_a": a, "dense_b": b, "dense_end": b.copy(),
+                                "dense_c": C})
+            self.flights = []
+
+    def _absorb(self, leg: Trajectory):
+        """Append an engine leg's record (which starts at the last recorded state)."""
+        self._flush_flights()
+        self.rec_t.extend(leg.t[1:].tolist())
+        self.rec_y.extend(np.concatenate((leg.q[1:], leg.v[1:]), axis=1))
+        self.impacts.extend(leg.impacts)
+        self.pieces.append(leg._dense.to_arrays())
+        self.contacts.extend(leg.contacts)
+        if leg._force is not None and len(leg._force):
+            self.forces.append(leg._force.to_arrays())
 
     def _trajectory(self, status, message) -> Trajectory:
         n = self.A.shape[0]
+        self._flush_flights()
         Y = np.array(self.rec_y).reshape(-1, 2 * n)
+        force = _concatenated(self.forces, "dense", len(self.cons)) if self.forces else None
         return Trajectory(np.array(self.rec_t), Y[:, :n], Y[:, n:], self.impacts, status,
-                          message, self._dense(n), n_constraints=len(self.cons))
+                          message, _concatenated(self.pieces, "dense", 2 * n),
+                          contacts=self.contacts, contact_force=force,
+                          n_constraints=len(self.cons))
 
     # ------------------------------------------------------------------------ run
     def run(self, t0, t1, q, v) -> Trajectory:
         """Simulate from (t0, q, v) to t1; return the Trajectory."""
         self._record(t0, q, v)
         try:
-            self._loop(t0, t1, q, v)
+            self._legs(t0, t1, q, v)
         except _Stop as stop:
             return self._trajectory(stop.status, stop.message)
-        except _Handover:
-            return self._handover(t1)
         except SimulationError:
             raise
         except KeyboardInterrupt as err:
@@ -325,10 +362,19 @@ class ExactRun:
             raise SimulationError(msg, self._trajectory(Status.FAILED, msg)) from err
         raise AssertionError("unreachable")
 
-    def _loop(self, t0, t1, q, v):
-        if any(abs(c.gap_value(t0, q)) <= self._floor(c, t0, q) for c in self.cons):
-            raise _Handover  # a start on a surface: the engine's start transition
-        t, last, sep, floor = t0, -1, math.inf, 0.0
+    def _legs(self, t, t1, q, v):
+        """Exact legs, and engine legs where a flight is not a plain one, to the end."""
+        last, sep, floor = -1, math.inf, 0.0
+        if any(abs(c.gap_value(t, q)) <= self._floor(c, t, q) for c in self.cons):
+            t, q, v, last, sep, floor = self._engine_leg(t1)  # a start on a surface
+        while True:
+            try:
+                self._exact_leg(t, t1, q, v, last, sep, floor)
+            except _Handover:
+                t, q, v, last, sep, floor = self._engine_leg(t1)
+
+    def _exact_leg(self, t, t1, q, v, last, sep, floor):
+        """Exact flights from (t, q, v) until the run ends (_Stop) or the engine's turn."""
         while True:
             flight = self.flow.exact_flight(self.system, t, q, v)
             found = self._next_impact(flight, last, sep, floor, t1 - t)
@@ -350,46 +396,37 @@ class ExactRun:
                             f"stopped after max_impacts={self.max_impacts} impacts.")
             t, q, v, last = T, Q, impact.v_plus, i
 
-    def _handover(self, t1) -> Trajectory:
-        """The engine from the last recorded state to `t1`; its record appended to this one."""
-        from ._engine._run import Run
+    def _engine_leg(self, t1):
+        """The engine from the last recorded state, until it hands back or the run ends.
 
+        The engine (:class:`_EngineLeg`) hands back after a plain impact that follows a
+        flight of at least h (the chattering, contact or graze it was given is over); returns
+        the state after it: (t, q, v, constraint, ḟ₊, the gap's floor).
+        """
         n = self.A.shape[0]
         t, y = self.rec_t[-1], self.rec_y[-1]
         left = None if self.max_impacts is None else self.max_impacts - len(self.impacts)
+        leg = _EngineLeg(self.system, self.flow, self.opt, left, self.h, self.zeno)
         try:
-            run = Run(self.system, self.flow, self.opt, left)
-            run.zeno = self.zeno  # the accumulating sequence goes on in the engine
-            tail = run.run(t, t1, y[:n].copy(), y[n:].copy())
+            tail = leg.run(t, t1, y[:n].copy(), y[n:].copy())
         except SimulationError as err:
-            raise SimulationError(str(err), self._joined(err.trajectory)) from err
+            self._absorb(err.trajectory)
+            raise SimulationError(str(err), self._trajectory(Status.FAILED, str(err))) from err
         except KeyboardInterrupt as err:
             part = getattr(err, "trajectory", None)
             if part is not None:
-                err.trajectory = self._joined(part)  # type: ignore[attr-defined]
+                self._absorb(part)
             raise
-        return self._joined(tail)
-
-    def _joined(self, tail: Trajectory) -> Trajectory:
-        """The record so far followed by the engine's `tail` (which starts at its last state)."""
-        n = self.A.shape[0]
-        head = self._dense(n).to_arrays()
-        rest = tail._dense.to_arrays()
-        C1, C2 = head["dense_c"], rest["dense_c"]
-        m = max(C1.shape[1], C2.shape[1])
-        C = np.zeros((C1.shape[0] + C2.shape[0], m, 2 * n))
-        C[: C1.shape[0], : C1.shape[1]] = C1
-        C[C1.shape[0]:, : C2.shape[1]] = C2
-        a, b, end = (np.concatenate((head[f"dense_{k}"], rest[f"dense_{k}"]))
-                     for k in ("a", "b", "end"))
-        dense = PiecewiseChebyshev.from_arrays(a, b, end, C)
-        Y = np.array(self.rec_y).reshape(-1, 2 * n)
-        t = np.concatenate((self.rec_t, tail.t[1:]))
-        return Trajectory(t, np.concatenate((Y[:, :n], tail.q[1:])),
-                          np.concatenate((Y[:, n:], tail.v[1:])), self.impacts + tail.impacts,
-                          tail.status, tail.message, dense, tail.events,
-                          contacts=tail.contacts, contact_force=tail._force,
-                          n_constraints=len(self.cons))
+        self._absorb(tail)
+        if tail.message != _BACK:
+            raise _Stop(tail.status, tail.message)
+        self.zeno = leg.zeno
+        imp = self.impacts[-1]
+        c = self.cons[imp.constraint]
+        w = c.surface_velocity(imp.t, imp.q)
+        sep = c.normal_speed(imp.t, imp.q, imp.v_plus)
+        floor = gap_floor(0.0, c.gradient_value(imp.t, imp.q), w, imp.t, imp.q)
+        return imp.t, imp.q, imp.v_plus, imp.constraint, sep, floor
 
     # ------------------------------------------------------------------ one flight
     @staticmethod
@@ -404,8 +441,8 @@ class ExactRun:
         if not first < h:
             raise _Handover  # the surface just hit hardly separates: chattering, contact
         first = max(first, 1e-9 * h)
-        head = first * (h / first) ** (np.arange(_HEAD) / _HEAD)
-        taus = np.concatenate(([0.0], head, h * np.arange(1, _WINDOW + 1)))
+        taus = self.first_window.copy()
+        taus[1:_HEAD + 1] = first * (h / first) ** _HEAD_POWERS
         start = 0
         while True:
             T, Q, V = flight.at(taus)
@@ -451,7 +488,7 @@ class ExactRun:
         crossing is refined (:meth:`_refine`), a dip tested (:meth:`_dip_root`), and the
         scan goes on after a dip that stays above the surface.
         """
-        dt = np.diff(taus)
+        dt = taus[1:] - taus[:-1]
         a1, b1 = D[:-1] * dt, D[1:] * dt
         gl, gr = G[:-1], G[1:]
         for k in np.flatnonzero((gr <= 0) | _dip_candidates(gl, gr, a1, b1)).tolist():
@@ -461,7 +498,7 @@ class ExactRun:
                 u, slope = _hermite_root_scalar(gk, gk1, ak, bk)
                 return self._refine(c, flight, lo, hi, gk, gk1, lo + u * (hi - lo),
                                     slope / (hi - lo))
-            ok, u, curv = _dip_minimum(gk, gk1, ak, bk)
+            ok, u, curv = _dip_minimum_scalar(gk, gk1, ak, bk)
             if ok:
                 root = self._dip_root(c, flight, lo, hi, gk, float(u), float(curv))
                 if root < math.inf:
@@ -482,7 +519,7 @@ class ExactRun:
         if ghi == 0.0:
             return float(hi)
         br = IllinoisBracket(float(lo), float(hi), float(glo), float(ghi))
-        ftol = 4 * _EPS * (1.0 + float(np.max(np.abs(flight.q))))
+        ftol = None
         t_abs = abs(flight.t)
         if not br.lo < x < br.hi:
             x = br.secant()
@@ -496,8 +533,13 @@ class ExactRun:
                 slope = (g - g_prev) / (x - x_prev)
             xtol = 4 * _EPS * (t_abs + br.hi)
             step = g / slope if slope else math.inf
-            if abs(step) <= xtol or (abs(g) <= ftol and abs(step) <= 1e3 * xtol):
+            if abs(step) <= xtol:
                 return x
+            if abs(step) <= 1e3 * xtol:  # and the gap at round-off
+                if ftol is None:
+                    ftol = 4 * _EPS * (1.0 + float(np.abs(flight.q).max()))
+                if abs(g) <= ftol:
+                    return x
             if br.width <= xtol:
                 return br.hi
             x_prev, g_prev = x, g
@@ -567,15 +609,57 @@ class ExactRun:
         if sep <= self.opt.contact_vtol * scale and sep <= self.opt.contact_vtol * speed_scale(
                 frame, result.v_plus, w, acc_n, self.time_scale):
             raise _Handover
-        floor = gap_floor(c.gap_value(t, q), grad, w, t, q)
-        monitor = copy.copy(self.zeno[i])
-        if monitor.update(t, sep, floor / -fdot) is not None:
-            raise _Handover
+        floor = gap_floor(0.0, grad, w, t, q)  # f = 0 at the located impact, to round-off
+        monitor = self.zeno[i]
+        before = dict(monitor.__dict__)
+        hop_below_floor = False
         if sep <= _GRAZE_SPEED * scale:  # is the hop below the gap's round-off?
             a_n = acc_n + c.gamma_value(t, q, v_plus, self.time_scale)
-            if a_n < 0.0 and sep * sep <= 2.0 * -a_n * floor:
-                raise _Handover
-        self.zeno[i] = monitor
+            hop_below_floor = a_n < 0.0 and sep * sep <= 2.0 * -a_n * floor
+        if monitor.update(t, sep, floor / -fdot) is not None or hop_below_floor:
+            monitor.__dict__.update(before)  # the engine feeds it this impact again
+            raise _Handover
         impulse, normal, tangent = frame.impulse_components(v_plus - v_minus)
         return (Impact(t, q, v_minus, v_plus, i, c.name, ImpactKind.IMPACT, impulse, normal,
                        tangent, result.regime), sep, floor)
+
+
+def _concatenated(arrays: list[dict[str, np.ndarray]], prefix: str, dim: int
+                  ) -> PiecewiseChebyshev:
+    """One PiecewiseChebyshev of consecutive pieces given as ``to_arrays`` dicts."""
+    if not arrays:
+        return PiecewiseChebyshev(dim)
+    m = max(d[f"{prefix}_c"].shape[1] for d in arrays)
+    C = np.concatenate([np.pad(d[f"{prefix}_c"], ((0, 0), (0, m - d[f"{prefix}_c"].shape[1]),
+                                                  (0, 0))) for d in arrays])
+    a, b, end = (np.concatenate([d[f"{prefix}_{k}"] for d in arrays])
+                 for k in ("a", "b", "end"))
+    return PiecewiseChebyshev.from_arrays(a, b, end, C)
+
+
+class _EngineLeg(Run):
+    """The engine for a stretch of an exact run: it hands back after a plain impact.
+
+    A plain impact: the only record of its transition, of kind IMPACT, in free flight with
+    no contact open, after a flight of at least `h` since the previous transition (so not
+    inside an accumulating sequence). The run then stops with the message :data:`_BACK`.
+    """
+
+    def __init__(self, system, flow, options, max_impacts, h, zeno):
+        super().__init__(system, flow, options, max_impacts)
+        self.zeno = zeno  # the accumulating sequence goes on in the engine
+        self.h = h
+        self.t_prev: float | None = None
+
+    def _phase(self, t, y, t1, first_step):
+        if self.t_prev is None:
+            self.t_prev = t
+        before = len(self.impacts)
+        out = super()._phase(t, y, t1, first_step)
+        new = self.impacts[before:]
+        t_now = self.rec_t[-1]
+        if (len(new) == 1 and new[0].kind is ImpactKind.IMPACT and new[0].t == t_now
+                and not self.mode and not self.open and t_now - self.t_prev >= self.h):
+            raise _EngineStop(Status.EVENT, _BACK)
+        self.t_prev = t_now
+        return out

@@ -602,7 +602,8 @@ class MechanicalSystem:
             :meth:`generalized_force` and :meth:`cholesky`.
         """
         F = np.asarray(self.force(t, q, v), dtype=float)
-        if F.shape != q.shape or not math.isfinite(F.sum()):
+        # F·F is finite exactly when F is (or overflows, which the full check then passes)
+        if F.shape != q.shape or not math.isfinite(F @ F):
             F = self.generalized_force(t, q, v)  # raises the detailed error
         if self._Ainv is not None:
             return self._Ainv @ F
@@ -630,10 +631,14 @@ class MechanicalSystem:
             As :meth:`acceleration`.
         """
         n = y.shape[0] // 2
-        out = np.empty_like(y)
-        out[:n] = y[n:]
-        out[n:] = self.acceleration(t, y[:n], y[n:])
-        return out
+        q, v = y[:n], y[n:]
+        if self._Ainv is None:
+            return np.concatenate((v, self.acceleration(t, q, v)))
+        # constant mass (the fast path of every solver stage): acceleration() inlined
+        F = np.asarray(self.force(t, q, v), dtype=float)
+        if F.shape != q.shape or not math.isfinite(F @ F):
+            F = self.generalized_force(t, q, v)  # raises the detailed error
+        return np.concatenate((v, self._Ainv @ F))
 
     def field_jacobian_value(self, t: float, y: np.ndarray) -> np.ndarray | None:
         """∂ẏ/∂y from `field_jacobian`, validated: shape (2n, 2n), finite; None without it.

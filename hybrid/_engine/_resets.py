@@ -16,6 +16,7 @@ plastic impulse LCP (also CAPTURE).
 
 from __future__ import annotations
 
+import math
 from dataclasses import replace
 
 import numpy as np
@@ -25,7 +26,64 @@ from .._trajectory import Impact, ImpactKind
 from .._validate import check_vector
 from ._contact import _lcp_nnls, _metric_correction
 
-__all__ = ["frame_of", "project_onto", "resolve"]
+__all__ = ["Instant", "frame_of", "project_onto", "resolve"]
+
+
+class Instant:
+    """The system's callables at one instant, each evaluated once per (t, q) (and v).
+
+    At an impact the same gradient, surface velocity, contact frame and free acceleration
+    are needed by the law, the grazing and resting tests, the Zeno monitor and the restart
+    step; the callables are functions of their arguments, so each value is computed (and
+    validated) once and reused. The memo is cleared whenever `t` changes, so it holds the
+    values of one instant only.
+    """
+
+    def __init__(self, system):
+        self.system = system
+        self._t: float | None = None
+        self._memo: dict = {}
+
+    def _get(self, key, t, make):
+        if t != self._t:
+            self._memo.clear()
+            self._t = t
+        try:
+            return self._memo[key]
+        except KeyError:
+            value = self._memo[key] = make()
+            return value
+
+    def gradient(self, i, t, q) -> np.ndarray:
+        """∇fᵢ(t, q) (validated, :meth:`Constraint.gradient_value`); do not modify."""
+        return self._get(("grad", i, q.tobytes()), t,
+                         lambda: self.system.constraints[i].gradient_value(t, q))
+
+    def surface_velocity(self, i, t, q) -> np.ndarray:
+        """wᵢ(t, q) (:meth:`Constraint.surface_velocity`); do not modify."""
+        return self._get(("w", i, q.tobytes()), t,
+                         lambda: self.system.constraints[i].surface_velocity(t, q))
+
+    def frame(self, i, t, q) -> ContactFrame:
+        """The contact frame of constraint i (:func:`frame_of`)."""
+        return self._get(("frame", i, q.tobytes()), t, lambda: frame_of(self.system, i, t, q))
+
+    def acceleration(self, t, q, v) -> np.ndarray:
+        """The free acceleration (:meth:`MechanicalSystem.acceleration`); do not modify."""
+        return self._get(("acc", q.tobytes(), v.tobytes()), t,
+                         lambda: self.system.acceleration(t, q, v))
+
+    def normal_speed(self, i, t, q, v) -> float:
+        """ḟᵢ = ∇fᵢ·(v − wᵢ), validated finite as :meth:`Constraint.normal_speed`."""
+        value = float(self.gradient(i, t, q) @ (v - self.surface_velocity(i, t, q)))
+        if not math.isfinite(value):
+            raise self.system.constraints[i]._bad("gradient` or `velocity", "finite values",
+                                                  f"ḟ = {value}", t)
+        return value
+
+    def memo(self, key, t, make):
+        """Any other value of this instant, computed by ``make()`` once per `key`."""
+        return self._get(key, t, make)
 
 
 def frame_of(system, i, t, q) -> ContactFrame:
@@ -51,7 +109,8 @@ def project_onto(system, t, q, indices, iterations: int = 2) -> np.ndarray:
     return q
 
 
-def resolve(system, options, t, q, v_minus, hit, touching, capture=False, depth=None):
+def resolve(system, options, t, q, v_minus, hit, touching, capture=False, depth=None,
+            instant=None):
     """Apply the impact laws at time t.
 
     Parameters
@@ -73,6 +132,9 @@ def resolve(system, options, t, q, v_minus, hit, touching, capture=False, depth=
         Gap tolerance δᵢ of each fired constraint (the integration's resolution of f): a
         fired constraint whose motion turns away by itself (f̈ > 0) within that depth, ḟ₋² ≤
         2 f̈ δᵢ, is a grazing minimum of f, not an impact (:func:`_grazes`).
+    instant : Instant, optional
+        The values of the system's callables at this instant, shared with the caller
+        (default: a new one).
 
     Returns
     -------
@@ -84,23 +146,24 @@ def resolve(system, options, t, q, v_minus, hit, touching, capture=False, depth=
         In the order applied; grazing contacts of the fired constraints included.
     """
     group = sorted(set(hit) | set(touching))
+    at = Instant(system) if instant is None else instant
     if options.project:
         q = project_onto(system, t, q, group if len(group) > 1 else hit)
-    frames = {i: frame_of(system, i, t, q) for i in group}
+    frames = {i: at.frame(i, t, q) for i in group}
     v = v_minus.copy()
     new: list[Impact] = []
     pending_grazing = set(hit)
     grazes = {i for i in hit if depth is not None
-              and _grazes(system, t, q, frames[i], i, v, depth.get(i, 0.0))}
+              and _grazes(at, t, q, frames[i], i, v, depth.get(i, 0.0))}
     settled = False
     for _ in range(10 * len(group)):
         changed = False
         for i in group:
-            fdot, threshold, w = _approach(system, options, t, q, frames[i], i, v)
+            fdot, threshold, w = _approach(at, options, t, q, frames[i], i, v)
             if i in grazes and i in pending_grazing:
                 v = _grazing(system, t, q, frames[i], i, v, fdot, capture, new)
             elif fdot < -threshold:
-                v = _law_impact(system, options, t, q, frames[i], i, v, w, new)
+                v = _law_impact(at, options, t, q, frames[i], i, v, w, new)
                 changed = True
                 pending_grazing.discard(i)
             elif i in pending_grazing and fdot <= threshold:
@@ -114,19 +177,19 @@ def resolve(system, options, t, q, v_minus, hit, touching, capture=False, depth=
     return q, v, _simultaneous(new, hit)
 
 
-def _approach(system, options, t, q, frame, i, v):
+def _approach(at, options, t, q, frame, i, v):
     """(ḟ, grazing threshold, w) of constraint `i` at velocity `v` (relative to its surface).
 
     The threshold is ``grazing_rtol · |N| |v_rel|`` (metric of A): the impact is grazing when
     |ḟ| is below it.
     """
-    w = system.constraints[i].surface_velocity(t, q)
+    w = at.surface_velocity(i, t, q)
     v_rel = v - w
     fdot = frame.normal_speed(v_rel)
     return fdot, options.grazing_rtol * np.sqrt(frame.norm2 * frame.dot(v_rel, v_rel)), w
 
 
-def _grazes(system, t, q, frame, i, v, depth) -> bool:
+def _grazes(at, t, q, frame, i, v, depth) -> bool:
     """The motion at constraint `i` is a minimum of f within `depth`: f̈ > 0, ḟ² ≤ 2 f̈ δ.
 
     Then the free motion would dip at most ḟ²/(2f̈) ≤ δ below the surface and turn back by
@@ -134,27 +197,27 @@ def _grazes(system, t, q, frame, i, v, depth) -> bool:
     in any dimension (the incidence-angle test cannot see it in one degree of freedom, where
     the velocity is purely normal).
     """
-    c = system.constraints[i]
-    fdot = frame.normal_speed(v - c.surface_velocity(t, q))
+    c = at.system.constraints[i]
+    fdot = frame.normal_speed(v - at.surface_velocity(i, t, q))
     if fdot >= 0.0 or depth <= 0.0:
         return False
-    acc = system.acceleration(t, q, v)
+    acc = at.acceleration(t, q, v)
     fddot = float(frame.grad @ acc) + c.gamma_value(t, q, v)
     return fddot > 0.0 and fdot * fdot <= 2.0 * fddot * depth
 
 
-def _law_impact(system, options, t, q, frame, i, v, w, new):
+def _law_impact(at, options, t, q, frame, i, v, w, new):
     """The velocity after the law's impact on constraint `i` (recorded in `new`).
 
     A law output that still approaches the surface beyond the grazing threshold is captured:
     its normal approach is removed by a plastic impulse (a second record, CAPTURE).
     """
-    c = system.constraints[i]
+    c = at.system.constraints[i]
     result = c.law.resolve(frame, v - w)
     v_plus = result.v_plus + w
     new.append(_record(frame, t, q, v.copy(), v_plus, i, c.name, ImpactKind.IMPACT,
                        result.regime))
-    fdot_plus, thr_plus, _ = _approach(system, options, t, q, frame, i, v_plus)
+    fdot_plus, thr_plus, _ = _approach(at, options, t, q, frame, i, v_plus)
     if fdot_plus < -thr_plus:
         captured = v_plus - fdot_plus / frame.norm2 * frame.N
         new.append(_record(frame, t, q, v_plus, captured, i, c.name, ImpactKind.CAPTURE))

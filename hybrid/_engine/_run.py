@@ -36,7 +36,7 @@ from .._trajectory import (
 from ._contact import ActiveContact, ContactDynamics, ModeError, select_mode
 from ._guards import scan_guards, sign_crossing
 from ._options import ContactHandling
-from ._resets import frame_of, resolve
+from ._resets import Instant, resolve
 from ._zeno import ZenoMonitor
 
 __all__ = ["Run"]
@@ -73,6 +73,8 @@ class Run:
         self.events: list[EventRecord] = []
         self.cons = system.constraints
         self.m = len(self.cons)
+        #: the callables' values at the current transition instant (computed once each)
+        self.at = Instant(system)
         self.zeno = [ZenoMonitor(options.zeno_impacts, options.zeno_speed_ratio)
                      for _ in self.cons]
         self.impacts: list[Impact] = []
@@ -164,9 +166,12 @@ class Run:
         error grows like ε |t| |∂f/∂t|, and a floor without it makes the guard refine, at
         large t, gaps that are at round-off level (just after each lift-off) for ever.
         """
+        return self.at.memo(("floor", i, q.tobytes()), t, lambda: self._floor_at(i, t, q))
+
+    def _floor_at(self, i, t, q) -> float:
         c = self.cons[i]
-        grad = float(np.linalg.norm(c.gradient_value(t, q)))
-        w = float(np.linalg.norm(c.surface_velocity(t, q)))
+        grad = float(np.linalg.norm(self.at.gradient(i, t, q)))
+        w = float(np.linalg.norm(self.at.surface_velocity(i, t, q)))
         return 64 * _EPS * (abs(c.gap_value(t, q)) + grad * (1.0 + float(np.linalg.norm(q))
                                                                + abs(t) * w))
 
@@ -460,16 +465,21 @@ class Run:
         h = last_step
         if self.mode:
             return h
-        acc = self.system.acceleration(t, q, v)
+        acc = self.at.acceleration(t, q, v)
         for imp in self.impacts[-len(self.cons):]:
             if imp.t != t:
                 continue
-            c = self.cons[imp.constraint]
-            u = c.normal_speed(t, q, v)
-            a_n = float(c.gradient_value(t, q) @ acc) + c.gamma_value(t, q, v, self.time_scale)
+            i = imp.constraint
+            u = self.at.normal_speed(i, t, q, v)
+            a_n = float(self.at.gradient(i, t, q) @ acc) + self._gamma(i, t, q, v)
             if u > 0.0 and a_n < 0.0:
                 h = min(h, 0.25 * u / -a_n)  # an eighth of the predicted flight 2u/|a_n|
         return h
+
+    def _gamma(self, i, t, q, v) -> float:
+        """γᵢ(t, q, v) of f̈ = ∇f·q̈ + γ (:meth:`Constraint.gamma_value`), once per instant."""
+        return self.at.memo(("gamma", i, q.tobytes(), v.tobytes()), t,
+                            lambda: self.cons[i].gamma_value(t, q, v, self.time_scale))
 
     def _slow(self, i, t, q, v) -> bool:
         """|ḟ| ≤ 10⁻³ of the motion's speed scale: an approach slow enough to be a graze."""
@@ -483,7 +493,7 @@ class Run:
         tolerances: the gap's round-off floor).
         """
         rtol, atol = getattr(self.flow, "rtol", 0.0), getattr(self.flow, "atol", 0.0)
-        grad = np.abs(self.cons[i].gradient_value(t, q))
+        grad = np.abs(self.at.gradient(i, t, q))
         return max(self._floor(i, t, q), float(grad @ (atol + rtol * np.abs(q))))
 
     def _hop_below_floor(self, i, t, q, v) -> bool:
@@ -494,12 +504,11 @@ class Run:
         gap carries an error ε|t||∂f/∂t|, chattering would otherwise go on at noise level);
         it is the end of the accumulating sequence.
         """
-        c = self.cons[i]
-        u = c.normal_speed(t, q, v)
+        u = self.at.normal_speed(i, t, q, v)
         if u <= 0.0:
             return False
-        acc = self.system.acceleration(t, q, v)
-        a_n = float(c.gradient_value(t, q) @ acc) + c.gamma_value(t, q, v, self.time_scale)
+        acc = self.at.acceleration(t, q, v)
+        a_n = float(self.at.gradient(i, t, q) @ acc) + self._gamma(i, t, q, v)
         if a_n >= 0.0 or u * u > 2.0 * -a_n * self._floor(i, t, q):
             return False
         return not self._resting(i, t, q, v)  # a plastic impact: a plain contact entry
@@ -509,7 +518,8 @@ class Run:
         n = self.n
         q, v_minus = y[:n], y[n:].copy()
         depth = {i: self._depth(i, t, q) for i in hit if self._slow(i, t, q, v_minus)}
-        q, v, new = resolve(self.system, self.opt, t, q, v_minus, hit, touching, capture, depth)
+        q, v, new = resolve(self.system, self.opt, t, q, v_minus, hit, touching, capture, depth,
+                            self.at)
         self._record(t, np.concatenate((q, v_minus)))
         self._record(t, np.concatenate((q, v)))
         self.pending = None  # both sides are recorded: a later failure must not re-add y₋
@@ -520,10 +530,9 @@ class Run:
             if imp.kind is ImpactKind.GRAZING:
                 continue
             self.n_impacts += 1
-            c = self.cons[imp.constraint]
             if imp.kind is not ImpactKind.CAPTURE:
-                speed = c.normal_speed(t, q, imp.v_plus)
-                landing = abs(c.normal_speed(t, q, imp.v_minus))
+                speed = self.at.normal_speed(imp.constraint, t, q, imp.v_plus)
+                landing = abs(self.at.normal_speed(imp.constraint, t, q, imp.v_minus))
                 resolution = self._floor(imp.constraint, t, q) / max(landing, _TINY)
                 t_acc = self.zeno[imp.constraint].update(t, speed, resolution)
                 if t_acc is None and self._hop_below_floor(imp.constraint, t, q, imp.v_plus):
@@ -552,8 +561,8 @@ class Run:
 
     def _complete_zeno(self, t, q, v, i):
         """Set the relative normal velocity of constraint i to zero (the sequence's limit)."""
-        frame = frame_of(self.system, i, t, q)
-        w = self.cons[i].surface_velocity(t, q)
+        frame = self.at.frame(i, t, q)
+        w = self.at.surface_velocity(i, t, q)
         return v - frame.normal_speed(v - w) / frame.norm2 * frame.N
 
     def _impact_events(self, t, q, imp):
@@ -638,12 +647,11 @@ class Run:
         The scale is |N| (|q̇ − w| + |w|) (metric of A) plus the normal speed the free
         forces build up over the time scale, |∇f·q̈| T.
         """
-        c = self.cons[i]
-        frame = frame_of(self.system, i, t, q)
-        w = c.surface_velocity(t, q)
+        frame = self.at.frame(i, t, q)
+        w = self.at.surface_velocity(i, t, q)
         v_rel = v - w
         fdot = frame.normal_speed(v_rel)
-        acc = float(frame.grad @ self.system.acceleration(t, q, v))
+        acc = float(frame.grad @ self.at.acceleration(t, q, v))
         scale = (math.sqrt(frame.norm2) * (math.sqrt(max(frame.dot(v_rel, v_rel), 0.0))
                                            + math.sqrt(max(frame.dot(w, w), 0.0)))
                  + abs(acc) * self.time_scale)

@@ -21,6 +21,10 @@ Format versions
     (p,) (k of each record, 0 when it has no tangential components; the rows are padded with
     zeros) and ``impact_regime`` (p,) (the ImpactRegime value, "" for None). Version-2 files
     load with impulses and regimes None.
+4
+    Version 3 (with ``format_version`` = 4) plus ``dense_stored`` (1, or 0 for a run
+    simulated with ``dense=False``: then the ``dense_*`` and ``force_*`` pieces are empty and
+    the loaded trajectory has no dense output either). Older files load as dense.
 
 :func:`load_trajectory` reads every version up to :data:`FORMAT_VERSION` and validates what it
 reads: anything it cannot use raises one :class:`ValueError` that names the file.
@@ -53,7 +57,7 @@ from ._trajectory import (
 __all__ = ["FORMAT_VERSION", "load_trajectory", "save_trajectory"]
 
 #: the version :func:`save_trajectory` writes
-FORMAT_VERSION = 3
+FORMAT_VERSION = 4
 
 # key -> (dtype kind, ndim) per format version; "f" float, "i" integer, "U" text
 _V1 = {
@@ -81,7 +85,8 @@ _V3 = {
     "impact_impulse_known": ("i", 1), "impact_impulse_tangent": ("f", 2),
     "impact_tangent_dim": ("i", 1), "impact_regime": ("U", 1),
 }
-_KEYS = {1: _V1, 2: _V2, 3: _V3}
+_V4 = {**_V3, "dense_stored": ("i", 0)}
+_KEYS = {1: _V1, 2: _V2, 3: _V3, 4: _V4}
 
 
 class _Unusable(Exception):
@@ -116,12 +121,16 @@ def save_trajectory(traj: Trajectory, path) -> Path:
     n = traj.dim
     imp, evs, cons = traj.impacts, traj.events, traj.contacts
     m = traj.n_constraints
-    force = traj._force if traj._force is not None else PiecewiseChebyshev(0)
+    stored = traj.has_dense
+    force = traj._force if traj._force is not None and stored else PiecewiseChebyshev(
+        0 if m is None else m)
+    dense = traj._dense if traj._dense is not None else PiecewiseChebyshev(2 * n)
     slips = [s for c in cons for s in c.slip]
-    pieces: dict[str, Any] = {**traj._dense.to_arrays("dense"), **force.to_arrays("force"),
+    pieces: dict[str, Any] = {**dense.to_arrays("dense"), **force.to_arrays("force"),
                               **_impulse_arrays(imp, n)}
     np.savez_compressed(
         path, format_version=np.array(FORMAT_VERSION),
+        dense_stored=np.array(int(stored), dtype=np.int64),
         t=traj.t, q=traj.q, v=traj.v,
         impact_t=np.array([i.t for i in imp], dtype=float),
         impact_q=np.array([i.q for i in imp], dtype=float).reshape(-1, n),
@@ -177,7 +186,7 @@ def _impulse_arrays(imp, n: int) -> dict[str, np.ndarray]:
 
 # ------------------------------------------------------------------------------------ load
 def load_trajectory(path) -> Trajectory:
-    """Read and validate a file written by :func:`save_trajectory` (any version ≤ 3).
+    """Read and validate a file written by :func:`save_trajectory` (any version ≤ 4).
 
     Parameters
     ----------
@@ -228,7 +237,7 @@ def _read(name: str) -> dict[str, np.ndarray]:
 
 def _version(data) -> int:
     if "format_version" not in data:
-        later = sorted(set(data) & (set(_V3) - set(_V1)))
+        later = sorted(set(data) & (set(_V4) - set(_V1)))
         if later:
             raise _Unusable(f"it has no `format_version` (version 1) but holds key(s) of a "
                             f"later version {later[:4]}; the file was altered.")
@@ -316,11 +325,19 @@ def _build(data) -> Trajectory:
     message = str(d["message"])
 
     # --- dense output: contiguous pieces covering [t[0], t[-1]], of dimension 2n
-    dense = _dense(d, "dense", "dense output")
+    stored = True
+    if version >= 4:
+        flag = int(d["dense_stored"])
+        _expect(flag in (0, 1), f"`dense_stored` must be 0 or 1; got {flag}.")
+        stored = flag == 1
+    dense: PiecewiseChebyshev | None = _dense(d, "dense", "dense output")
     a, _, e, C = dense._arrays()
     _expect(C.shape[2] == 2 * n, f"`dense_c` must have last dimension 2n = {2 * n}; got "
                                  f"{C.shape[2]}.")
-    if a.size:
+    if not stored:
+        _expect(a.size == 0, "`dense_stored` is 0 but the file holds dense-output pieces.")
+        dense = None
+    elif a.size:
         _expect(a[0] == lo and e[-1] == hi and bool(np.all(a[1:] == e[:-1])),
                 f"the dense output must cover [{lo!r}, {hi!r}] with contiguous pieces; its "
                 f"pieces start at {a[0]!r} and end at {e[-1]!r}.")
@@ -387,6 +404,8 @@ def _build(data) -> Trajectory:
     # --- contact forces: dimension m, pieces inside the record span
     force = _dense(d, "force", "contact forces")
     fa, _, fe, _ = force._arrays()
+    _expect(stored or fa.size == 0,
+            "`dense_stored` is 0 but the file holds contact-force pieces.")
     if m is None:
         _expect(force.dim == 0 and fa.size == 0 and not contacts,
                 "`n_constraints` is unknown (-1) but the file holds contacts or forces.")

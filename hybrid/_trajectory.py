@@ -242,7 +242,8 @@ class Trajectory:
     ----------
     t, q, v, impacts, status, message, dense, events
         As the attributes below; `dense` is the :class:`~hybrid._dense.PiecewiseChebyshev`
-        of y = (q, v), dimension 2n, covering [t[0], t[-1]].
+        of y = (q, v), dimension 2n, covering [t[0], t[-1]], or None for a run simulated
+        with ``dense=False`` (no dense output and no contact forces are stored).
     contacts : sequence of Contact, optional
         The persistent-contact phases.
     contact_force : PiecewiseChebyshev, optional
@@ -254,7 +255,9 @@ class Trajectory:
     Attributes
     ----------
     t : ndarray, shape (k,)
-        Output times: every solver step, and each impact time twice (both sides).
+        Output times: every solver step, and each impact time twice (both sides). With
+        ``simulate(..., dense=False)``: only the start, both sides of each impact, the
+        contact starts and ends (mode changes), event stops and the end.
     q, v : ndarray, shape (k, n)
         Configuration and velocity at ``t``.
     impacts : list of Impact
@@ -272,7 +275,8 @@ class Trajectory:
     """
 
     def __init__(self, t, q, v, impacts, status: Status, message: str,
-                 dense: PiecewiseChebyshev, events=(), *, contacts=(), contact_force=None,
+                 dense: PiecewiseChebyshev | None, events=(), *, contacts=(),
+                 contact_force=None,
                  n_constraints=None):
         self.t = np.asarray(t, dtype=float)
         self.q = np.asarray(q, dtype=float)
@@ -280,6 +284,9 @@ class Trajectory:
         self.impacts = list(impacts)
         self.status = Status(status)
         self.message = str(message)
+        if dense is not None and not isinstance(dense, PiecewiseChebyshev):
+            raise ValueError("`dense` must be a PiecewiseChebyshev or None; got "
+                             f"{type(dense).__name__}.")
         self._dense = dense
         self.events = list(events)
         self.contacts = tuple(contacts)
@@ -311,6 +318,18 @@ class Trajectory:
     def dim(self) -> int:
         """Number of degrees of freedom n."""
         return self.q.shape[1]
+
+    @property
+    def has_dense(self) -> bool:
+        """Whether the dense output is stored (False for a run with ``dense=False``)."""
+        return self._dense is not None
+
+    def _require_dense(self, what: str) -> None:
+        if self._dense is None:
+            raise ValueError(f"this trajectory was simulated with dense=False: it stores only "
+                             f"its transitions (the records at the start, both sides of each "
+                             f"impact, contact starts and ends and the end), no dense output; "
+                             f"{what} needs simulate(..., dense=True).")
 
     @property
     def n_constraints(self) -> int | None:
@@ -350,7 +369,9 @@ class Trajectory:
 
         Right limits: the post-impact state at an impact time, and at the final time the
         last recorded state (the post-impact state when the run ended at an impact).
+        Raises a ValueError outside the span, or for a run simulated with ``dense=False``.
         """
+        self._require_dense("evaluating traj(t)")
         tt = self._times(t)
         n = self.dim
         at_end = tt == self.t[-1]
@@ -379,9 +400,11 @@ class Trajectory:
         Raises
         ------
         ValueError
-            If `t` is outside the simulated span, or the record does not know m (a file of
-            format version 1, which predates contact records).
+            If `t` is outside the simulated span, the record does not know m (a file of
+            format version 1, which predates contact records), or the run was simulated with
+            ``dense=False``.
         """
+        self._require_dense("traj.contact_force(t)")
         tt = self._times(t)
         if self._force is None:
             raise ValueError("this trajectory does not record the number of constraints of its "

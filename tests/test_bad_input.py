@@ -233,6 +233,7 @@ CASES = [
     case("simulate-t-span-beyond-resolution", lambda: run(t_span=(1e16, 1e16 + 10.0)),
          "`t_span`"),
     case("simulate-max-impacts-bool", lambda: run(max_impacts=True), "`max_impacts`"),
+    case("simulate-dense-int", lambda: run(dense=1), "`dense` must be a bool"),
     case("simulate-max-impacts-zero", lambda: run(max_impacts=0), "`max_impacts`"),
     case("simulate-max-impacts-fraction", lambda: run(max_impacts=2.5), "`max_impacts`"),
     case("simulate-method-unknown", lambda: run(method="Euler"), "`method`"),

@@ -13,6 +13,7 @@ from scipy.integrate import solve_ivp
 import hybrid
 from hybrid import (
     Constraint,
+    ContactStart,
     EngineOptions,
     ImpactKind,
     MechanicalSystem,
@@ -1103,3 +1104,70 @@ def test_a_landing_is_not_a_graze():
     assert traj.impacts[0].kind is ImpactKind.IMPACT
     assert traj.impacts[0].v_plus[0] == pytest.approx(-0.5 * traj.impacts[0].v_minus[0],
                                                       rel=1e-12)
+
+
+# ------------------------------------------------------------------ dense=False
+def _dense_pair(name):
+    """The same run with dense=True and dense=False (impacts, contacts, a stop at the end)."""
+    from systems import rigid_body as rb
+
+    runs = {
+        "table-period-5": lambda d: simulate(bb.vibrating_table(0.5, 3.2), [0.05], [3.0],
+                                             (0.0, 1e4), max_impacts=300, dense=d),
+        "table-chattering": lambda d: simulate(bb.vibrating_table(0.5, 6.0), [0.05], [2.0],
+                                               (0.0, 1e4), max_impacts=300, dense=d),
+        "table-RK45-to-end": lambda d: simulate(bb.vibrating_table(0.8, 1.2), [0.05], [4.905],
+                                                (0.0, 30.0), method="RK45", dense=d),
+        "double-pendulum": lambda d: simulate(pendulum.pendulum_wall(0.9), [0.3, 0.2],
+                                              [-1.0, 0.5], (0.0, 10.0), max_impacts=50,
+                                              dense=d),
+        "rod-on-floor": lambda d: simulate(rb.rod(1.0, 1.0, 0.7), [0.0, 0.8, 0.3],
+                                           [0.0, 0.0, 0.0], (0.0, 3.0), dense=d),
+    }
+    return runs[name](True), runs[name](False)
+
+
+_DENSE_CASES = ["table-period-5", "table-chattering", "table-RK45-to-end", "double-pendulum",
+                "rod-on-floor"]
+
+
+@pytest.mark.parametrize("name", _DENSE_CASES)
+def test_dense_false_gives_the_same_impacts(name):
+    full, sparse = _dense_pair(name)
+    assert [(i.t, i.constraint, i.kind) for i in sparse.impacts] == [
+        (i.t, i.constraint, i.kind) for i in full.impacts]
+    np.testing.assert_array_equal([i.v_plus for i in sparse.impacts],
+                                  [i.v_plus for i in full.impacts])
+
+
+@pytest.mark.parametrize("name", _DENSE_CASES)
+def test_dense_false_gives_the_same_contacts_and_ending(name):
+    full, sparse = _dense_pair(name)
+    assert (sparse.contacts, sparse.status, sparse.message) == (
+        full.contacts, full.status, full.message)
+
+
+@pytest.mark.parametrize("name", _DENSE_CASES)
+def test_dense_false_keeps_the_transition_records_only(name):
+    """Its records are those of the dense run at the start, the impacts and the end."""
+    full, sparse = _dense_pair(name)
+    rows = {(t, *q, *v) for t, q, v in zip(full.t, full.q, full.v)}
+    assert all((t, *q, *v) in rows for t, q, v in zip(sparse.t, sparse.q, sparse.v))
+    expected = {full.t[0], full.t[-1]} | {i.t for i in full.impacts}
+    # a Zeno entry starts at the accumulation time, after the last impact it completes
+    expected |= {c.t_start for c in full.contacts if c.entered_by is not ContactStart.ZENO}
+    expected |= {c.t_end for c in full.contacts}
+    expected |= {t for c in full.contacts for iv in c.slip for t in (iv.t_start, iv.t_end)}
+    assert set(sparse.t) == expected
+
+
+def test_dense_false_trajectory_cannot_be_evaluated():
+    _, sparse = _dense_pair("table-period-5")
+    with pytest.raises(ValueError, match=r"simulated with dense=False.*traj\(t\)"):
+        sparse(sparse.t[1])
+
+
+def test_dense_false_trajectory_has_no_contact_forces():
+    _, sparse = _dense_pair("table-chattering")
+    with pytest.raises(ValueError, match="simulated with dense=False.*contact_force"):
+        sparse.contact_force(sparse.t[1])

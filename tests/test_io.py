@@ -21,6 +21,8 @@ V2_ONLY = ("format_version", "n_constraints", "contact_constraint", "contact_nam
 #: the keys format version 3 added to version 2
 V3_ONLY = ("impact_impulse", "impact_impulse_normal", "impact_impulse_known",
            "impact_impulse_tangent", "impact_tangent_dim", "impact_regime")
+#: the key format version 4 added to version 3
+V4_ONLY = ("dense_stored",)
 
 
 @pytest.fixture(scope="module")
@@ -133,7 +135,7 @@ def test_save_appends_the_npz_suffix(tmp_path, table_run):
 
 def test_file_records_its_format_version(saved):
     with np.load(saved[1]) as data:
-        assert int(data["format_version"]) == 3
+        assert int(data["format_version"]) == 4
 
 
 # ------------------------------------------------------------------ version 1
@@ -151,7 +153,7 @@ def version1(saved, table_run, tmp_path_factory):
     """A file in today's format before versioning: the version-1 keys only."""
     path = table_run.save(tmp_path_factory.mktemp("v1") / "plain.npz")
     return table_run, Trajectory.load(_rewrite(path, path.with_name("v1.npz"),
-                                               drop=V2_ONLY + V3_ONLY))
+                                               drop=V2_ONLY + V3_ONLY + V4_ONLY))
 
 
 def test_version_1_file_loads_with_no_contacts(version1):
@@ -218,7 +220,7 @@ UNUSABLE = [
                  id="version-key-removed"),
     pytest.param(_drop("n_constraints"), r"missing key\(s\) \['n_constraints'\]",
                  id="v2-key-missing"),
-    pytest.param(_mutate(format_version=np.array(4)), "format version 4, newer",
+    pytest.param(_mutate(format_version=np.array(5)), "format version 5, newer",
                  id="future-version"),
     pytest.param(_mutate(format_version=np.array(2.0)), "`format_version` must be an integer",
                  id="float-version"),
@@ -372,3 +374,42 @@ def test_unusable_impulse_records_are_named(coulomb_saved, tmp_path, make, match
     dst = make(coulomb_saved[1], tmp_path / "broken.npz")
     with pytest.raises(ValueError, match=match):
         Trajectory.load(dst)
+
+
+# ------------------------------------------------------------------ version 4: dense=False
+@pytest.fixture(scope="module")
+def sparse_saved(tmp_path_factory):
+    """A dense=False run on the table (impacts and a contact phase), saved and loaded."""
+    traj = simulate(bb.vibrating_table(0.5, 6.0), [0.05], [2.0], (0.0, 20.0), max_impacts=60,
+                    dense=False)
+    path = traj.save(tmp_path_factory.mktemp("v4") / "sparse.npz")
+    return traj, path, Trajectory.load(path)
+
+
+def test_dense_false_round_trip_keeps_the_records(sparse_saved):
+    traj, _, back = sparse_saved
+    assert traj.contacts  # the run has a contact phase, so contacts are round-tripped too
+    np.testing.assert_array_equal(back.t, traj.t)
+    np.testing.assert_array_equal(back.v, traj.v)
+    assert [(i.t, i.kind) for i in back.impacts] == [(i.t, i.kind) for i in traj.impacts]
+    assert back.contacts == traj.contacts
+
+
+def test_dense_false_round_trip_stays_without_dense_output(sparse_saved):
+    _, _, back = sparse_saved
+    with pytest.raises(ValueError, match="simulated with dense=False"):
+        back(back.t[0])
+
+
+def test_dense_flag_0_with_dense_pieces_is_rejected(tmp_path, saved):
+    dst = _rewrite(saved[1], tmp_path / "both.npz", dense_stored=np.array(0))
+    with pytest.raises(ValueError, match="`dense_stored` is 0 but the file holds dense"):
+        Trajectory.load(dst)
+
+
+def test_version_3_file_loads_with_its_dense_output(tmp_path, saved):
+    traj, path, _ = saved
+    v3 = Trajectory.load(_rewrite(path, tmp_path / "v3.npz", drop=V4_ONLY,
+                                  format_version=np.array(3)))
+    assert v3.has_dense
+    np.testing.assert_array_equal(v3(traj.t[1:-1])[0], traj(traj.t[1:-1])[0])

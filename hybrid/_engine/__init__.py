@@ -15,7 +15,7 @@ from .._events import Event, ImpactEvent
 from .._flow import Flow, NumericFlow
 from .._system import MechanicalSystem
 from .._trajectory import Trajectory
-from .._validate import check_span
+from .._validate import check_bool, check_span
 from ._options import ContactHandling, EngineOptions
 from ._run import Run
 
@@ -24,7 +24,7 @@ __all__ = ["ContactHandling", "EngineOptions", "simulate"]
 
 def simulate(system, q0, v0, t_span, *, max_impacts=None, method="DOP853", rtol=1e-10,
              atol=1e-12, events=(), flow: Flow | None = None,
-             options: EngineOptions | None = None) -> Trajectory:
+             options: EngineOptions | None = None, dense: bool = True) -> Trajectory:
     """Simulate a mechanical system through its impacts.
 
     Parameters
@@ -47,6 +47,12 @@ def simulate(system, q0, v0, t_span, *, max_impacts=None, method="DOP853", rtol=
         The flow between impacts (default ``NumericFlow(method, rtol, atol)``).
     options : EngineOptions, optional
         Event-handling tuning.
+    dense : bool
+        Store the dense output (default). With False the run keeps only the records of its
+        transitions: ``t``, ``q``, ``v`` at the start, on both sides of each impact, at each
+        contact start and end and at the end, and no per-step samples or Chebyshev pieces
+        (the impacts, contacts and events are the same); ``traj(t)`` and
+        ``traj.contact_force(t)`` then raise a ValueError.
 
     Returns
     -------
@@ -95,12 +101,13 @@ def simulate(system, q0, v0, t_span, *, max_impacts=None, method="DOP853", rtol=
         if isinstance(ev, ImpactEvent) and ev.constraint >= len(system.constraints):
             raise ValueError(f"`events[{k}].constraint` must index one of the "
                              f"{len(system.constraints)} constraints; got {ev.constraint}.")
+    dense = check_bool(dense, "dense")
     q, v = system.validate_state(t0, q0, v0)
     for i, c in enumerate(system.constraints):
         try:
             c.law.check_dimension(q.shape[0])
         except ValueError as err:
             raise ValueError(f"constraint {i} ({c.name!r}): {err}") from None
-    return Run(system, flow, options, max_impacts, events).run(t0, t1, q, v)
+    return Run(system, flow, options, max_impacts, events, dense=dense).run(t0, t1, q, v)
 
 

@@ -61,8 +61,12 @@ class _Stop(Exception):
 class Run:
     """State of one simulation: the record so far, the mode, the armed flags, the monitors."""
 
-    def __init__(self, system, flow, options, max_impacts, events=()):
+    def __init__(self, system, flow, options, max_impacts, events=(), *, dense=True):
         self.system = system
+        #: store the dense output and every step's end (False: the transitions only)
+        self.store_dense = dense
+        #: the end (t, y) of the last accepted step, recorded at the end when not dense
+        self.last: tuple[float, np.ndarray] | None = None
         self.free_flow = flow  # the user's flow, for free flight
         self.flow = flow  # the flow of the current phase (Flow.contact_flow in contact)
         self.stepper = None  # the last phase's solver, which the flow may reuse
@@ -99,6 +103,7 @@ class Run:
     # ------------------------------------------------------------------ records
     def _trajectory(self, status, message):
         n = self.n
+        self._record_last()
         t_end = self.rec_t[-1]
         ended = ContactEnd.END_OF_RUN if status is Status.COMPLETED else ContactEnd.STOPPED
         contacts = list(self.contacts)
@@ -107,8 +112,16 @@ class Run:
         contacts.sort(key=lambda c: (c.t_start, c.constraint))
         Y = np.array(self.rec_y).reshape(-1, 2 * n)
         return Trajectory(np.array(self.rec_t), Y[:, :n], Y[:, n:], self.impacts, status,
-                          message, self.dense, events=self.events, contacts=contacts,
-                          contact_force=self.force, n_constraints=self.m)
+                          message, self.dense if self.store_dense else None,
+                          events=self.events, contacts=contacts,
+                          contact_force=self.force if self.store_dense else None,
+                          n_constraints=self.m)
+
+    def _record_last(self):
+        """Without dense storage: record the last step's end when the run stopped after it."""
+        if self.last is not None and self.last[0] > self.rec_t[-1]:
+            self._record(*self.last)
+        self.last = None
 
     def _record(self, t, y):
         self.rec_t.append(float(t))
@@ -147,6 +160,7 @@ class Run:
             raise
         except Exception as err:  # a model or user-callback error: keep what was computed
             self._flush_pending()
+            self._record_last()
             t_fail = self.rec_t[-1]
             what = str(err) if isinstance(err, ValueError) else f"{type(err).__name__}: {err}"
             msg = (f"{what} (the run stopped at t={t_fail:.17g}; .trajectory holds the record "
@@ -233,7 +247,10 @@ class Run:
             ta, tb = stepper.t_old, stepper.t
             # in contact: hold f = 0 and the mode's velocity constraints exactly
             y_end = stepper.y if dyn is None else dyn.project(tb, stepper.y)
-            self._record(tb, y_end)
+            if self.store_dense:
+                self._record(tb, y_end)
+            else:
+                self.last = (tb, y_end)
             if stepper.status == "finished":
                 raise _Stop(Status.COMPLETED, "reached the end of t_span.")
             if dyn is not None:  # go on with the step size the solver proposes next
@@ -380,6 +397,8 @@ class Run:
             yield pa, pb, nodes
 
     def _append(self, pa, pb, Y, end, keep, lam_nodes):
+        if not self.store_dense:
+            return
         # in contact the projected samples are no longer the solver's polynomial: keep all
         self.dense.append(pa, pb, Y, end=end, keep=keep if lam_nodes is None else None)
         if lam_nodes is not None:

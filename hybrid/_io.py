@@ -325,18 +325,18 @@ def _build(data) -> Trajectory:
     message = str(d["message"])
 
     # --- dense output: contiguous pieces covering [t[0], t[-1]], of dimension 2n
-    stored = True
+    has_dense = True
     if version >= 4:
         flag = int(d["dense_stored"])
         _expect(flag in (0, 1), f"`dense_stored` must be 0 or 1; got {flag}.")
-        stored = flag == 1
-    dense: PiecewiseChebyshev | None = _dense(d, "dense", "dense output")
-    a, _, e, C = dense._arrays()
+        has_dense = flag == 1
+    pieces = _dense(d, "dense", "dense output")
+    a, _, e, C = pieces._arrays()
     _expect(C.shape[2] == 2 * n, f"`dense_c` must have last dimension 2n = {2 * n}; got "
                                  f"{C.shape[2]}.")
-    if not stored:
+    dense = pieces if has_dense else None
+    if not has_dense:
         _expect(a.size == 0, "`dense_stored` is 0 but the file holds dense-output pieces.")
-        dense = None
     elif a.size:
         _expect(a[0] == lo and e[-1] == hi and bool(np.all(a[1:] == e[:-1])),
                 f"the dense output must cover [{lo!r}, {hi!r}] with contiguous pieces; its "
@@ -404,7 +404,7 @@ def _build(data) -> Trajectory:
     # --- contact forces: dimension m, pieces inside the record span
     force = _dense(d, "force", "contact forces")
     fa, _, fe, _ = force._arrays()
-    _expect(stored or fa.size == 0,
+    _expect(has_dense or fa.size == 0,
             "`dense_stored` is 0 but the file holds contact-force pieces.")
     if m is None:
         _expect(force.dim == 0 and fa.size == 0 and not contacts,

@@ -372,6 +372,7 @@ class Trajectory:
         Raises a ValueError outside the span, or for a run simulated with ``dense=False``.
         """
         self._require_dense("evaluating traj(t)")
+        assert self._dense is not None
         tt = self._times(t)
         n = self.dim
         at_end = tt == self.t[-1]

@@ -5,13 +5,16 @@ after each impact with Newton's reset, using the same method and tolerances. Bot
 same process; impacts per second and their ratio are reported. Each impact sequence is then
 checked flight by flight against the exact parabolic flight (the next impact found by root
 finding from the method's own post-impact state, :func:`exact_table_impacts`): a flight whose
-exact next impact comes earlier than the recorded one is a missed impact.
+exact next impact comes earlier than the recorded one is a missed impact. The engine also
+runs with ``dense=False`` (impact records only), and a floor table measures what scipy's own
+stepping costs per impact, for the engine's steps with the engine's vector field and with the
+loop's bare one, against the loop's total.
 """
 
 from __future__ import annotations
 
 import numpy as np
-from scipy.integrate import solve_ivp
+from scipy.integrate import DOP853, RK45, solve_ivp
 
 import hybrid
 from benchmarks import SMOKE, best_cpu
@@ -21,8 +24,11 @@ G, OMEGA = 9.81, 2 * np.pi
 _LAST_STATUS: dict = {}
 
 
-def handwritten_loop(r, gamma, z0, w0, n_impacts, method, rtol, atol, t_max=1e4):
-    """Impact times and post-impact velocities from a restarted terminal-event loop."""
+def handwritten_loop(r, gamma, z0, w0, n_impacts, method, rtol, atol, t_max=1e4, steps=None):
+    """Impact times and post-impact velocities from a restarted terminal-event loop.
+
+    The number of solver steps taken is appended to the list `steps` when given.
+    """
     a = gamma * G / OMEGA**2
 
     def rhs(t, y):
@@ -37,6 +43,8 @@ def handwritten_loop(r, gamma, z0, w0, n_impacts, method, rtol, atol, t_max=1e4)
     ts, ws = [], []
     while len(ts) < n_impacts and t < t_max:
         sol = solve_ivp(rhs, (t, t_max), y, method=method, rtol=rtol, atol=atol, events=gap)
+        if steps is not None:
+            steps.append(sol.t.size - 1)
         if sol.status != 1 or not sol.t_events[0].size:
             break
         t = float(sol.t_events[0][0])
@@ -57,15 +65,17 @@ class FreshSolverFlow(hybrid.NumericFlow):
         return hybrid.Flow.restart(self, stepper, system, t0, y0, t_bound, first_step)
 
 
-def engine_run(r, gamma, z0, w0, n_impacts, method, rtol, atol, t_max=1e4, reuse=True):
+def engine_run(r, gamma, z0, w0, n_impacts, method, rtol, atol, t_max=1e4, reuse=True,
+               dense=True):
     """Impact times and post-impact velocities of :func:`hybrid.simulate` on the table.
 
     Also records, in ``_LAST_STATUS["free"]``, which consecutive pairs of impacts are a free
-    flight (no contact phase between them).
+    flight (no contact phase between them). `method` may be an OdeSolver subclass.
     """
     system = vibrating_table(r, gamma, OMEGA, G)
     flow = (hybrid.NumericFlow if reuse else FreshSolverFlow)(method, rtol=rtol, atol=atol)
-    traj = hybrid.simulate(system, [z0], [w0], (0.0, t_max), max_impacts=n_impacts, flow=flow)
+    traj = hybrid.simulate(system, [z0], [w0], (0.0, t_max), max_impacts=n_impacts, flow=flow,
+                           dense=dense)
     imps = [i for i in traj.impacts if i.kind is not hybrid.ImpactKind.GRAZING]
     ts = np.array([i.t for i in imps])
     ws = np.array([i.v_plus[0] for i in imps])
@@ -121,16 +131,19 @@ CASES = [
 def main() -> str:
     """The markdown table of the engine against the hand-written loop."""
     rows = ["| r, Γ | method | impacts (engine / loop) | contact phases (engine) "
-            "| engine impacts/s | loop impacts/s "
-            "| speed ratio "
+            "| engine impacts/s | engine, dense=False | loop impacts/s "
+            "| speed ratio | ratio, dense=False "
             "| missed / spurious / zero-length flights: engine | ... loop |",
-            "|---|---|---|---|---|---|---|---|---|"]
+            "|---|---|---|---|---|---|---|---|---|---|---|"]
     for r, gamma, z0, w0, n in CASES:
         n = min(n, 60) if SMOKE else n
         for method in ("DOP853", "RK45"):
             args = (r, gamma, z0, w0, n, method, 1e-10, 1e-12)
             te, (ts_e, ws_e) = _time(engine_run, *args)
             free, contacts = _LAST_STATUS["free"], _LAST_STATUS["contacts"]
+            ts_, (ts_s, ws_s) = _time(lambda *a: engine_run(*a, dense=False), *args)
+            if not (np.array_equal(ts_s, ts_e) and np.array_equal(ws_s, ws_e)):
+                raise AssertionError("dense=False changed the impacts")
             tl, (ts_l, ws_l) = _time(handwritten_loop, *args)
             me, se = flight_errors(r, gamma, ts_e, ws_e, free=free)
             ml, sl = flight_errors(r, gamma, ts_l, ws_l)
@@ -139,18 +152,20 @@ def main() -> str:
             if len(ts_l) < n and _comes_back(r, gamma, ts_l[-1], ws_l[-1]):
                 ml += 1
             ze, zl = (int(np.sum(np.diff(ts) < 1e-12)) for ts in (ts_e, ts_l))
-            rate_e, rate_l = len(ts_e) / te, len(ts_l) / tl
+            rate_e, rate_s, rate_l = len(ts_e) / te, len(ts_s) / ts_, len(ts_l) / tl
             chatter = contacts or ze or zl
             ratio = "n/a (chattering)" if chatter else f"{rate_e / rate_l:.2f}"
+            ratio_s = "n/a" if chatter else f"{rate_s / rate_l:.2f}"
             rows.append(f"| {r}, {gamma} | {method} | {len(ts_e)} / {len(ts_l)} | {contacts} | "
-                        f"{rate_e:,.0f} | {rate_l:,.0f} | {ratio} | {me} / {se} / {ze} "
-                        f"| {ml} / {sl} / {zl} |")
+                        f"{rate_e:,.0f} | {rate_s:,.0f} | {rate_l:,.0f} | {ratio} | {ratio_s} "
+                        f"| {me} / {se} / {ze} | {ml} / {sl} / {zl} |")
     rows += ["", "Impacts/s from CPU time, best of 3. Where the ball chatters the engine "
              "completes the accumulation and continues in contact (the contact phases column; "
              "flights across a contact phase are not compared with a free parabola); the loop "
              "either keeps re-firing at the restart instant (zero-length flights) or misses "
-             "an impact and falls through the table, so rates mean nothing there.", "",
-             reuse_table()]
+             "an impact and falls through the table, so rates mean nothing there. dense=False "
+             "gives the same impacts (checked).", "",
+             reuse_table(), "", floor_table(), "", memory_table()]
     return "\n".join(rows)
 
 
@@ -168,6 +183,91 @@ def reuse_table() -> str:
         rows.append(f"| {r}, {gamma} | {method} | {len(ts_re)} | {len(ts_re) / t_re:,.0f} | "
                     f"{len(ts_new) / t_new:,.0f} | {t_new / t_re:.2f} | {same} |")
     return "\n".join(rows)
+
+
+_SOLVERS = {"DOP853": DOP853, "RK45": RK45}
+
+
+def _counting(method):
+    """`method`'s scipy solver class, counting its accepted steps in ``.steps``."""
+    class Counting(_SOLVERS[method]):
+        steps = 0
+
+        def step(self):
+            Counting.steps += 1
+            return super().step()
+    return Counting
+
+
+def _step_cost(method, fun, h, n_steps=4000):
+    """CPU time of one scipy step of `fun` (best of 3), steps of length `h` on the flight.
+
+    The flight from (z0, w0) is a parabola, so the steps stay at ``max_step = h``: the time
+    is the solver's own cost per step (stages, error estimate), whatever the step length.
+    """
+    def run():
+        solver = _SOLVERS[method](fun, 0.0, np.array([0.05, 3.0]), 1e12, rtol=1e-10,
+                                  atol=1e-12, max_step=h, first_step=h)
+        for _ in range(n_steps):
+            solver.step()
+    return _time(run)[0] / n_steps
+
+
+def floor_table() -> str:
+    """What scipy's stepping alone costs per impact, against the loop's whole run."""
+    rows = ["| r, Γ | method | solver steps: engine / loop | scipy µs per step: engine field "
+            "/ bare `[y[1], -g]` | stepping µs per impact, engine's steps: engine field / "
+            "bare field | loop total µs per impact | engine total µs per impact: dense / "
+            "dense=False | ratio bound: loop total / stepping with the engine field |",
+            "|---|---|---|---|---|---|---|---|"]
+    r, gamma, z0, w0, n = CASES[0]
+    n = min(n, 60) if SMOKE else n
+    system = vibrating_table(r, gamma, OMEGA, G)
+
+    def bare(t, y):
+        return [y[1], -G]
+    for method in ("DOP853", "RK45"):
+        args = (r, gamma, z0, w0, n, method, 1e-10, 1e-12)
+        solver = _counting(method)
+        ts_c, ws_c = engine_run(r, gamma, z0, w0, n, solver, 1e-10, 1e-12, reuse=False)
+        steps_e = solver.steps
+        te, (ts_e, ws_e) = _time(engine_run, *args)
+        if not (np.array_equal(ts_c, ts_e) and np.array_equal(ws_c, ws_e)):
+            raise AssertionError("the counting solver changed the impacts")
+        ts_, _ = _time(lambda *a: engine_run(*a, dense=False), *args)
+        loop_steps: list[int] = []
+        handwritten_loop(*args, steps=loop_steps)
+        tl, (ts_l, _) = _time(handwritten_loop, *args)
+        h = float(ts_e[-1]) / steps_e  # the engine's mean step
+        c_field, c_bare = (_step_cost(method, f, h) for f in (system.vector_field, bare))
+        k = len(ts_e)
+        per = [c * steps_e / k * 1e6 for c in (c_field, c_bare)]
+        loop_us = tl / len(ts_l) * 1e6
+        rows.append(f"| {r}, {gamma} | {method} | {steps_e} / {sum(loop_steps)} | "
+                    f"{c_field * 1e6:.1f} / {c_bare * 1e6:.1f} | {per[0]:.0f} / {per[1]:.0f} | "
+                    f"{loop_us:.0f} | {te / k * 1e6:.0f} / {ts_ / k * 1e6:.0f} | "
+                    f"{loop_us / per[0]:.2f} |")
+    rows += ["", "The ratio bound is the engine/loop speed ratio if everything but scipy's "
+             "stepping (guard sampling, dense output, impact resolution, records) were free."]
+    return "\n".join(rows)
+
+
+def memory_table() -> str:
+    """Peak traced memory and record size of one run, dense and dense=False."""
+    import tracemalloc
+
+    rows = ["| r, Γ | method | impacts | dense | records (t rows) | peak traced memory [MB] |",
+            "|---|---|---|---|---|---|"]
+    r, gamma, z0, w0, n = CASES[0]
+    n = min(n, 60) if SMOKE else n
+    system = vibrating_table(r, gamma, OMEGA, G)
+    for dense in (True, False):
+        tracemalloc.start()
+        traj = hybrid.simulate(system, [z0], [w0], (0.0, 1e4), max_impacts=n, dense=dense)
+        peak = tracemalloc.get_traced_memory()[1]
+        tracemalloc.stop()
+        rows.append(f"| {r}, {gamma} | DOP853 | {len(traj.impacts)} | {dense} | {len(traj.t)} "
+                    f"| {peak / 2**20:.2f} |")
     return "\n".join(rows)
 
 

@@ -382,7 +382,7 @@ class Constraint:
                 return f
             return f, np.array([self.normal_speed(tj, qj, vj) for tj, qj, vj in zip(t, Q, V)])
         f = np.asarray(self.gap(t, Q.T), dtype=float)
-        if f.shape != t.shape or not math.isfinite(f.sum()):
+        if f.shape != t.shape or not math.isfinite(np.add.reduce(f)):
             raise self._bad("gap", f"finite values of shape {t.shape} (vectorized)",
                             f"{f!r}", t)
         if V is None:
@@ -393,8 +393,8 @@ class Constraint:
             if np.ndim(arr) and np.shape(arr) != Q.T.shape:
                 raise self._bad(what, f"shape {Q.T.shape} (vectorized)",
                                 f"shape {np.shape(arr)}", t)
-        fdot = np.sum(G * (V.T - W), axis=0)
-        if not math.isfinite(fdot.sum()):
+        fdot = np.add.reduce(G * (V.T - W), axis=0)
+        if not math.isfinite(np.add.reduce(fdot)):
             raise self._bad("gradient` or `velocity", f"finite arrays of shape {Q.T.shape} "
                             "(vectorized)", f"ḟ = {fdot!r}", t)
         return f, fdot

@@ -211,9 +211,14 @@ def _unresolved(f, lo, hi, floor=0.0):
     """
     fe, fo = f[0::2], f[1::2]
     err = np.abs(fo - _odd_from_even(f.shape[0]) @ fe)
+    # every threshold below is at least RESOLUTION_RTOL·(1e-3 max|f|) and `floor`: when no
+    # error exceeds both bounds, no interval is unresolved (the common case, decided cheaply)
+    emax, fmax = float(err.max()), float(np.abs(f).max())
+    if emax <= floor or emax <= RESOLUTION_RTOL * (1e-3 * fmax):
+        return set()
     fa, fb = fe[:-1], fe[1:]
     scale = np.maximum(np.minimum(fa, np.where(fb > 0.0, fb, np.inf)), 0.0)
-    bad = np.flatnonzero((err > RESOLUTION_RTOL * np.maximum(scale, 1e-3 * np.abs(f).max()))
+    bad = np.flatnonzero((err > RESOLUTION_RTOL * np.maximum(scale, 1e-3 * fmax))
                          & (err > floor))
     if not bad.size:
         return set()

@@ -388,6 +388,11 @@ class Run:
         k = max(1, math.ceil((m - 1) / (self.opt.max_samples - 1)))
         m = max(m0, math.ceil((m - 1) / k) + 1)
         lob = lobatto_nodes(2 * m - 1)
+        if k == 1:  # one piece: the whole step (the edges below are exactly ta and tb)
+            nodes = ta + (tb - ta) * lob
+            nodes[-1] = tb
+            yield ta, tb, nodes
+            return
         edges = ta + (tb - ta) * np.arange(k + 1) / k
         edges[-1] = tb
         for j in range(k):

@@ -280,10 +280,14 @@ class ExactRun:
     max_impacts : int or None
     h : float
         The sampling step (:func:`sampling_step`), finite.
+    dense : bool
+        Store the dense output (one exact piece per flight, the engine legs' pieces).
     """
 
-    def __init__(self, system, flow, options, max_impacts, h):
+    def __init__(self, system, flow, options, max_impacts, h, *, dense=True):
         self.system, self.flow, self.opt = system, flow, options
+        #: store the dense output (False: the transitions only, as the engine's dense=False)
+        self.store_dense = dense
         self.max_impacts, self.h = max_impacts, h
         #: τ = 0, the head (filled per flight), the grid h, 2h, ..., W h
         self.first_window = np.concatenate((np.zeros(_HEAD + 1), h * np.arange(1, _WINDOW + 1)))
@@ -310,6 +314,10 @@ class ExactRun:
         self.rec_t.append(float(t))
         self.rec_y.append(np.concatenate((q, v)))
 
+    def _flight(self, flight, tau):
+        if self.store_dense:
+            self.flights.append((flight, tau))
+
     def _flush_flights(self):
         """The flights so far as exact quadratic pieces of dense output."""
         if self.flights:
@@ -326,7 +334,8 @@ class ExactRun:
         self.rec_t.extend(leg.t[1:].tolist())
         self.rec_y.extend(np.concatenate((leg.q[1:], leg.v[1:]), axis=1))
         self.impacts.extend(leg.impacts)
-        self.pieces.append(leg._dense.to_arrays())
+        if leg._dense is not None:
+            self.pieces.append(leg._dense.to_arrays())
         self.contacts.extend(leg.contacts)
         if leg._force is not None and len(leg._force):
             self.forces.append(leg._force.to_arrays())
@@ -335,9 +344,12 @@ class ExactRun:
         n = self.A.shape[0]
         self._flush_flights()
         Y = np.array(self.rec_y).reshape(-1, 2 * n)
-        force = _concatenated(self.forces, "dense", len(self.cons)) if self.forces else None
+        dense = force = None
+        if self.store_dense:
+            dense = _concatenated(self.pieces, "dense", 2 * n)
+            force = _concatenated(self.forces, "dense", len(self.cons)) if self.forces else None
         return Trajectory(np.array(self.rec_t), Y[:, :n], Y[:, n:], self.impacts, status,
-                          message, _concatenated(self.pieces, "dense", 2 * n),
+                          message, dense,
                           contacts=self.contacts, contact_force=force,
                           n_constraints=len(self.cons))
 
@@ -379,7 +391,7 @@ class ExactRun:
             flight = self.flow.exact_flight(self.system, t, q, v)
             found = self._next_impact(flight, last, sep, floor, t1 - t)
             if found is None:
-                self.flights.append((flight, t1 - t))
+                self._flight(flight, t1 - t)
                 self._record(t1, *flight.state(t1 - t))
                 raise _Stop(Status.COMPLETED, "reached the end of t_span.")
             tau, i = found
@@ -387,7 +399,7 @@ class ExactRun:
             Q, Vm = flight.state(tau)
             acc = self._check_acceleration(flight, T, Q, Vm)
             impact, sep, floor = self._reset(i, T, Q, Vm, acc)
-            self.flights.append((flight, tau))
+            self._flight(flight, tau)
             self._record(T, Q, Vm)
             self._record(T, Q, impact.v_plus)
             self.impacts.append(impact)
@@ -406,7 +418,8 @@ class ExactRun:
         n = self.A.shape[0]
         t, y = self.rec_t[-1], self.rec_y[-1]
         left = None if self.max_impacts is None else self.max_impacts - len(self.impacts)
-        leg = _EngineLeg(self.system, self.flow, self.opt, left, self.h, self.zeno)
+        leg = _EngineLeg(self.system, self.flow, self.opt, left, self.h, self.zeno,
+                         self.store_dense)
         try:
             tail = leg.run(t, t1, y[:n].copy(), y[n:].copy())
         except SimulationError as err:
@@ -645,8 +658,8 @@ class _EngineLeg(Run):
     inside an accumulating sequence). The run then stops with the message :data:`_BACK`.
     """
 
-    def __init__(self, system, flow, options, max_impacts, h, zeno):
-        super().__init__(system, flow, options, max_impacts)
+    def __init__(self, system, flow, options, max_impacts, h, zeno, dense):
+        super().__init__(system, flow, options, max_impacts, dense=dense)
         self.zeno = zeno  # the accumulating sequence goes on in the engine
         self.h = h
         self.t_prev: float | None = None

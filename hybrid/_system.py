@@ -382,7 +382,7 @@ class Constraint:
                 return f
             return f, np.array([self.normal_speed(tj, qj, vj) for tj, qj, vj in zip(t, Q, V)])
         f = np.asarray(self.gap(t, Q.T), dtype=float)
-        if f.shape != t.shape or not math.isfinite(f.sum()):
+        if f.shape != t.shape or not math.isfinite(np.add.reduce(f)):
             raise self._bad("gap", f"finite values of shape {t.shape} (vectorized)",
                             f"{f!r}", t)
         if V is None:
@@ -393,8 +393,8 @@ class Constraint:
             if np.ndim(arr) and np.shape(arr) != Q.T.shape:
                 raise self._bad(what, f"shape {Q.T.shape} (vectorized)",
                                 f"shape {np.shape(arr)}", t)
-        fdot = np.sum(G * (V.T - W), axis=0)
-        if not math.isfinite(fdot.sum()):
+        fdot = np.add.reduce(G * (V.T - W), axis=0)
+        if not math.isfinite(np.add.reduce(fdot)):
             raise self._bad("gradient` or `velocity", f"finite arrays of shape {Q.T.shape} "
                             "(vectorized)", f"ḟ = {fdot!r}", t)
         return f, fdot
@@ -602,7 +602,8 @@ class MechanicalSystem:
             :meth:`generalized_force` and :meth:`cholesky`.
         """
         F = np.asarray(self.force(t, q, v), dtype=float)
-        if F.shape != q.shape or not math.isfinite(F.sum()):
+        # F·F is finite exactly when F is (or overflows, which the full check then passes)
+        if F.shape != q.shape or not math.isfinite(F @ F):
             F = self.generalized_force(t, q, v)  # raises the detailed error
         if self._Ainv is not None:
             return self._Ainv @ F
@@ -630,10 +631,14 @@ class MechanicalSystem:
             As :meth:`acceleration`.
         """
         n = y.shape[0] // 2
-        out = np.empty_like(y)
-        out[:n] = y[n:]
-        out[n:] = self.acceleration(t, y[:n], y[n:])
-        return out
+        q, v = y[:n], y[n:]
+        if self._Ainv is None:
+            return np.concatenate((v, self.acceleration(t, q, v)))
+        # constant mass (the fast path of every solver stage): acceleration() inlined
+        F = np.asarray(self.force(t, q, v), dtype=float)
+        if F.shape != q.shape or not math.isfinite(F @ F):
+            F = self.generalized_force(t, q, v)  # raises the detailed error
+        return np.concatenate((v, self._Ainv @ F))
 
     def field_jacobian_value(self, t: float, y: np.ndarray) -> np.ndarray | None:
         """∂ẏ/∂y from `field_jacobian`, validated: shape (2n, 2n), finite; None without it.

@@ -18,7 +18,7 @@ from .._exact import ExactRun, sampling_step
 from .._flow import Flow, NumericFlow
 from .._system import MechanicalSystem
 from .._trajectory import Trajectory
-from .._validate import check_span
+from .._validate import check_bool, check_span
 from ._options import ContactHandling, EngineOptions
 from ._run import Run
 
@@ -27,7 +27,7 @@ __all__ = ["ContactHandling", "EngineOptions", "simulate"]
 
 def simulate(system, q0, v0, t_span, *, max_impacts=None, method="DOP853", rtol=1e-10,
              atol=1e-12, events=(), flow: Flow | None = None,
-             options: EngineOptions | None = None) -> Trajectory:
+             options: EngineOptions | None = None, dense: bool = True) -> Trajectory:
     """Simulate a mechanical system through its impacts.
 
     Parameters
@@ -50,6 +50,12 @@ def simulate(system, q0, v0, t_span, *, max_impacts=None, method="DOP853", rtol=
         The flow between impacts (default ``NumericFlow(method, rtol, atol)``).
     options : EngineOptions, optional
         Event-handling tuning.
+    dense : bool
+        Store the dense output (default). With False the run keeps only the records of its
+        transitions: ``t``, ``q``, ``v`` at the start, on both sides of each impact, at each
+        contact start and end and at the end, and no per-step samples or Chebyshev pieces
+        (the impacts, contacts and events are the same); ``traj(t)`` and
+        ``traj.contact_force(t)`` then raise a ValueError.
 
     Returns
     -------
@@ -98,12 +104,13 @@ def simulate(system, q0, v0, t_span, *, max_impacts=None, method="DOP853", rtol=
         if isinstance(ev, ImpactEvent) and ev.constraint >= len(system.constraints):
             raise ValueError(f"`events[{k}].constraint` must index one of the "
                              f"{len(system.constraints)} constraints; got {ev.constraint}.")
+    dense = check_bool(dense, "dense")
     q, v = _validated_start(system, t0, q0, v0)
     if not events and flow.exact_flight(system, t0, q, v) is not None:
         h = sampling_step(flow, system, options)
         if math.isfinite(h):  # the flow finds its own crossings (hybrid._exact)
-            return ExactRun(system, flow, options, max_impacts, h).run(t0, t1, q, v)
-    return Run(system, flow, options, max_impacts, events).run(t0, t1, q, v)
+            return ExactRun(system, flow, options, max_impacts, h, dense=dense).run(t0, t1, q, v)
+    return Run(system, flow, options, max_impacts, events, dense=dense).run(t0, t1, q, v)
 
 
 def _validated_start(system, t0, q0, v0):

@@ -36,7 +36,7 @@ from .._trajectory import (
 from ._contact import ActiveContact, ContactDynamics, ModeError, select_mode
 from ._guards import scan_guards, sign_crossing
 from ._options import ContactHandling
-from ._resets import frame_of, resolve
+from ._resets import Instant, resolve
 from ._zeno import ZenoMonitor
 
 __all__ = ["Run"]
@@ -61,8 +61,12 @@ class _Stop(Exception):
 class Run:
     """State of one simulation: the record so far, the mode, the armed flags, the monitors."""
 
-    def __init__(self, system, flow, options, max_impacts, events=()):
+    def __init__(self, system, flow, options, max_impacts, events=(), *, dense=True):
         self.system = system
+        #: store the dense output and every step's end (False: the transitions only)
+        self.store_dense = dense
+        #: the end (t, y) of the last accepted step, recorded at the end when not dense
+        self.last: tuple[float, np.ndarray] | None = None
         self.free_flow = flow  # the user's flow, for free flight
         self.flow = flow  # the flow of the current phase (Flow.contact_flow in contact)
         self.stepper = None  # the last phase's solver, which the flow may reuse
@@ -73,6 +77,8 @@ class Run:
         self.events: list[EventRecord] = []
         self.cons = system.constraints
         self.m = len(self.cons)
+        #: the callables' values at the current transition instant (computed once each)
+        self.at = Instant(system)
         self.zeno = [ZenoMonitor(options.zeno_impacts, options.zeno_speed_ratio)
                      for _ in self.cons]
         self.impacts: list[Impact] = []
@@ -97,6 +103,7 @@ class Run:
     # ------------------------------------------------------------------ records
     def _trajectory(self, status, message):
         n = self.n
+        self._record_last()
         t_end = self.rec_t[-1]
         ended = ContactEnd.END_OF_RUN if status is Status.COMPLETED else ContactEnd.STOPPED
         contacts = list(self.contacts)
@@ -105,8 +112,16 @@ class Run:
         contacts.sort(key=lambda c: (c.t_start, c.constraint))
         Y = np.array(self.rec_y).reshape(-1, 2 * n)
         return Trajectory(np.array(self.rec_t), Y[:, :n], Y[:, n:], self.impacts, status,
-                          message, self.dense, events=self.events, contacts=contacts,
-                          contact_force=self.force, n_constraints=self.m)
+                          message, self.dense if self.store_dense else None,
+                          events=self.events, contacts=contacts,
+                          contact_force=self.force if self.store_dense else None,
+                          n_constraints=self.m)
+
+    def _record_last(self):
+        """Without dense storage: record the last step's end when the run stopped after it."""
+        if self.last is not None and self.last[0] > self.rec_t[-1]:
+            self._record(*self.last)
+        self.last = None
 
     def _record(self, t, y):
         self.rec_t.append(float(t))
@@ -145,6 +160,7 @@ class Run:
             raise
         except Exception as err:  # a model or user-callback error: keep what was computed
             self._flush_pending()
+            self._record_last()
             t_fail = self.rec_t[-1]
             what = str(err) if isinstance(err, ValueError) else f"{type(err).__name__}: {err}"
             msg = (f"{what} (the run stopped at t={t_fail:.17g}; .trajectory holds the record "
@@ -164,9 +180,12 @@ class Run:
         error grows like ε |t| |∂f/∂t|, and a floor without it makes the guard refine, at
         large t, gaps that are at round-off level (just after each lift-off) for ever.
         """
+        return self.at.memo(("floor", i, q.tobytes()), t, lambda: self._floor_at(i, t, q))
+
+    def _floor_at(self, i, t, q) -> float:
         c = self.cons[i]
-        grad = float(np.linalg.norm(c.gradient_value(t, q)))
-        w = float(np.linalg.norm(c.surface_velocity(t, q)))
+        grad = float(np.linalg.norm(self.at.gradient(i, t, q)))
+        w = float(np.linalg.norm(self.at.surface_velocity(i, t, q)))
         return 64 * _EPS * (abs(c.gap_value(t, q)) + grad * (1.0 + float(np.linalg.norm(q))
                                                                + abs(t) * w))
 
@@ -228,7 +247,10 @@ class Run:
             ta, tb = stepper.t_old, stepper.t
             # in contact: hold f = 0 and the mode's velocity constraints exactly
             y_end = stepper.y if dyn is None else dyn.project(tb, stepper.y)
-            self._record(tb, y_end)
+            if self.store_dense:
+                self._record(tb, y_end)
+            else:
+                self.last = (tb, y_end)
             if stepper.status == "finished":
                 raise _Stop(Status.COMPLETED, "reached the end of t_span.")
             if dyn is not None:  # go on with the step size the solver proposes next
@@ -366,6 +388,11 @@ class Run:
         k = max(1, math.ceil((m - 1) / (self.opt.max_samples - 1)))
         m = max(m0, math.ceil((m - 1) / k) + 1)
         lob = lobatto_nodes(2 * m - 1)
+        if k == 1:  # one piece: the whole step (the edges below are exactly ta and tb)
+            nodes = ta + (tb - ta) * lob
+            nodes[-1] = tb
+            yield ta, tb, nodes
+            return
         edges = ta + (tb - ta) * np.arange(k + 1) / k
         edges[-1] = tb
         for j in range(k):
@@ -375,6 +402,8 @@ class Run:
             yield pa, pb, nodes
 
     def _append(self, pa, pb, Y, end, keep, lam_nodes):
+        if not self.store_dense:
+            return
         # in contact the projected samples are no longer the solver's polynomial: keep all
         self.dense.append(pa, pb, Y, end=end, keep=keep if lam_nodes is None else None)
         if lam_nodes is not None:
@@ -460,16 +489,21 @@ class Run:
         h = last_step
         if self.mode:
             return h
-        acc = self.system.acceleration(t, q, v)
+        acc = self.at.acceleration(t, q, v)
         for imp in self.impacts[-len(self.cons):]:
             if imp.t != t:
                 continue
-            c = self.cons[imp.constraint]
-            u = c.normal_speed(t, q, v)
-            a_n = float(c.gradient_value(t, q) @ acc) + c.gamma_value(t, q, v, self.time_scale)
+            i = imp.constraint
+            u = self.at.normal_speed(i, t, q, v)
+            a_n = float(self.at.gradient(i, t, q) @ acc) + self._gamma(i, t, q, v)
             if u > 0.0 and a_n < 0.0:
                 h = min(h, 0.25 * u / -a_n)  # an eighth of the predicted flight 2u/|a_n|
         return h
+
+    def _gamma(self, i, t, q, v) -> float:
+        """γᵢ(t, q, v) of f̈ = ∇f·q̈ + γ (:meth:`Constraint.gamma_value`), once per instant."""
+        return self.at.memo(("gamma", i, q.tobytes(), v.tobytes()), t,
+                            lambda: self.cons[i].gamma_value(t, q, v, self.time_scale))
 
     def _slow(self, i, t, q, v) -> bool:
         """|ḟ| ≤ 10⁻³ of the motion's speed scale: an approach slow enough to be a graze."""
@@ -483,7 +517,7 @@ class Run:
         tolerances: the gap's round-off floor).
         """
         rtol, atol = getattr(self.flow, "rtol", 0.0), getattr(self.flow, "atol", 0.0)
-        grad = np.abs(self.cons[i].gradient_value(t, q))
+        grad = np.abs(self.at.gradient(i, t, q))
         return max(self._floor(i, t, q), float(grad @ (atol + rtol * np.abs(q))))
 
     def _hop_below_floor(self, i, t, q, v) -> bool:
@@ -494,12 +528,11 @@ class Run:
         gap carries an error ε|t||∂f/∂t|, chattering would otherwise go on at noise level);
         it is the end of the accumulating sequence.
         """
-        c = self.cons[i]
-        u = c.normal_speed(t, q, v)
+        u = self.at.normal_speed(i, t, q, v)
         if u <= 0.0:
             return False
-        acc = self.system.acceleration(t, q, v)
-        a_n = float(c.gradient_value(t, q) @ acc) + c.gamma_value(t, q, v, self.time_scale)
+        acc = self.at.acceleration(t, q, v)
+        a_n = float(self.at.gradient(i, t, q) @ acc) + self._gamma(i, t, q, v)
         if a_n >= 0.0 or u * u > 2.0 * -a_n * self._floor(i, t, q):
             return False
         return not self._resting(i, t, q, v)  # a plastic impact: a plain contact entry
@@ -509,7 +542,8 @@ class Run:
         n = self.n
         q, v_minus = y[:n], y[n:].copy()
         depth = {i: self._depth(i, t, q) for i in hit if self._slow(i, t, q, v_minus)}
-        q, v, new = resolve(self.system, self.opt, t, q, v_minus, hit, touching, capture, depth)
+        q, v, new = resolve(self.system, self.opt, t, q, v_minus, hit, touching, capture, depth,
+                            self.at)
         self._record(t, np.concatenate((q, v_minus)))
         self._record(t, np.concatenate((q, v)))
         self.pending = None  # both sides are recorded: a later failure must not re-add y₋
@@ -520,10 +554,9 @@ class Run:
             if imp.kind is ImpactKind.GRAZING:
                 continue
             self.n_impacts += 1
-            c = self.cons[imp.constraint]
             if imp.kind is not ImpactKind.CAPTURE:
-                speed = c.normal_speed(t, q, imp.v_plus)
-                landing = abs(c.normal_speed(t, q, imp.v_minus))
+                speed = self.at.normal_speed(imp.constraint, t, q, imp.v_plus)
+                landing = abs(self.at.normal_speed(imp.constraint, t, q, imp.v_minus))
                 resolution = self._floor(imp.constraint, t, q) / max(landing, _TINY)
                 t_acc = self.zeno[imp.constraint].update(t, speed, resolution)
                 if t_acc is None and self._hop_below_floor(imp.constraint, t, q, imp.v_plus):
@@ -552,8 +585,8 @@ class Run:
 
     def _complete_zeno(self, t, q, v, i):
         """Set the relative normal velocity of constraint i to zero (the sequence's limit)."""
-        frame = frame_of(self.system, i, t, q)
-        w = self.cons[i].surface_velocity(t, q)
+        frame = self.at.frame(i, t, q)
+        w = self.at.surface_velocity(i, t, q)
         return v - frame.normal_speed(v - w) / frame.norm2 * frame.N
 
     def _impact_events(self, t, q, imp):
@@ -638,12 +671,11 @@ class Run:
         The scale is |N| (|q̇ − w| + |w|) (metric of A) plus the normal speed the free
         forces build up over the time scale, |∇f·q̈| T.
         """
-        c = self.cons[i]
-        frame = frame_of(self.system, i, t, q)
-        w = c.surface_velocity(t, q)
+        frame = self.at.frame(i, t, q)
+        w = self.at.surface_velocity(i, t, q)
         v_rel = v - w
         fdot = frame.normal_speed(v_rel)
-        acc = float(frame.grad @ self.system.acceleration(t, q, v))
+        acc = float(frame.grad @ self.at.acceleration(t, q, v))
         scale = (math.sqrt(frame.norm2) * (math.sqrt(max(frame.dot(v_rel, v_rel), 0.0))
                                            + math.sqrt(max(frame.dot(w, w), 0.0)))
                  + abs(acc) * self.time_scale)

@@ -165,7 +165,7 @@ def main() -> str:
              "either keeps re-firing at the restart instant (zero-length flights) or misses "
              "an impact and falls through the table, so rates mean nothing there. dense=False "
              "gives the same impacts (checked).", "",
-             reuse_table(), "", floor_table(), "", memory_table()]
+             reuse_table(), "", floor_table(), "", memory_table(), "", exact_table()]
     return "\n".join(rows)
 
 
@@ -268,6 +268,81 @@ def memory_table() -> str:
         tracemalloc.stop()
         rows.append(f"| {r}, {gamma} | DOP853 | {len(traj.impacts)} | {dense} | {len(traj.t)} "
                     f"| {peak / 2**20:.2f} |")
+    return "\n".join(rows)
+
+
+def exact_run(r, gamma, z0, w0, n_impacts, stepped=False, t_max=1e4):
+    """The impacts of simulate with ParabolicFlow: (t, v⁺ arrays, trajectory).
+
+    `stepped` runs the engine's stepping loop on the same flow instead of the exact flights
+    (what simulate did with ParabolicFlow before the exact path), from the same start.
+    """
+    from hybrid._engine._run import Run
+
+    system = vibrating_table(r, gamma, OMEGA, G)
+    flow = hybrid.ParabolicFlow()
+    if stepped:
+        q, v = system.validate_state(0.0, [z0], [w0])
+        traj = Run(system, flow, hybrid.EngineOptions(), n_impacts).run(0.0, t_max, q, v)
+    else:
+        traj = hybrid.simulate(system, [z0], [w0], (0.0, t_max), max_impacts=n_impacts,
+                               flow=flow)
+    imps = [i for i in traj.impacts if i.kind is not hybrid.ImpactKind.GRAZING]
+    return np.array([i.t for i in imps]), np.array([i.v_plus[0] for i in imps]), traj
+
+
+def exact_flight_errors(r, gamma, traj, leaving=0.1):
+    """Largest |Δt| and |Δv|/(|v| + aω) of the plain flights against the exact parabola.
+
+    Flights from the recorded post-impact state that leave the table at ≥ `leaving` and
+    contain no contact phase; returns (max Δt, max relative Δv, flights checked).
+    """
+    a = gamma * G / OMEGA**2
+    imps = [i for i in traj.impacts if i.kind is not hybrid.ImpactKind.GRAZING]
+    worst_t = worst_v = 0.0
+    checked = 0
+    for prev, nxt in zip(imps, imps[1:]):
+        w = prev.v_plus[0]
+        if (w - a * OMEGA * np.cos(OMEGA * prev.t) < leaving
+                or any(prev.t <= c.t_start < nxt.t for c in traj.contacts)):
+            continue
+        te, wm, wp = exact_table_impacts(r, gamma, prev.t, a * np.sin(OMEGA * prev.t), w, 1,
+                                         OMEGA, G)
+        worst_t = max(worst_t, abs(te[0] - nxt.t))
+        worst_v = max(worst_v, abs(wm[0] - nxt.v_minus[0]) / (abs(wm[0]) + a * OMEGA),
+                      abs(wp[0] - nxt.v_plus[0]) / (abs(wp[0]) + a * OMEGA))
+        checked += 1
+    return worst_t, worst_v, checked
+
+
+def exact_table() -> str:
+    """The exact flights of simulate with ParabolicFlow against the loop and stepped engine."""
+    rows = ["| r, Γ | impacts (exact / loop) | contact phases | exact flights impacts/s "
+            "| stepped engine (same flow) impacts/s | loop impacts/s (DOP853) "
+            "| exact / loop | exact / stepped | max flight error: Δt / Δv rel. (flights) "
+            "| missed / spurious |", "|---|---|---|---|---|---|---|---|---|---|"]
+    for r, gamma, z0, w0, n in CASES:
+        n = min(n, 60) if SMOKE else n
+        tx, (ts_x, ws_x, traj) = _time(exact_run, r, gamma, z0, w0, n)
+        tsx, (ts_s, _, _) = _time(lambda *a: exact_run(*a, stepped=True), r, gamma, z0, w0, n)
+        tl, (ts_l, _) = _time(handwritten_loop, r, gamma, z0, w0, n, "DOP853", 1e-10, 1e-12)
+        free = np.array([not any(ta <= c.t_start < tb for c in traj.contacts)
+                         for ta, tb in zip(ts_x, ts_x[1:])], dtype=bool)
+        missed, spurious = flight_errors(r, gamma, ts_x, ws_x, free=free)
+        et, ev, k = exact_flight_errors(r, gamma, traj)
+        rx, rs, rl = len(ts_x) / tx, len(ts_s) / tsx, len(ts_l) / tl
+        chatter = bool(traj.contacts)
+        ratio = "n/a (chattering)" if chatter else f"{rx / rl:.2f}"
+        rows.append(f"| {r}, {gamma} | {len(ts_x)} / {len(ts_l)} | {len(traj.contacts)} | "
+                    f"{rx:,.0f} | {rs:,.0f} | {rl:,.0f} | {ratio} | {rx / rs:.1f} | "
+                    f"{et:.1e} / {ev:.1e} ({k}) | {missed} / {spurious} |")
+    rows += ["", "CPU time, best of 3, same run. The stepped engine is the engine's stepping "
+             "loop on the same ParabolicFlow (guard samples every T/8), the path simulate "
+             "took before the exact flights. Flight errors: every plain flight (leaving the "
+             "table at ≥ 0.1 m/s, no contact phase) against exact_table_impacts from the "
+             "recorded post-impact state; Δv relative to |v| + aω. Slower flights are "
+             "conditioned by the gap's round-off at large t (ε ωt a over the landing speed: "
+             "6e-11 s at t = 400 for a landing at 1e-2 m/s, for any method)."]
     return "\n".join(rows)
 
 

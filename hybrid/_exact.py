@@ -19,11 +19,15 @@ impact being the first root of the gap along the exact flight, g(τ) = f(t + τ,
   whatever its length, and the record holds both sides of each impact and one exact
   quadratic piece of dense output per flight (whatever ``t_span``);
 * **everything else is the engine's** (:mod:`hybrid._engine`): where a flight is not a plain
-  free flight to a single clean impact — a start on a surface, a flight ending on the
-  constraint it left after less than h (chattering), a slow approach (a graze, |ḟ₋| ≤ 10⁻³
-  of the speed scale), an impact that leaves the surface resting or captured, several
-  constraints at once — the run continues in the engine from the start of that flight, with
-  the same flow and options, to its end; the engine's record is appended to this one.
+  free flight to a single clean impact — a start on a surface, a slow approach (a graze,
+  |ḟ₋| ≤ 10⁻³ of the speed scale), an impact that leaves the surface resting or captured,
+  another surface touched or several constraints at once, an impact that ends an
+  accumulating sequence (the engine's own Zeno monitors are fed every impact here, so they
+  fire at the same impact) or a hop below the gap's round-off — the run goes on in the
+  engine from the start of that flight, with the same flow, options and monitors (an *engine
+  leg*: chattering completed, contact, stick, slip, lift-off), and comes back to the exact
+  flights after the first plain impact that follows a flight of at least h. The legs'
+  records (contacts, contact forces, dense output) are joined into one trajectory.
 
 The reset at each impact is the constraint's own law (:meth:`ImpactLaw.resolve
 <hybrid.ImpactLaw.resolve>`) in the metric of the constant A, recorded with its impulse.
@@ -78,6 +82,10 @@ class Parabola:
         tt = tau[:, None]
         return (self.t + tau, self.q + self.v * tt + 0.5 * self.a * (tt * tt),
                 self.v + self.a * tt)
+
+    def position(self, tau: float) -> np.ndarray:
+        """q, shape (n,), at the flight time `tau`."""
+        return self.q + self.v * tau + 0.5 * self.a * (tau * tau)
 
     def state(self, tau: float):
         """(q, v), shapes (n,), at the flight time `tau`."""
@@ -519,7 +527,7 @@ class ExactRun:
         return math.inf
 
     def _gap(self, c, flight, tau) -> float:
-        return c.gap_value(flight.t + tau, flight.state(tau)[0])
+        return c.gap_value(flight.t + tau, flight.position(tau))
 
     def _refine(self, c, flight, lo, hi, glo, ghi, x, slope) -> float:
         """The root of the gap in [lo, hi] (g(lo) > 0 ≥ g(hi)) from the first guess `x`.

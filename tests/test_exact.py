@@ -224,3 +224,39 @@ def test_a_gap_that_turns_nan_mid_run_fails_with_the_record_so_far():
     traj = err.value.trajectory
     assert traj.status is Status.FAILED and len(traj.impacts) >= 1 and traj.t[-1] < 3.0
     assert traj.impacts[0].t == pytest.approx(np.sqrt(2 / G), abs=1e-14)
+
+
+def test_without_dense_output_the_impacts_are_the_same():
+    """dense=False: the same impacts and status, the record holds the start, both sides of
+    each impact and the end, and traj(t) says why it cannot be evaluated."""
+    system = vibrating_table(0.5, 3.2)
+    kw = dict(max_impacts=200, flow=ParabolicFlow())
+    full = hybrid.simulate(system, [0.05], [3.0], (0.0, 1e3), **kw)
+    lean = hybrid.simulate(system, [0.05], [3.0], (0.0, 1e3), dense=False, **kw)
+    assert np.array_equal(full.impact_times, lean.impact_times) and not lean.has_dense
+    assert lean.status is full.status and lean.t.size == 2 * 200 + 1
+    with pytest.raises(ValueError, match="simulated with dense=False"):
+        lean(1.0)
+
+
+def test_engine_legs_hand_back_after_each_contact(monkeypatch):
+    """r = 0.5, Γ = 1.02: each chattering sequence, sticking phase and lift-off is one engine
+    leg, which hands back at the first plain impact after the lift-off: as many legs as
+    contacts, each holding one contact, and exact flights in between."""
+    import hybrid._exact as exact
+
+    legs = []
+    run = exact._EngineLeg.run
+
+    def counted(self, *args):
+        out = run(self, *args)
+        legs.append(out)
+        return out
+
+    monkeypatch.setattr(exact._EngineLeg, "run", counted)
+    traj = hybrid.simulate(vibrating_table(0.5, 1.02), [0.3], [0.0], (0.0, 6.0),
+                           flow=ParabolicFlow())
+    assert len(legs) == len(traj.contacts) >= 4
+    assert all(len(leg.contacts) == 1 for leg in legs)
+    exact_flights = len(traj.impacts) - sum(len(leg.impacts) for leg in legs)
+    assert exact_flights >= 2 * len(legs)

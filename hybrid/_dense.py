@@ -41,8 +41,11 @@ def _fit_matrix(m: int) -> np.ndarray:
 
 
 def samples_to_coefficients(values: np.ndarray) -> np.ndarray:
-    """Chebyshev coefficients, shape (m, d), of samples at ``lobatto_nodes(m)``, shape (m, d)."""
-    return _fit_matrix(values.shape[0]) @ values
+    """Chebyshev coefficients, shape (..., m, d), of samples at ``lobatto_nodes(m)``.
+
+    `values` has shape (m, d), or (..., m, d) for many pieces at once.
+    """
+    return _fit_matrix(values.shape[-2]) @ values
 
 
 class PiecewiseChebyshev:

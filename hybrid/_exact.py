@@ -36,7 +36,8 @@ The reset at each impact is the constraint's own law (:meth:`ImpactLaw.resolve
 from __future__ import annotations
 
 import math
-from typing import NamedTuple
+import sys
+from typing import Any, NamedTuple
 
 import numpy as np
 
@@ -46,6 +47,7 @@ from ._engine._run import Run
 from ._engine._run import _Stop as _EngineStop
 from ._engine._zeno import ZenoMonitor
 from ._errors import SimulationError
+from ._laws import Newton
 from ._metric import ContactFrame
 from ._trajectory import Impact, ImpactKind, Status, Trajectory
 
@@ -58,6 +60,10 @@ _PER_PERIOD = 16
 _WINDOW = 48
 _HEAD = 8
 _HEAD_POWERS = np.arange(_HEAD) / _HEAD
+#: impacts made in Python before an exact run compiles its kernel (hybrid._compiled, numba:
+#: about 2 s, once per process and set of callables, which a short run would not pay back);
+#: at once when the kernel for these callables is compiled already
+COMPILE_AFTER = 5000
 _MAX_ITER = 100
 #: approaches slower than this fraction of the speed scale go to the engine (grazing test)
 _GRAZE_SPEED = 1e-3
@@ -302,6 +308,7 @@ class ExactRun:
         self.cons = system.constraints
         self.A = np.asarray(system.mass, dtype=float)
         self.L = np.linalg.cholesky(self.A)
+        self.Ainv = np.linalg.inv(self.A)
         self.time_scale = system.period / (2 * np.pi) if system.period is not None else 1.0
         self.rec_t: list[float] = []
         self.rec_y: list[np.ndarray] = []
@@ -316,6 +323,14 @@ class ExactRun:
         #: the engine's Zeno monitors, fed the same impacts (handed over with the run)
         self.zeno = [ZenoMonitor(options.zeno_impacts, options.zeno_speed_ratio)
                      for _ in self.cons]
+        #: the compiled callables of the one constraint, for hybrid._compiled's kernel
+        self.compiled: Any = None
+        self.compile_tried = False
+        #: a plain system: one constraint, Newton's law, no tangent, and the flow allows it
+        self.compilable = (getattr(flow, "compiled", False) and len(self.cons) == 1
+                           and type(self.cons[0].law) is Newton
+                           and self.cons[0].tangent is None)
+        self.chunk = 0
 
     # -------------------------------------------------------------------- records
     def _record(self, t, q, v):
@@ -394,8 +409,16 @@ class ExactRun:
                 t, q, v, last, sep, floor = self._engine_leg(t1)
 
     def _exact_leg(self, t, t1, q, v, last, sep, floor):
-        """Exact flights from (t, q, v) until the run ends (_Stop) or the engine's turn."""
+        """Exact flights from (t, q, v) until the run ends (_Stop) or the engine's turn.
+
+        After an impact, the plain flights that follow go through the compiled kernel when
+        there is one (:meth:`_compiled_flights`); the flight it leaves is done here.
+        """
         while True:
+            if self.compilable and not self.compile_tried and self._time_to_compile():
+                self._compile(t, q)
+            if self.compiled is not None and last >= 0:
+                t, q, v, sep, floor = self._compiled_flights(t, t1, q, v, sep, floor)
             flight = self.flow.exact_flight(self.system, t, q, v)
             found = self._next_impact(flight, last, sep, floor, t1 - t)
             if found is None:
@@ -415,6 +438,87 @@ class ExactRun:
                 raise _Stop(Status.MAX_IMPACTS,
                             f"stopped after max_impacts={self.max_impacts} impacts.")
             t, q, v, last = T, Q, impact.v_plus, i
+
+    # ------------------------------------------------------------ compiled flights
+    def _time_to_compile(self) -> bool:
+        """After COMPILE_AFTER impacts, or at once when the kernel is compiled already."""
+        compiled = sys.modules.get("hybrid._compiled")
+        return len(self.impacts) >= COMPILE_AFTER or (
+            compiled is not None and compiled.is_warm(self.cons[0]))
+
+    def _compile(self, t, q):
+        """The compiled callables of the constraint (hybrid._compiled), or None."""
+        from . import _compiled
+
+        self.compile_tried = True
+        if not _compiled.available():
+            return
+        self.compiled = _compiled.compile_constraint(self.cons[0], t, q)
+        self.chunk = 1024 if self.max_impacts is None else min(1024, self.max_impacts)
+        n = q.shape[0]
+        self.out = (np.empty(self.chunk), np.empty((self.chunk, n)), np.empty((self.chunk, n)),
+                    np.empty((self.chunk, n)), np.empty(self.chunk), np.empty(self.chunk),
+                    np.empty(self.chunk))
+
+    def _compiled_flights(self, t, t1, q, v, sep, floor):
+        """The plain flights from a post-impact state in the compiled kernel, recorded.
+
+        Returns the state after the last of them (unchanged when there is none, or when the
+        acceleration at the end of the stretch is not the flight's: the flights are then done
+        here, which locates the change).
+        """
+        from ._compiled import plain_flights
+
+        left = self.chunk if self.max_impacts is None else min(
+            self.chunk, self.max_impacts - len(self.impacts))
+        a = self.system.acceleration(t, q, v)
+        zm = self.zeno[0]
+        zeno = (math.nan if zm.last_t is None else zm.last_t,
+                math.nan if zm.last_dt is None else zm.last_dt, zm.run)
+        law = self.cons[0].law
+        settings = (self.A, self.Ainv, float(law.e), self.h, t1, left, self.time_scale,
+                    self.opt.contact_vtol, self.opt.zeno_impacts, self.first_window)
+        k = plain_flights(self.compiled, (t, q, v, a, sep, floor), settings, zeno, self.out)
+        if not k:
+            return t, q, v, sep, floor
+        T, Q, Vm, Vp, Pn, Sep, Res = (x[:k].copy() for x in self.out)
+        acc = self.system.acceleration(T[-1], Q[-1], Vm[-1])
+        if not np.array_equal(acc, a) and not np.allclose(acc, a, rtol=1e-12,
+                                                          atol=1e-12 * np.abs(a).max()):
+            return t, q, v, sep, floor
+        self._record_compiled(t, q, v, a, T, Q, Vm, Vp, Pn)
+        for j in range(k):
+            zm.update(T[j], Sep[j], Res[j])
+        if self.max_impacts is not None and len(self.impacts) >= self.max_impacts:
+            raise _Stop(Status.MAX_IMPACTS,
+                        f"stopped after max_impacts={self.max_impacts} impacts.")
+        return float(T[-1]), Q[-1], Vp[-1], float(Sep[-1]), gap_floor(
+            0.0, self.cons[0].gradient_value(T[-1], Q[-1]),
+            self.cons[0].surface_velocity(T[-1], Q[-1]), T[-1], Q[-1])
+
+    def _record_compiled(self, t, q, v, a, T, Q, Vm, Vp, Pn):
+        """The records of k compiled flights from (t, q, v): impacts, samples, dense pieces."""
+        name = self.cons[0].name
+        impulse = (Vp - Vm) @ self.A.T
+        k, n = Q.shape
+        self.impacts.extend(Impact(t_j, Q[j], Vm[j], Vp[j], 0, name, ImpactKind.IMPACT,
+                                   impulse[j], p_j, None, None)
+                            for j, (t_j, p_j) in enumerate(zip(T.tolist(), Pn.tolist())))
+        self.rec_t.extend(np.repeat(T, 2).tolist())
+        Y = np.empty((k, 2, 2 * n))
+        Y[:, :, :n] = Q[:, None]
+        Y[:, 0, n:], Y[:, 1, n:] = Vm, Vp
+        self.rec_y.extend(Y.reshape(2 * k, 2 * n))
+        if self.store_dense:
+            self._flush_flights()
+            t0 = np.concatenate(([t], T[:-1]))
+            q0, v0 = np.vstack((q, Q[:-1])), np.vstack((v, Vp[:-1]))
+            tau = T - t0
+            s = tau[:, None, None] * lobatto_nodes(3)[None, :, None]
+            values = np.concatenate((q0[:, None] + v0[:, None] * s + 0.5 * a * s * s,
+                                     v0[:, None] + a * s), axis=2)
+            self.pieces.append({"dense_a": t0, "dense_b": T.copy(), "dense_end": T.copy(),
+                                "dense_c": samples_to_coefficients(values)})
 
     def _engine_leg(self, t1):
         """The engine from the last recorded state, until it hands back or the run ends.

@@ -18,7 +18,7 @@ from typing import Any
 import numpy as np
 from scipy.integrate import BDF, DOP853, LSODA, RK23, RK45, OdeSolver, Radau
 
-from ._validate import check_positive
+from ._validate import check_bool, check_positive
 
 __all__ = ["Flow", "NumericFlow", "ParabolicFlow"]
 
@@ -270,21 +270,29 @@ class ParabolicFlow(Flow):
 
     Between impacts q(t) = q₀ + v₀ τ + a τ²/2 exactly, with a = A⁻¹F evaluated once at the start
     of each flight; valid when A is constant and F does not depend on (t, q, v) during a flight.
-    Steps are limited by `max_step` only so that the guard samples resolve the time scale of
-    moving constraints (take max_step ≲ period/4 for a vibrating surface).
+    :func:`~hybrid.simulate` finds the crossings of these flights itself (:meth:`exact_flight`,
+    :mod:`hybrid._exact`), sampling them every `max_step` (or period/16 of a forced system):
+    take max_step ≲ period/16 of a vibrating surface, or the time scale of the constraints.
 
     Parameters
     ----------
     max_step : float
-        Longest step.
+        Longest time between two samples of a flight (a step when the engine steps it).
+    compiled : bool
+        Run the plain stretches of a run (one constraint with a Newton law, callables that
+        numba compiles) in the compiled kernel of :mod:`hybrid._compiled` when the ``fast``
+        extra (numba) is installed; False: always in Python. Same impacts either way, to
+        round-off.
     """
 
     max_step: float = np.inf
+    compiled: bool = True
     dense_degree = 2
 
     def __post_init__(self):
         object.__setattr__(self, "max_step",
                            check_positive(self.max_step, "max_step", allow_inf=True))
+        object.__setattr__(self, "compiled", check_bool(self.compiled, "compiled"))
 
     def contact_flow(self) -> Flow:
         """`NumericFlow` with the same `max_step`: a constrained motion is no parabola.

@@ -79,9 +79,10 @@ def vibrating_table(restitution, gamma, omega=2 * np.pi, g=9.81, law=None):
 
 
 # The callables of the systems are module-level functions (bound with functools.partial), so
-# that the systems pickle (hybrid.sweep runs them in other processes).
+# that the systems pickle (hybrid.sweep runs them in other processes), written in the numpy
+# that numba compiles, with positional-or-keyword parameters (hybrid._compiled runs them).
 
-def _table_gap(t, q, *, a, omega):
+def _table_gap(t, q, a, omega):
     return q[0] - a * np.sin(omega * t)
 
 
@@ -89,8 +90,8 @@ def _unit_gradient(t, q):
     return np.ones_like(q)
 
 
-def _table_velocity(t, q, *, a, omega):
-    return np.reshape(a * omega * np.cos(omega * t), np.shape(q))
+def _table_velocity(t, q, a, omega):
+    return a * omega * np.cos(omega * t) + 0.0 * q  # shape of q, vectorized or not
 
 
 def _table_gamma(t, q, v, *, a, omega):

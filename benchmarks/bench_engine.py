@@ -271,16 +271,17 @@ def memory_table() -> str:
     return "\n".join(rows)
 
 
-def exact_run(r, gamma, z0, w0, n_impacts, stepped=False, t_max=1e4):
+def exact_run(r, gamma, z0, w0, n_impacts, stepped=False, compiled=True, t_max=1e4):
     """The impacts of simulate with ParabolicFlow: (t, v⁺ arrays, trajectory).
 
     `stepped` runs the engine's stepping loop on the same flow instead of the exact flights
-    (what simulate did with ParabolicFlow before the exact path), from the same start.
+    (what simulate did with ParabolicFlow before the exact path), from the same start;
+    `compiled` allows the compiled kernel (hybrid._compiled, with numba installed).
     """
     from hybrid._engine._run import Run
 
     system = vibrating_table(r, gamma, OMEGA, G)
-    flow = hybrid.ParabolicFlow()
+    flow = hybrid.ParabolicFlow(compiled=compiled)
     if stepped:
         q, v = system.validate_state(0.0, [z0], [w0])
         traj = Run(system, flow, hybrid.EngineOptions(), n_impacts).run(0.0, t_max, q, v)
@@ -315,34 +316,59 @@ def exact_flight_errors(r, gamma, traj, leaving=0.1):
     return worst_t, worst_v, checked
 
 
+def _warm_up() -> str:
+    """Compile the kernel for the table's callables (a run past COMPILE_AFTER impacts).
+
+    Returns what the compilation cost, as a sentence for the notes of the table.
+    """
+    from hybrid import _compiled, _exact
+
+    if not _compiled.available():
+        return "numba is not installed: the compiled column is the Python path."
+    n = _exact.COMPILE_AFTER + 1000
+    t_py, _ = best_cpu(exact_run, 0.8, 1.2, 0.05, 4.905, n, False, False, 1e5)
+    t_first, _ = best_cpu(exact_run, 0.8, 1.2, 0.05, 4.905, n, False, True, 1e5)
+    return (f"The first run past COMPILE_AFTER = {_exact.COMPILE_AFTER} impacts compiles the "
+            f"kernel for the table's callables, once per process: {n} impacts took "
+            f"{t_first:.1f} s against {t_py:.1f} s in Python.")
+
+
 def exact_table() -> str:
     """The exact flights of simulate with ParabolicFlow against the loop and stepped engine."""
-    rows = ["| r, Γ | impacts (exact / loop) | contact phases | exact flights impacts/s "
-            "| stepped engine (same flow) impacts/s | loop impacts/s (DOP853) "
-            "| exact / loop | exact / stepped | max flight error: Δt / Δv rel. (flights) "
-            "| missed / spurious |", "|---|---|---|---|---|---|---|---|---|---|"]
+    note = _warm_up()
+    rows = ["| r, Γ | impacts (exact / loop) | contact phases | exact flights impacts/s: "
+            "compiled / Python | stepped engine (same flow) | loop (DOP853) "
+            "| compiled / loop | Python / loop | max flight error, compiled: Δt / Δv rel. "
+            "(flights) | the same, Python | missed / spurious (compiled, Python) |",
+            "|---|---|---|---|---|---|---|---|---|---|---|"]
     for r, gamma, z0, w0, n in CASES:
         n = min(n, 60) if SMOKE else n
-        tx, (ts_x, ws_x, traj) = _time(exact_run, r, gamma, z0, w0, n)
+        tc, (ts_c, ws_c, traj_c) = _time(exact_run, r, gamma, z0, w0, n)
+        tx, (ts_x, ws_x, traj) = _time(lambda *a: exact_run(*a, compiled=False),
+                                       r, gamma, z0, w0, n)
         tsx, (ts_s, _, _) = _time(lambda *a: exact_run(*a, stepped=True), r, gamma, z0, w0, n)
         tl, (ts_l, _) = _time(handwritten_loop, r, gamma, z0, w0, n, "DOP853", 1e-10, 1e-12)
-        free = np.array([not any(ta <= c.t_start < tb for c in traj.contacts)
-                         for ta, tb in zip(ts_x, ts_x[1:])], dtype=bool)
-        missed, spurious = flight_errors(r, gamma, ts_x, ws_x, free=free)
-        et, ev, k = exact_flight_errors(r, gamma, traj)
-        rx, rs, rl = len(ts_x) / tx, len(ts_s) / tsx, len(ts_l) / tl
+        counts = []
+        for ts, ws, tr in ((ts_c, ws_c, traj_c), (ts_x, ws_x, traj)):
+            free = np.array([not any(ta <= c.t_start < tb for c in tr.contacts)
+                             for ta, tb in zip(ts, ts[1:])], dtype=bool)
+            counts.append("{} / {}".format(*flight_errors(r, gamma, ts, ws, free=free)))
+        errs = ["{:.1e} / {:.1e} ({})".format(*exact_flight_errors(r, gamma, tr))
+                for tr in (traj_c, traj)]
+        rc, rx, rs, rl = (len(ts) / t for ts, t in ((ts_c, tc), (ts_x, tx), (ts_s, tsx),
+                                                   (ts_l, tl)))
         chatter = bool(traj.contacts)
-        ratio = "n/a (chattering)" if chatter else f"{rx / rl:.2f}"
+        ratios = ["n/a (chattering)"] * 2 if chatter else [f"{rc / rl:.1f}", f"{rx / rl:.2f}"]
         rows.append(f"| {r}, {gamma} | {len(ts_x)} / {len(ts_l)} | {len(traj.contacts)} | "
-                    f"{rx:,.0f} | {rs:,.0f} | {rl:,.0f} | {ratio} | {rx / rs:.1f} | "
-                    f"{et:.1e} / {ev:.1e} ({k}) | {missed} / {spurious} |")
+                    f"{rc:,.0f} / {rx:,.0f} | {rs:,.0f} | {rl:,.0f} | {ratios[0]} | "
+                    f"{ratios[1]} | {errs[0]} | {errs[1]} | {counts[0]}; {counts[1]} |")
     rows += ["", "CPU time, best of 3, same run. The stepped engine is the engine's stepping "
              "loop on the same ParabolicFlow (guard samples every T/8), the path simulate "
              "took before the exact flights. Flight errors: every plain flight (leaving the "
              "table at ≥ 0.1 m/s, no contact phase) against exact_table_impacts from the "
              "recorded post-impact state; Δv relative to |v| + aω. Slower flights are "
              "conditioned by the gap's round-off at large t (ε ωt a over the landing speed: "
-             "6e-11 s at t = 400 for a landing at 1e-2 m/s, for any method)."]
+             "6e-11 s at t = 400 for a landing at 1e-2 m/s, for any method). " + note]
     return "\n".join(rows)
 
 

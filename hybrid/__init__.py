@@ -49,6 +49,7 @@ from ._events import ImpactEvent as ImpactEvent
 from ._flow import Flow as Flow
 from ._flow import NumericFlow as NumericFlow
 from ._flow import ParabolicFlow as ParabolicFlow
+from ._linear_flow import LinearFlow as LinearFlow
 from ._trajectory import Contact as Contact
 from ._trajectory import ContactEnd as ContactEnd
 from ._trajectory import ContactStart as ContactStart

@@ -97,11 +97,21 @@ class Parabola:
         """(q, v), shapes (n,), at the flight time `tau`."""
         return self.q + self.v * tau + 0.5 * self.a * (tau * tau), self.v + self.a * tau
 
-    def coefficients(self, tau: float) -> np.ndarray:
-        """Chebyshev coefficients, shape (3, 2n), of y = (q, v) on [t, t + tau] (exact)."""
-        nodes = tau * lobatto_nodes(3)
-        _, Q, V = self.at(nodes)
-        return samples_to_coefficients(np.concatenate((Q, V), axis=1))
+    def pieces(self, tau: float):
+        """One dense piece (t, t + tau, Chebyshev coefficients (3, 2n)): exact, degree 2."""
+        _, Q, V = self.at(tau * lobatto_nodes(3))
+        return [(self.t, self.t + tau, samples_to_coefficients(np.concatenate((Q, V), axis=1)))]
+
+    def check(self, system, t, q, v) -> np.ndarray:
+        """A⁻¹F at (t, q, v), which must be `a` (ParabolicFlow's condition; else ValueError)."""
+        acc = system.acceleration(t, q, v)
+        a = self.a
+        if not (acc == a).all() and not float(np.max(np.abs(acc - a) - 1e-12 * np.abs(a))) <= (
+                1e-12 * float(np.max(np.abs(a)))):
+            raise ValueError(f"ParabolicFlow needs a constant acceleration A⁻¹F; it changed "
+                             f"from {a} to {acc} over [{self.t:.17g}, {t:.17g}] (use "
+                             "NumericFlow).")
+        return acc
 
 
 def sampling_step(flow, system, options) -> float:
@@ -344,11 +354,13 @@ class ExactRun:
     def _flush_flights(self):
         """The flights so far as exact quadratic pieces of dense output."""
         if self.flights:
-            a = np.array([p.t for p, _ in self.flights])
-            b = a + np.array([tau for _, tau in self.flights])
-            C = np.array([p.coefficients(tau) for p, tau in self.flights])
-            self.pieces.append({"dense_a": a, "dense_b": b, "dense_end": b.copy(),
-                                "dense_c": C})
+            pieces = [piece for f, tau in self.flights for piece in f.pieces(tau)]
+            C = [c for _, _, c in pieces]
+            m = max(c.shape[0] for c in C)
+            b = np.array([p[1] for p in pieces])
+            self.pieces.append({"dense_a": np.array([p[0] for p in pieces]), "dense_b": b,
+                                "dense_end": b.copy(), "dense_c": np.array(
+                                    [np.pad(c, ((0, m - c.shape[0]), (0, 0))) for c in C])})
             self.flights = []
 
     def _absorb(self, leg: Trajectory):
@@ -422,13 +434,15 @@ class ExactRun:
             flight = self.flow.exact_flight(self.system, t, q, v)
             found = self._next_impact(flight, last, sep, floor, t1 - t)
             if found is None:
+                q1, v1 = flight.state(t1 - t)
+                flight.check(self.system, t1, q1, v1)
                 self._flight(flight, t1 - t)
-                self._record(t1, *flight.state(t1 - t))
+                self._record(t1, q1, v1)
                 raise _Stop(Status.COMPLETED, "reached the end of t_span.")
             tau, i = found
             T = t + tau
             Q, Vm = flight.state(tau)
-            acc = self._check_acceleration(flight, T, Q, Vm)
+            acc = flight.check(self.system, T, Q, Vm)
             impact, sep, floor = self._reset(i, T, Q, Vm, acc)
             self._flight(flight, tau)
             self._record(T, Q, Vm)
@@ -586,6 +600,7 @@ class ExactRun:
                 return best, which
             if taus[-1] >= horizon:
                 return None
+            flight.check(self.system, T[-1], Q[-1], V[-1])  # a long flight: the model holds
             start += _WINDOW
             taus = h * np.arange(start, start + _WINDOW + 1)
 
@@ -696,17 +711,6 @@ class ExactRun:
         return math.inf
 
     # ---------------------------------------------------------------------- reset
-    def _check_acceleration(self, flight, t, q, v) -> np.ndarray:
-        """A⁻¹F at (t, q, v), which must be the flight's (ParabolicFlow's condition)."""
-        acc = self.system.acceleration(t, q, v)
-        a = flight.a
-        if not (acc == a).all() and not float(np.max(np.abs(acc - a) - 1e-12 * np.abs(a))) <= (
-                1e-12 * float(np.max(np.abs(a)))):
-            raise ValueError(f"ParabolicFlow needs a constant acceleration A⁻¹F; it changed "
-                             f"from {a} to {acc} over [{flight.t:.17g}, {t:.17g}] (use "
-                             "NumericFlow).")
-        return acc
-
     def _reset(self, i, t, q, v_minus, acc):
         """The law of constraint `i` at (t, q, v₋): (the Impact, ḟ₊, the gap's floor).
 

@@ -118,8 +118,9 @@ class Flow(ABC):
         A flow that knows its solution returns an object with ``t``, ``q`` and the methods
         ``at(tau)`` (times (S,), configurations and velocities (S, n) at the flight times
         `tau`, shape (S,)), ``state(tau)`` ((q, v) at one flight time), ``position(tau)`` (q
-        there) and
-        ``coefficients(tau)`` (the exact Chebyshev coefficients of (q, v) on [t, t + tau]);
+        there), ``pieces(tau)`` (dense pieces (a, b, Chebyshev coefficients of (q, v))
+        covering [t, t + tau]) and ``check(system, t, q, v)`` (the system's A⁻¹F there,
+        a ValueError when it is not the flow's model);
         :func:`~hybrid.simulate` then finds the crossings of such flights itself instead of
         stepping them (:mod:`hybrid._exact`).
 

@@ -51,11 +51,8 @@ def _gap(d, t, q):
     return d - q[0]
 
 
-_GRADIENT = np.array([-1.0])
-
-
 def _gradient(t, q):
-    return _GRADIENT
+    return -np.ones_like(q)
 
 
 def _check(r, zeta, omega):
@@ -88,7 +85,7 @@ def impact_oscillator(d, r=0.8, zeta=0.05, omega=2.0) -> MechanicalSystem:
     """
     d = check_real(d, "d")
     r, zeta, omega = _check(r, zeta, omega)
-    stop = Constraint(partial(_gap, d), _gradient, law=Newton(r), name="stop")
+    stop = Constraint(partial(_gap, d), _gradient, law=Newton(r), name="stop", vectorized=True)
     return MechanicalSystem(np.eye(1), partial(_force, zeta, omega), [stop],
                             period=2 * np.pi / omega,
                             field_jacobian=partial(_field_jacobian, zeta))

@@ -30,6 +30,7 @@ from __future__ import annotations
 import functools
 import math
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 
@@ -51,6 +52,10 @@ _WINDOW = 24
 _HEAD = 8
 _EPS = np.finfo(float).eps
 _MAX_ITER = 200
+#: refinement steps by the quadratic model before every other one is an Illinois step
+_MODEL_STEPS = 8
+#: samples per block of a window scan
+_BLOCK = 32768
 
 
 @dataclass(frozen=True)
@@ -227,6 +232,63 @@ class _Record:
 
 # -- the vectorized path -----------------------------------------------------------------------
 
+class _Flights:
+    """The parabolas of m members from their last impacts: start times t (m,), q, v, a (m, n).
+
+    The members of a round are gathered once into these compact arrays (rows of the active
+    members only), and every later selection takes rows of them.
+    """
+
+    __slots__ = ("t", "q", "v", "a")
+
+    def __init__(self, t, q, v, a):
+        self.t, self.q, self.v, self.a = t, q, v, a
+
+    def take(self, idx) -> _Flights:
+        """The flights `idx` (an index array or a slice)."""
+        return _Flights(self.t[idx], self.q[idx], self.v[idx], self.a[idx])
+
+    def at(self, tau):
+        """Times, configurations and velocities at flight times `tau`, shape (m,) or (m, S).
+
+        Returns T of the shape of `tau`, Q and V of that shape + (n,): t + τ,
+        q + vτ + aτ²/2, v + aτ.
+        """
+        if tau.ndim == 1:
+            t, q, v, a, tt = self.t, self.q, self.v, self.a, tau[:, None]
+        else:
+            t, q, v, a = self.t[:, None], self.q[:, None], self.v[:, None], self.a[:, None]
+            tt = tau[..., None]
+        return t + tau, q + (v + 0.5 * a * tt) * tt, v + a * tt
+
+
+class _Brackets(NamedTuple):
+    """Brackets [lo, hi] of first roots, g(lo) > 0 ≥ g(hi), with ġ at both ends (shape (k,)).
+
+    `rows` says whose flights they are; `guess` is where to start the search (NaN: none).
+    """
+
+    rows: np.ndarray
+    lo: np.ndarray
+    hi: np.ndarray
+    flo: np.ndarray
+    fhi: np.ndarray
+    dlo: np.ndarray
+    dhi: np.ndarray
+    guess: np.ndarray
+
+    @staticmethod
+    def concat(parts: list[_Brackets]) -> _Brackets:
+        if len(parts) == 1:
+            return parts[0]
+        if not parts:
+            return _Brackets(np.empty(0, dtype=int), *(np.empty(0) for _ in range(7)))
+        return _Brackets(*(np.concatenate(x) for x in zip(*parts)))
+
+    def take(self, sel) -> _Brackets:
+        return _Brackets(*(x[sel] for x in self))
+
+
 class _Vectorized:
     """The members advancing together on exact parabolas (see the module docstring)."""
 
@@ -241,19 +303,9 @@ class _Vectorized:
         self.cons = system.constraints
         self.Ainv = np.linalg.inv(np.asarray(system.mass, dtype=float))  # constant
 
-    # the state of the members being advanced: t (m,), q, v, a (m, n)
-    def _flight(self, rows, tau):
-        """Times (m, S) and configurations (m, S, n) along the parabolas of `rows`."""
-        tt = tau[..., None]
-        T = self.t[rows][:, None] + tau
-        Q = self.q[rows][:, None, :] + self.v[rows][:, None, :] * tt + (
-            0.5 * self.a[rows][:, None, :] * tt * tt)
-        return T, Q
-
-    def _both(self, c, rows, tau):
-        """The gap and its rate ġ = ḟ along the flights of `rows` at times `tau` (m, S)."""
-        T, Q = self._flight(rows, tau)
-        V = self.v[rows][:, None, :] + self.a[rows][:, None, :] * tau[..., None]
+    def _both(self, c, fl: _Flights, tau):
+        """The gap and its rate ġ = ḟ along the flights `fl` at times `tau`, (m,) or (m, S)."""
+        T, Q, V = fl.at(tau)
         n = Q.shape[-1]
         f, fdot = self.cons[c].sample(T.ravel(), Q.reshape(-1, n), V.reshape(-1, n))
         return f.reshape(tau.shape), fdot.reshape(tau.shape)
@@ -264,30 +316,30 @@ class _Vectorized:
         self.t = np.full(M, self.t0)
         self.q, self.v = Q0.copy(), V0.copy()
         self.a = np.array([self.system.acceleration(self.t0, q, v) for q, v in zip(Q0, V0)])
-        self.last = np.full(M, -1)
-        self.sep = np.full(M, np.inf)  # ḟ₊ of the constraint just hit
+        last = np.full(M, -1)
+        sep = np.full(M, np.inf)  # ḟ₊ of the constraint just hit
         rec = _Record(M, self.K, n)
         active = np.arange(M)
         for k in range(self.K):
             if not active.size:
                 break
-            tau, con, ended = self._next_impacts(active)
+            fl = _Flights(self.t[active], self.q[active], self.v[active], self.a[active])
+            tau, con, ended = self._next_impacts(fl, last[active], sep[active])
             rec.status[active[ended == 1]] = Status.COMPLETED
             rec.status[active[ended == 2]] = Status.ZENO
-            hit = ended == 0
+            hit = np.flatnonzero(ended == 0)
             rows, tau, con = active[hit], tau[hit], con[hit]
-            T, Q = self._flight(rows, tau[:, None])
-            T, Q = T[:, 0], Q[:, 0]
-            Vm = self.v[rows] + self.a[rows] * tau[:, None]
-            Vp, sep = self._reset(con, T, Q, Vm)
+            T, Q, Vm = fl.take(hit).at(tau)
+            Vp, sp = self._reset(con, T, Q, Vm)
             bad = ~np.all(np.isfinite(Vp), axis=1)  # e.g. a zero gradient at the impact
-            rec.status[rows[bad]] = Status.FAILED
-            rows, T, Q, Vm, Vp, con, sep = (x[~bad] for x in (rows, T, Q, Vm, Vp, con, sep))
+            if bad.any():
+                rec.status[rows[bad]] = Status.FAILED
+                rows, T, Q, Vm, Vp, con, sp = (x[~bad] for x in (rows, T, Q, Vm, Vp, con, sp))
             rec.t[rows, k], rec.q[rows, k], rec.vm[rows, k], rec.vp[rows, k] = T, Q, Vm, Vp
             rec.con[rows, k] = con
             rec.count[rows] += 1
-            self.t[rows], self.q[rows], self.v[rows], self.last[rows] = T, Q, Vp, con
-            self.sep[rows] = sep
+            self.t[rows], self.q[rows], self.v[rows], last[rows] = T, Q, Vp, con
+            sep[rows] = sp
             active = rows
         self._check_constant_force()
         return rec.result()
@@ -306,178 +358,242 @@ class _Vectorized:
                                  "side (gap >= 0).")
 
     def _check_constant_force(self):
-        """ParabolicFlow's condition, A⁻¹F unchanged, at the last state of every member."""
-        for t, q, v, a in zip(self.t, self.q, self.v, self.a):
-            acc = self.system.acceleration(t, q, v)
-            if not np.allclose(acc, a, rtol=1e-12, atol=1e-12 * np.abs(a).max()):
-                raise ValueError(f"ParabolicFlow needs a constant acceleration A⁻¹F; it changed "
-                                 f"from {a} to {acc} by t={t:.17g} (use NumericFlow).")
+        """ParabolicFlow's condition, A⁻¹F unchanged, at the last state of every member.
+
+        Elementwise |A⁻¹F − a| ≤ 1e-12 (|a| + max |a|) (``np.allclose`` of each member).
+        """
+        acc = np.array([self.system.acceleration(t, q, v)
+                        for t, q, v in zip(self.t, self.q, self.v)]).reshape(self.a.shape)
+        scale = np.abs(self.a)
+        ok = np.abs(acc - self.a) <= 1e-12 * (scale + scale.max(axis=1, keepdims=True))
+        bad = ~np.all(ok, axis=1)
+        if bad.any():
+            i = int(np.argmax(bad))
+            raise ValueError(f"ParabolicFlow needs a constant acceleration A⁻¹F; it changed "
+                             f"from {self.a[i]} to {acc[i]} by t={self.t[i]:.17g} (use "
+                             "NumericFlow).")
 
     # -- the next impact -----------------------------------------------------------------
 
-    def _next_impacts(self, rows):
-        """Flight time, constraint and ending (0: impact, 1: end of span, 2: Zeno) of `rows`."""
-        m = rows.size
+    def _next_impacts(self, fl: _Flights, last, sep):
+        """Flight time, constraint and ending (0: impact, 1: end of span, 2: Zeno) of `fl`.
+
+        The windows are scanned for brackets of first roots (:meth:`_scan`) until every
+        flight has one, stops (Zeno) or reaches the end of the span; then all brackets of
+        a constraint are refined together (:meth:`_refine`), and the earliest root wins.
+        """
+        m = fl.t.size
         tau = np.full(m, np.inf)
         con = np.full(m, -1)
         zeno = np.zeros(m, dtype=bool)
-        self._immediate(rows, tau, con)
+        self._immediate(fl, last, tau, con)
         pending = np.flatnonzero(con < 0)
+        noise = self._noise(fl.q[pending])
         # the first sample: where the surface just hit has separated 1000× above round-off
         with np.errstate(divide="ignore"):
-            first = 1e3 * self._noise(rows) / self.sep[rows]
-        zeno[pending[~(first[pending] < self.h)]] = True
+            first = 1e3 * noise / sep[pending]
+        soon = first < self.h
+        zeno[pending[~soon]] = True
+        pending, first, noise = pending[soon], first[soon], noise[soon]
         # a geometric head from there to h (ratio ≤ 1e9^(1/8) ≈ 13), so that a short flight is
         # not missed
-        first = np.clip(first, 1e-9 * self.h, self.h)
-        head = first[:, None] * (self.h / first[:, None]) ** (np.arange(_HEAD) / _HEAD)
-        grid = np.concatenate((head, np.broadcast_to(self.h * np.arange(1, _WINDOW + 1),
-                                                     (m, _WINDOW))), axis=1)
-        pending = pending[~zeno[pending]]
-        taus = grid[pending]
+        first = np.maximum(first, 1e-9 * self.h)[:, None]
+        taus = np.concatenate((first * (self.h / first) ** (np.arange(_HEAD) / _HEAD),
+                               np.broadcast_to(self.h * np.arange(1, _WINDOW + 1),
+                                               (pending.size, _WINDOW))), axis=1)
+        found: list[list[_Brackets]] = [[] for _ in self.cons]
+        flp = fl.take(pending)
         start = 0
         while pending.size:
-            best = np.full(pending.size, np.inf)
-            which = np.full(pending.size, -1)
+            stop = np.zeros(pending.size, dtype=bool)
             for c in range(len(self.cons)):
-                G, D = self._both(c, rows[pending], taus)
-                if start == 0:  # the first sample must be above round-off
-                    low = G[:, 0] <= self._noise(rows[pending])
+                br, low = self._scan(c, flp, taus, noise if start == 0 else None)
+                if low is not None:  # the first sample must be above round-off
                     zeno[pending[low]] = True
-                root = self._first_root(c, rows[pending], taus, G, D)
-                better = root < best
-                best[better], which[better] = root[better], c
-            found = np.isfinite(best) & ~zeno[pending]
-            tau[pending[found]], con[pending[found]] = best[found], which[found]
-            horizon = self.t1 - self.t[rows[pending]]
-            keep = ~found & ~zeno[pending] & (taus[:, -1] < horizon)
-            pending = pending[keep]
+                stop[br.rows] = True
+                found[c].append(br._replace(rows=pending[br.rows]))
+            keep = np.flatnonzero(~stop & ~zeno[pending] & (taus[:, -1] < self.t1 - flp.t))
+            pending, flp = pending[keep], flp.take(keep)
             start += _WINDOW
             taus = np.broadcast_to(self.h * np.arange(start, start + _WINDOW + 1),
                                    (pending.size, _WINDOW + 1))
-        return tau, con, np.where(zeno, 2, np.where(self.t[rows] + tau <= self.t1, 0, 1))
+        for c, parts in enumerate(found):
+            br = _Brackets.concat(parts)
+            br = br.take(~zeno[br.rows])
+            if br.rows.size:
+                root = self._refine(c, fl.take(br.rows), br)
+                better = root < tau[br.rows]
+                tau[br.rows[better]], con[br.rows[better]] = root[better], c
+        return tau, con, np.where(zeno, 2, np.where(fl.t + tau <= self.t1, 0, 1))
 
-    def _noise(self, rows):
-        """Round-off level of the gaps of `rows` (shape (m,)): 64 ε (1 + max |qᵢ|)."""
-        return 64 * _EPS * (1.0 + np.abs(self.q[rows]).max(axis=1))
+    @staticmethod
+    def _noise(q):
+        """Round-off level of the gaps at `q` (m, n), shape (m,): 64 ε (1 + max |qᵢ|)."""
+        return 64 * _EPS * (1.0 + np.abs(q).max(axis=1))
 
-    def _immediate(self, rows, tau, con):
+    def _immediate(self, fl: _Flights, last, tau, con):
         """Impacts at τ = 0: on a surface (f ≈ 0) approaching it, other than the one just hit.
 
         Simultaneous impacts are so resolved one after the other, in constraint order.
         """
         for c in range(len(self.cons) - 1, -1, -1):
-            sel = np.flatnonzero(self.last[rows] != c)
+            sel = np.flatnonzero(last != c)
             if not sel.size:
                 continue
-            r = rows[sel]
-            f, fdot = self.cons[c].sample(self.t[r], self.q[r], self.v[r])
-            scale = 1.0 + np.abs(self.q[r]).max(axis=1) + np.abs(self.v[r]).max(axis=1)
-            now = (f <= self._noise(r)) & (fdot < -64 * _EPS * scale)
+            q, v = fl.q[sel], fl.v[sel]
+            f, fdot = self.cons[c].sample(fl.t[sel], q, v)
+            scale = 1.0 + np.abs(q).max(axis=1) + np.abs(v).max(axis=1)
+            now = (f <= self._noise(q)) & (fdot < -64 * _EPS * scale)
             tau[sel[now]], con[sel[now]] = 0.0, c
 
-    def _first_root(self, c, rows, taus, G, D):
-        """First root of the gap of `c` on sampled windows (g and ġ at the samples `taus`).
+    def _scan(self, c, fl: _Flights, taus, noise=None):
+        """Brackets of the first roots of the gap of `c` on the windows `taus` (m, S).
+
+        The windows are sampled in blocks of at most `_BLOCK` samples (numpy's temporaries
+        then stay in cache: a 2000 × 33 window costs 1.7× more per sample in one piece).
+        With `noise` (the first window), also whether the first sample is at round-off.
+        Returns the brackets (rows: indices into `fl`) and that test (or None).
+        """
+        m, S = taus.shape
+        step = max(1, _BLOCK // S)
+        parts = []
+        low = None if noise is None else np.zeros(m, dtype=bool)
+        for s in range(0, m, step):
+            sl = slice(s, s + step)
+            sub, ts = fl.take(sl), taus[sl]
+            G, D = self._both(c, sub, ts)
+            if low is not None:
+                low[sl] = G[:, 0] <= noise[sl]
+            br = self._first_events(c, sub, ts, G, D)
+            parts.append(br._replace(rows=br.rows + s) if s else br)
+        return _Brackets.concat(parts), low
+
+    def _first_events(self, c, fl: _Flights, taus, G, D) -> _Brackets:
+        """The bracket of the first root of the gap of `c` on each sampled window, if any.
 
         An interval between samples holds the first root when g changes sign there
-        (g > 0 → g ≤ 0, refined by :meth:`_refine`), or when the cubic Hermite interpolant of
-        (g, ġ) at its ends has an interior minimum below half the smaller end value: that
-        minimum is tested on the true gap (:meth:`_dip_root`) and scanning goes on after the
-        interval when the gap stays positive. Returns shape (m,), inf where there is none.
+        (g > 0 → g ≤ 0), or when the cubic Hermite interpolant of (g, ġ) at its ends has an
+        interior minimum below half the smaller end value (:func:`interval_events`): that
+        minimum is tested on the true gap (:meth:`_dip_search`) and scanning goes on after
+        the interval when the gap stays positive.
         """
-        m, S = G.shape
         ev = interval_events(G, D, taus)
-        cross, event, u, curv, a1, b1 = ev.cross, ev.cross | ev.dip, ev.u, ev.curv, ev.a1, ev.b1
-        root = np.full(m, np.inf)
-        cols = np.arange(S - 1)
-        todo = np.arange(m)
-        st = np.zeros(m, dtype=int)
+        event = ev.cross | ev.dip
+        todo = np.flatnonzero(event.any(axis=1))
+        i = event[todo].argmax(axis=1)
+        parts = []
         while todo.size:
-            ev = event[todo] & (cols[None, :] >= st[todo][:, None])
-            has = ev.any(axis=1)
-            todo, i = todo[has], ev[has].argmax(axis=1)
-            at = cross[todo, i]
+            at = ev.cross[todo, i]
             r, k = todo[at], i[at]
             if r.size:
-                guess = hermite_root(G[r, k], G[r, k + 1], a1[r, k], b1[r, k])
-                lo, hi = taus[r, k], taus[r, k + 1]
-                root[r] = self._refine(c, rows[r], lo, hi, G[r, k], G[r, k + 1],
-                                       lo + guess * (hi - lo))
+                gl, gr, lo, hi = G[r, k], G[r, k + 1], taus[r, k], taus[r, k + 1]
+                guess = lo + hermite_root(gl, gr, ev.a1[r, k], ev.b1[r, k]) * (hi - lo)
+                parts.append(_Brackets(r, lo, hi, gl, gr, D[r, k], D[r, k + 1], guess))
             r, k = todo[~at], i[~at]
-            if r.size:
-                found = self._dip_root(c, rows[r], taus[r, k], taus[r, k + 1], G[r, k],
-                                       u[r, k], curv[r, k])
-                root[r] = found
-                stays = ~np.isfinite(found)
-                st[r[stays]] = k[stays] + 1
-                r = r[stays]
-            todo = r
-        return root
+            if not r.size:
+                break
+            lo = taus[r, k]
+            x, gx, dx = self._dip_search(c, fl.take(r), lo, taus[r, k + 1], ev.u[r, k],
+                                         ev.curv[r, k])
+            neg = gx <= 0
+            if neg.any():
+                rn, kn = r[neg], k[neg]
+                parts.append(_Brackets(rn, lo[neg], x[neg], G[rn, kn], gx[neg], D[rn, kn],
+                                       dx[neg], np.full(rn.size, np.nan)))
+            r, k = r[~neg], k[~neg]
+            later = event[r] & (np.arange(event.shape[1]) > k[:, None])
+            more = later.any(axis=1)
+            todo, i = r[more], later[more].argmax(axis=1)
+        return _Brackets.concat(parts)
 
-    def _dip_root(self, c, rows, lo, hi, glo, u, curv):
-        """The first root in [lo, hi] where the interpolant dips (inf where g stays > 0).
+    def _dip_search(self, c, fl: _Flights, lo, hi, u, curv):
+        """Where the gap is ≤ 0 in [lo, hi], an interval where the interpolant dips.
 
         From the interpolant's minimum lo + uΔ, a few Newton steps on ġ = 0 with the
-        interpolant's curvature `curv` (in u) locate the true minimum; as soon as the gap is
-        ≤ 0 there, the root is refined between lo and that point.
+        interpolant's curvature `curv` (in u) locate the true minimum, stopping as soon as
+        the gap is ≤ 0 there. Returns that point, g and ġ there (g = +inf where the gap
+        stays > 0), shapes (m,).
         """
         width = hi - lo
-        tau = lo + u * width
+        x = lo + u * width
         slope = curv / (width * width)  # g̈ near the minimum
-        root = np.full(lo.size, np.inf)
+        gx, dx = np.full(lo.size, np.inf), np.zeros(lo.size)
         act = np.arange(lo.size)
         for _ in range(4):
-            g, d = self._both(c, rows[act], tau[act][:, None])
-            g, d = g[:, 0], d[:, 0]
+            g, d = self._both(c, fl.take(act), x[act])
             neg = g <= 0
-            if neg.any():
-                a = act[neg]
-                root[a] = self._refine(c, rows[a], lo[a], tau[a], glo[a], g[neg])
+            gx[act[neg]], dx[act[neg]] = g[neg], d[neg]
             act, d = act[~neg], d[~neg]
             step = d / slope[act]
             moving = np.abs(step) > 1e-6 * width[act]
             act, step = act[moving], step[moving]
             if not act.size:
                 break
-            tau[act] = np.clip(tau[act] - step, lo[act], hi[act])
-        return root
+            x[act] = np.clip(x[act] - step, lo[act], hi[act])
+        return x, gx, dx
 
-    def _refine(self, c, rows, lo, hi, flo, fhi, guess=None):
+    def _refine(self, c, fl: _Flights, br: _Brackets):
         """The root of the gap in each bracket (shape (m,)).
 
-        From `guess` (where inside the bracket; default: its secant point), Newton steps with
-        ġ wherever they fall inside the bracket, Illinois points elsewhere;
-        a Newton step below 4 ulp of t + τ (or below 4000 ulp with the gap at round-off), or
-        a bracket 4 ulp wide (then its end on the side g ≤ 0), ends the search.
+        From the bracket's `guess` (where inside; else the step below from its end of
+        smaller |g|), steps to the root nearest the last point of the quadratic model
+        g + ġδ + cδ²/2 there, c the divided difference of ġ with the point before (Newton's
+        step with the curvature: superlinear at a simple root, and one or two steps at a
+        near-tangent landing, whose double root Newton approaches by halving), wherever that
+        falls inside the bracket; else Newton's step, else the bracket's Illinois point
+        (:class:`~hybrid._bracket.IllinoisBrackets`), which also takes every other step
+        after `_MODEL_STEPS`. A Newton step below 4 ulp of t + τ (or below 4000 ulp with the
+        gap at round-off), or a bracket 4 ulp wide (then its end on the side g ≤ 0), ends the
+        search.
         """
-        br = IllinoisBrackets(lo, hi, flo, fhi)
-        out = np.where(flo == 0, lo, hi)
-        ftol = 4 * _EPS * (1.0 + np.abs(self.q[rows]).max(axis=1))
-        t = self.t[rows]
-        idx = np.flatnonzero((flo != 0) & (fhi != 0))
-        trial = br.secant(idx)
-        if guess is not None:
-            g0 = guess[idx]
-            trial = np.where((lo[idx] < g0) & (g0 < hi[idx]), g0, trial)
-        for _ in range(_MAX_ITER):
-            if not idx.size:
-                break
-            val, slope = self._both(c, rows[idx], trial[:, None])
-            val, slope = val[:, 0], slope[:, 0]
-            br.update(idx, trial, val)
-            xtol = 4 * _EPS * (np.abs(t[idx]) + br.hi[idx])
+        out = np.where(br.flo == 0, br.lo, br.hi)
+        idx = np.flatnonzero((br.flo != 0) & (br.fhi != 0))
+        if not idx.size:
+            return out
+        fl, (_, lo, hi, flo, fhi, dlo, dhi, guess) = fl.take(idx), br.take(idx)
+        ib = IllinoisBrackets(lo, hi, flo, fhi)
+        res = np.empty(idx.size)
+        ftol = 4 * _EPS * (1.0 + np.abs(fl.q).max(axis=1))
+        t_abs = np.abs(fl.t)
+        # the first trial, and the point before it: the end nearer to it
+        near_hi = np.abs(fhi) < flo
+        x0, g0, d0 = (np.where(near_hi, b, a) for a, b in ((lo, hi), (flo, fhi), (dlo, dhi)))
+        xo, do = np.where(near_hi, lo, hi), np.where(near_hi, dlo, dhi)
+        trial = np.where((lo < guess) & (guess < hi), guess,
+                         _model_root(x0, g0, d0, xo, do, lo, hi))
+        xp = np.where(trial - lo < hi - trial, lo, hi)
+        dp = np.where(trial - lo < hi - trial, dlo, dhi)
+        act = np.arange(idx.size)
+        last_step = np.full(idx.size, np.inf)
+        for it in range(_MAX_ITER):
+            bad = ~((ib.lo[act] < trial) & (trial < ib.hi[act]))  # NaN: no model root
+            if bad.any():
+                trial[bad] = ib.secant(act[bad])
+            val, slope = self._both(c, fl.take(act), trial)
+            ib.update(act, trial, val)
+            xtol = 4 * _EPS * (t_abs[act] + ib.hi[act])
             with np.errstate(divide="ignore", invalid="ignore"):
                 step = val / slope
-            done = (val == 0) | (np.abs(step) <= xtol) | (
-                (np.abs(val) <= ftol[idx]) & (np.abs(step) <= 1e3 * xtol))
-            out[idx[done]] = trial[done]
-            narrow = ~done & (br.hi[idx] - br.lo[idx] <= xtol)
-            out[idx[narrow]] = br.hi[idx[narrow]]
+            size, gap = np.abs(step), np.abs(val)
+            small = size <= 1e3 * xtol
+            done = (val == 0) | (size <= xtol) | (small & (gap <= ftol[act])) | (
+                (size >= 0.5 * last_step) & (small | (gap <= 16 * ftol[act])))
+            res[act[done]] = trial[done]
+            narrow = ~done & (ib.hi[act] - ib.lo[act] <= xtol)
+            res[act[narrow]] = ib.hi[act[narrow]]
             keep = ~done & ~narrow
-            idx, trial, step = idx[keep], trial[keep], step[keep]
-            newton = trial - step
-            inside = (br.lo[idx] < newton) & (newton < br.hi[idx])
-            trial = np.where(inside, newton, br.secant(idx))
+            if not keep.any():
+                break
+            act, x, val, slope, xp, dp = (a[keep] for a in (act, trial, val, slope, xp, dp))
+            last_step = size[keep]
+            if it >= _MODEL_STEPS and it % 2:
+                trial = ib.secant(act)
+            else:
+                trial = _model_root(x, val, slope, xp, dp, ib.lo[act], ib.hi[act])
+            xp, dp = x, slope
+        else:
+            res[act] = ib.hi[act]
+        out[idx] = res
         return out
 
     # -- the reset ---------------------------------------------------------------------------
@@ -504,3 +620,18 @@ class _Vectorized:
                     Vp[i] = W[:, k] + cst.law(A, G[:, k], vrel[:, k])
             sep[sel] = np.sum(G * (Vp[sel].T - W), axis=0)
         return Vp, sep
+
+
+def _model_root(x, g, d, xp, dp, lo, hi):
+    """The root in (lo, hi) nearest `x` of the model g + dδ + cδ²/2 at `x`, c = (d − dp)/(x − xp).
+
+    The quadratic's roots in the stable form (δ = g/q or 2q/c, q = −(d + sign(d)√(d² − 2cg))/2;
+    Newton's step −g/d when c = 0); NaN where neither lies strictly inside the bracket
+    (shapes (m,)).
+    """
+    with np.errstate(divide="ignore", invalid="ignore"):
+        curv = (d - dp) / (x - xp)
+        q = -0.5 * (d + np.copysign(np.sqrt(d * d - 2 * curv * g), d))
+        near, far = x + g / q, x + 2 * q / curv
+    return np.where((lo < near) & (near < hi), near,
+                    np.where((lo < far) & (far < hi), far, np.nan))

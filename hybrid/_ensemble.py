@@ -397,10 +397,12 @@ class _Vectorized:
         pending, first, noise = pending[soon], first[soon], noise[soon]
         # a geometric head from there to h (ratio ≤ 1e9^(1/8) ≈ 13), so that a short flight is
         # not missed
-        first = np.maximum(first, 1e-9 * self.h)[:, None]
-        taus = np.concatenate((first * (self.h / first) ** (np.arange(_HEAD) / _HEAD),
-                               np.broadcast_to(self.h * np.arange(1, _WINDOW + 1),
-                                               (pending.size, _WINDOW))), axis=1)
+        first = np.maximum(first, 1e-9 * self.h)
+        taus = np.empty((pending.size, _HEAD + _WINDOW))
+        taus[:, 0] = first
+        taus[:, 1:_HEAD] = (self.h / first)[:, None] ** (1 / _HEAD)
+        np.cumprod(taus[:, :_HEAD], axis=1, out=taus[:, :_HEAD])
+        taus[:, _HEAD:] = self.h * np.arange(1, _WINDOW + 1)
         found: list[list[_Brackets]] = [[] for _ in self.cons]
         flp = fl.take(pending)
         start = 0
@@ -579,6 +581,16 @@ class _Vectorized:
             done = (val == 0) | (size <= xtol) | (small & (gap <= ftol[act])) | (
                 (size >= 0.5 * last_step) & (small | (gap <= 16 * ftol[act])))
             res[act[done]] = trial[done]
+            # Newton's point, where the model's error after it, |c| δ²/(2|ġ|), is below xtol
+            # (c from the trial before: a local estimate)
+            with np.errstate(divide="ignore", invalid="ignore"):
+                newton = trial - step
+                curv = (slope - dp) / (trial - xp)
+                final = ~done & (it > 0) & (
+                    np.abs(curv) * size * size <= 2 * np.abs(slope) * xtol) & (
+                    ib.lo[act] < newton) & (newton < ib.hi[act])
+            res[act[final]] = newton[final]
+            done |= final
             narrow = ~done & (ib.hi[act] - ib.lo[act] <= xtol)
             res[act[narrow]] = ib.hi[act[narrow]]
             keep = ~done & ~narrow

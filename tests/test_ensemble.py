@@ -55,6 +55,28 @@ def test_every_flight_is_the_exact_parabola_to_1e10(period5_window):
     assert checked > 1000 and worst <= 1e-10
 
 
+def test_slow_flights_end_within_the_conditioning_of_their_landing(period5_window):
+    """The flights the previous test leaves out (leaving the table at under 1e-2: chattering)
+    land slowly, so that their end is known only to the gap's round-off over the landing
+    speed |ġ₋|: each ends within 1e-15 (1 + ωt)/|ġ₋| of the exact flight (exact_table_impacts),
+    a tenth of the gap's evaluation error ~1e-14 (1 + ωt), although the root search stops
+    where its steps stall at the gap's noise rather than at a 4-ulp bracket."""
+    _, _, ens = period5_window
+    a = 3.2 * G / OMEGA**2
+    worst, checked = 0.0, 0
+    for i in range(len(ens)):
+        for k in range(ens.count[i] - 1):
+            t, w = ens.t[i, k], ens.v_plus[i, k, 0]
+            if not 0 < w - a * OMEGA * np.cos(OMEGA * t) < 1e-2:
+                continue
+            te, wm, _ = exact_table_impacts(0.5, 3.2, t, a * np.sin(OMEGA * t), w, 1)
+            landing = abs(wm[0] - a * OMEGA * np.cos(OMEGA * te[0]))
+            bound = 1e-15 * (1 + OMEGA * te[0]) / landing
+            worst = max(worst, abs(te[0] - ens.t[i, k + 1]) / bound)
+            checked += 1
+    assert checked > 100 and worst <= 1.0
+
+
 def test_every_recorded_impact_is_on_the_table_to_round_off(period5_window):
     _, _, ens = period5_window
     a = 3.2 * G / OMEGA**2

@@ -10,9 +10,14 @@ constraints the members advance together, one impact per member per round, in nu
   (1000 · 64ε(1 + |q|)/ḟ₊) up to h, so that a short flight is not missed. A root is bracketed
   by a sign change g > 0 → g ≤ 0 between samples, or found at an interior minimum of the cubic
   Hermite interpolant of (g, ġ) that dips below half its end values (two crossings between
-  samples), located by Newton steps on ġ = 0 and tested on the true gap. Each bracket is
-  refined by Newton steps safeguarded by the Illinois rule
-  (:class:`~hybrid._bracket.IllinoisBrackets`) to a few ulp of the impact time;
+  samples), located by Newton steps on ġ = 0 and tested on the true gap. The windows are
+  sampled in blocks of ≤ 32k samples (numpy's temporaries then stay in cache). All brackets
+  of a round are refined together (:meth:`_Vectorized._refine`): steps to the root of the
+  quadratic model g + ġδ + cδ²/2 (Newton with the curvature, which also lands a near-tangent
+  landing in a step or two), safeguarded by the Illinois rule
+  (:class:`~hybrid._bracket.IllinoisBrackets`), to a few ulp of the impact time, or to the
+  gap's noise where the steps stall there (slow landings: their end is known only to the
+  gap's round-off over the landing speed);
 * **the reset** is the constraint's law applied to v − w: for :class:`Newton`, vectorized in
   the metric of A, v⁺ = v − (1 + e) (∇f·(v − w)) / (∇fᵀA⁻¹∇f) A⁻¹∇f; any other law member by
   member;
@@ -537,16 +542,19 @@ class _Vectorized:
     def _refine(self, c, fl: _Flights, br: _Brackets):
         """The root of the gap in each bracket (shape (m,)).
 
-        From the bracket's `guess` (where inside; else the step below from its end of
-        smaller |g|), steps to the root nearest the last point of the quadratic model
-        g + ġδ + cδ²/2 there, c the divided difference of ġ with the point before (Newton's
-        step with the curvature: superlinear at a simple root, and one or two steps at a
-        near-tangent landing, whose double root Newton approaches by halving), wherever that
-        falls inside the bracket; else Newton's step, else the bracket's Illinois point
+        From the bracket's `guess` (where inside; else the model's root below from its end of
+        smaller |g|), each step goes to the root inside the bracket, nearer first, of the
+        quadratic model g + ġδ + cδ²/2 at the last point, c the divided difference of ġ with
+        the point before (with c = 0, Newton's step; with the curvature, superlinear at a
+        simple root and one or two steps at a near-tangent landing, whose double root Newton
+        approaches by halving); where there is none, the bracket's Illinois point
         (:class:`~hybrid._bracket.IllinoisBrackets`), which also takes every other step
-        after `_MODEL_STEPS`. A Newton step below 4 ulp of t + τ (or below 4000 ulp with the
-        gap at round-off), or a bracket 4 ulp wide (then its end on the side g ≤ 0), ends the
-        search.
+        after `_MODEL_STEPS`. The search ends at a point whose Newton step δ is below 4 ulp
+        of t + τ (xtol), or below 1000 xtol with the gap at round-off (4ε(1 + |q|)), or has
+        stalled (not below half the previous one: the evaluations are at their noise) with
+        δ ≤ 1000 xtol or the gap ≤ 64ε(1 + |q|); at Newton's point itself, without another
+        evaluation, when the model bounds its error |c|δ²/(2|ġ|) below xtol (c from the
+        trial before); or when the bracket is xtol wide (then its end on the side g ≤ 0).
         """
         out = np.where(br.flo == 0, br.lo, br.hi)
         idx = np.flatnonzero((br.flo != 0) & (br.fhi != 0))

@@ -457,7 +457,7 @@ class _Vectorized:
         """Brackets of the first roots of the gap of `c` on the windows `taus` (m, S).
 
         The windows are sampled in blocks of at most `_BLOCK` samples (numpy's temporaries
-        then stay in cache: a 2000 × 33 window costs 1.7× more per sample in one piece).
+        then stay in cache: a 2000 × 33 window costs 1.45× more per sample in one piece).
         With `noise` (the first window), also whether the first sample is at round-off.
         Returns the brackets (rows: indices into `fl`) and that test (or None).
         """

@@ -13,6 +13,8 @@ loop's bare one, against the loop's total.
 
 from __future__ import annotations
 
+from functools import partial
+
 import numpy as np
 from scipy.integrate import DOP853, RK45, solve_ivp
 
@@ -165,7 +167,8 @@ def main() -> str:
              "either keeps re-firing at the restart instant (zero-length flights) or misses "
              "an impact and falls through the table, so rates mean nothing there. dense=False "
              "gives the same impacts (checked).", "",
-             reuse_table(), "", floor_table(), "", memory_table(), "", exact_table()]
+             reuse_table(), "", floor_table(), "", memory_table(), "", exact_table(), "",
+             linear_table()]
     return "\n".join(rows)
 
 
@@ -369,6 +372,64 @@ def exact_table() -> str:
              "recorded post-impact state; Δv relative to |v| + aω. Slower flights are "
              "conditioned by the gap's round-off at large t (ε ωt a over the landing speed: "
              "6e-11 s at t = 400 for a landing at 1e-2 m/s, for any method). " + note]
+    return "\n".join(rows)
+
+
+def oscillator_loop(d, r, zeta, omega, x0, v0, n_impacts, t0=0.0, rtol=1e-10, atol=1e-12,
+                    t_max=1e4):
+    """The hand-written loop on the impact oscillator: a terminal event on d − x, restarted."""
+    def rhs(t, y):
+        return [y[1], np.cos(omega * t) - y[0] - 2 * zeta * y[1]]
+
+    def gap(t, y):
+        return d - y[0]
+
+    gap.terminal = True
+    gap.direction = -1
+    t, y, ts = t0, np.array([x0, v0]), []
+    while len(ts) < n_impacts and t < t_max:
+        sol = solve_ivp(rhs, (t, t_max), y, method="DOP853", rtol=rtol, atol=atol, events=gap)
+        if sol.status != 1 or not sol.t_events[0].size:
+            break
+        t = float(sol.t_events[0][0])
+        x, v = sol.y_events[0][0]
+        ts.append(t)
+        y = np.array([x, -r * v])
+    return np.array(ts)
+
+
+def linear_table() -> str:
+    """LinearFlow's exact flights on the impact oscillator against the engine and the loop."""
+    from systems.impact_oscillator import free_response, impact_oscillator, period_one_orbit
+
+    rows = ["| ε = (X − d)/X | impacts | LinearFlow impacts/s | engine (DOP853) impacts/s "
+            "| loop (DOP853) impacts/s | LinearFlow / loop | engine / loop "
+            "| max abs(Δt) from the closed-form period-1 orbit: LinearFlow / engine / loop |",
+            "|---|---|---|---|---|---|---|---|"]
+    zeta, omega, r = 0.05, 2.0, 0.8
+    period = 2 * np.pi / omega
+    flow = hybrid.LinearFlow([[1.0]], [[2 * zeta]], harmonics=[(omega, [1.0], [0.0])])
+    for eps in (0.1, 0.3):
+        d = (1 - eps) * free_response(zeta, omega).amplitude
+        orbit = period_one_orbit(d, r, zeta, omega)
+        system = impact_oscillator(d, r, zeta, omega)
+        n = 20 if SMOKE else 400
+        span = (orbit.t, orbit.t + (n + 0.5) * period)
+
+        run = partial(hybrid.simulate, system, [d], [orbit.v_plus], span, max_impacts=n)
+        t_lin, lin = _time(partial(run, flow=flow))
+        t_eng, eng = _time(run)
+        t_loop, ts_loop = _time(oscillator_loop, d, r, zeta, omega, d, orbit.v_plus, n, orbit.t)
+        ref = orbit.t + period * np.arange(1, n + 1)
+        errs = [np.max(np.abs(ts - ref[:ts.size])) for ts in (lin.impact_times,
+                                                              eng.impact_times, ts_loop)]
+        rl, re, rp = n / t_lin, n / t_eng, len(ts_loop) / t_loop
+        rows.append(f"| {eps} | {n} | {rl:,.0f} | {re:,.0f} | {rp:,.0f} | {rl / rp:.1f} | "
+                    f"{re / rp:.2f} | {errs[0]:.1e} / {errs[1]:.1e} / {errs[2]:.1e} |")
+    rows += ["", "x'' + 2ζx' + x = cos ωt (ζ = 0.05, ω = 2, r = 0.8) started just after an "
+             "impact of the closed-form period-1 orbit (systems.impact_oscillator), CPU time, "
+             "best of 3, same run; the loop: the same system, a terminal event on d − x, "
+             "restarted with ẋ⁺ = −rẋ⁻, from the same state."]
     return "\n".join(rows)
 
 

@@ -162,9 +162,12 @@ import resource, sys, time
 import hybrid
 from systems.bouncing_ball import vibrating_table
 base = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
-n = int(sys.argv[1])
+n, flow, t_end = int(sys.argv[1]), sys.argv[2], float(sys.argv[3])
+flow = {"ParabolicFlow": hybrid.ParabolicFlow(),
+        "ParabolicFlow(compiled=False)": hybrid.ParabolicFlow(compiled=False)}.get(flow)
 t0 = time.process_time()
-traj = hybrid.simulate(vibrating_table(0.8, 5.0), [0.05], [2.0], (0.0, 1e7), max_impacts=n)
+traj = hybrid.simulate(vibrating_table(0.8, 5.0), [0.05], [2.0], (0.0, t_end), max_impacts=n,
+                       flow=flow)
 cpu = time.process_time() - t0
 peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
 print(len(traj.impacts), len(traj.t), base, peak, cpu)
@@ -173,20 +176,25 @@ print(len(traj.impacts), len(traj.t), base, peak, cpu)
 
 def _memory_rows() -> list[str]:
     """Peak RSS of a long chaotic run of `simulate` (a fresh process each), per impact."""
-    rows = ["", "| run (simulate, r = 0.8, Γ = 5, default flow) | impacts | stored points "
+    rows = ["", "| run (simulate, r = 0.8, Γ = 5) | flow | t_span | impacts | stored points "
             "| peak RSS [MB] | RSS after imports [MB] | growth per impact [kB] | CPU [s] |",
-            "|---|---|---|---|---|---|---|"]
+            "|---|---|---|---|---|---|---|---|---|"]
     root = Path(__file__).resolve().parent.parent
-    for n in MEMORY_RUNS:
-        out = subprocess.run([sys.executable, "-c", _MEMORY_RUN, str(n)], cwd=root, check=True,
-                             capture_output=True, text=True).stdout.split()
+    runs = [(n, "default", 1e7) for n in MEMORY_RUNS] + [
+        (MEMORY_RUNS[0], flow, 1e5) for flow in ("ParabolicFlow", "ParabolicFlow(compiled=False)")]
+    for n, flow, t_end in runs:
+        out = subprocess.run([sys.executable, "-c", _MEMORY_RUN, str(n), flow, str(t_end)],
+                             cwd=root, check=True, capture_output=True, text=True).stdout.split()
         impacts, points, base, peak = (int(x) for x in out[:4])
-        rows.append(f"| {n:,} impacts | {impacts:,} | {points:,} | {peak / 1024:.0f} | "
-                    f"{base / 1024:.0f} | {(peak - base) / impacts:.2f} | {float(out[4]):.0f} |")
+        rows.append(f"| {n:,} impacts | {flow} | (0, {t_end:.0e}) | {impacts:,} | {points:,} | "
+                    f"{peak / 1024:.0f} | {base / 1024:.0f} | {(peak - base) / impacts:.2f} | "
+                    f"{float(out[4]):.1f} |")
     rows.append("")
     rows.append("Peak resident set (ru_maxrss, Linux: kB) of a fresh Python process running one "
                 "`simulate`; the growth per impact is (peak − RSS after the imports) / impacts: "
-                "the record (both sides of each impact, the dense output) and the caches.")
+                "the record (both sides of each impact, the dense output) and the caches. The "
+                "ParabolicFlow run compiles its kernel with numba after 5000 impacts (the `fast` "
+                "extra): its peak includes numba and LLVM, which `compiled=False` does not load.")
     return rows
 
 

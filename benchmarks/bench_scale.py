@@ -161,7 +161,22 @@ _MEMORY_RUN = """
 import resource, sys, time
 import hybrid
 from systems.bouncing_ball import vibrating_table
-base = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
+
+
+def peak_kb():
+    # VmHWM: the peak RSS of this process's own address space (ru_maxrss, the fallback, keeps
+    # the parent's peak across fork and exec on Linux)
+    try:
+        with open("/proc/self/status") as status:
+            for line in status:
+                if line.startswith("VmHWM:"):
+                    return int(line.split()[1])
+    except OSError:
+        pass
+    return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
+
+
+base = peak_kb()
 n, flow, t_end = int(sys.argv[1]), sys.argv[2], float(sys.argv[3])
 flow = {"ParabolicFlow": hybrid.ParabolicFlow(),
         "ParabolicFlow(compiled=False)": hybrid.ParabolicFlow(compiled=False)}.get(flow)
@@ -169,7 +184,7 @@ t0 = time.process_time()
 traj = hybrid.simulate(vibrating_table(0.8, 5.0), [0.05], [2.0], (0.0, t_end), max_impacts=n,
                        flow=flow)
 cpu = time.process_time() - t0
-peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
+peak = peak_kb()
 print(len(traj.impacts), len(traj.t), base, peak, cpu)
 """
 
@@ -190,11 +205,12 @@ def _memory_rows() -> list[str]:
                     f"{peak / 1024:.0f} | {base / 1024:.0f} | {(peak - base) / impacts:.2f} | "
                     f"{float(out[4]):.1f} |")
     rows.append("")
-    rows.append("Peak resident set (ru_maxrss, Linux: kB) of a fresh Python process running one "
-                "`simulate`; the growth per impact is (peak − RSS after the imports) / impacts: "
-                "the record (both sides of each impact, the dense output) and the caches. The "
-                "ParabolicFlow run compiles its kernel with numba after 5000 impacts (the `fast` "
-                "extra): its peak includes numba and LLVM, which `compiled=False` does not load.")
+    rows.append("Peak resident set (VmHWM of /proc/self/status on Linux) of a fresh Python "
+                "process running one `simulate`; the growth per impact is (peak − RSS after "
+                "the imports) / impacts: the record (both sides of each impact, the dense "
+                "output) and the caches. The ParabolicFlow run compiles its kernel with numba "
+                "after 5000 impacts (the `fast` extra): its peak includes numba and LLVM, "
+                "which `compiled=False` does not load.")
     return rows
 
 

@@ -134,3 +134,27 @@ def test_bad_parameters_are_rejected_naming_the_argument(kwargs, match):
 def test_systems_the_flow_cannot_solve_are_rejected(flow, match):
     with pytest.raises(ValueError, match=match):
         hybrid.simulate(impact_oscillator(0.5), [0.0], [0.0], (0.0, 1.0), flow=flow)
+
+
+def test_the_flow_pickles_with_its_system_for_a_sweep():
+    """A LinearFlow (with its cached eigendecomposition) survives pickling: same impacts."""
+    import pickle
+
+    flow = _flow()
+    system = impact_oscillator(0.25, R, ZETA, OMEGA)
+    first = hybrid.simulate(system, [0.0], [0.0], (0.0, 30.0), max_impacts=5, flow=flow)
+    again = hybrid.simulate(*pickle.loads(pickle.dumps((system, [0.0], [0.0], (0.0, 30.0)))),
+                            max_impacts=5, flow=pickle.loads(pickle.dumps(flow)))
+    assert len(first.impacts) == 5 and np.array_equal(first.impact_times, again.impact_times)
+
+
+def test_the_engine_steps_the_flow_with_user_events():
+    """With events the engine steps the flow (its samples carry the events): the same impacts
+    as the exact flights to 1e-12, and the event crossings recorded."""
+    system = impact_oscillator(0.25, R, ZETA, OMEGA)
+    event = hybrid.Event(lambda t, q, v: v[0], hybrid.Direction.RISING)
+    stepped = hybrid.simulate(system, [0.0], [0.0], (0.0, 30.0), max_impacts=6, flow=_flow(),
+                              events=[event])
+    exact = hybrid.simulate(system, [0.0], [0.0], (0.0, 30.0), max_impacts=6, flow=_flow())
+    assert len(exact.impacts) == 6 and stepped.events
+    assert np.max(np.abs(stepped.impact_times - exact.impact_times)) <= 1e-12

@@ -11,7 +11,8 @@ Steps: ``mutmut run`` with a filter that matches nothing generates the mutants (
 ``mutants/*.meta`` files list them) and fails; the sample is drawn from the sorted names
 with ``random.Random(SEED)``; ``mutmut run`` on the sample; the statuses are read back from
 ``mutmut results --all true`` and summarized per module (killed and timeout count as detected:
-a timeout is a mutant that loops).
+a timeout is a mutant that loops). ``--module=hybrid._exact`` draws the sample from the mutants
+of that one module (``python .ci/mutation.py 100 7 --keep --module=hybrid._exact``).
 """
 
 from __future__ import annotations
@@ -61,18 +62,26 @@ def module_of(name: str) -> str:
 
 def main(argv: list[str]) -> int:
     """Run ``N`` sampled mutants (all with N = 0) with seed ``SEED``; print the summary."""
+    flags = [a for a in argv if a.startswith("--")]
+    argv = [a for a in argv if not a.startswith("--")]
     n = int(argv[0]) if argv else 200
     seed = int(argv[1]) if len(argv) > 1 else 1
-    if (ROOT / "mutants").exists() and "--keep" not in argv:
+    module = next((f.split("=", 1)[1] for f in flags if f.startswith("--module=")), None)
+    if (ROOT / "mutants").exists() and "--keep" not in flags:
         shutil.rmtree(ROOT / "mutants")
     names = population()
+    if module is not None:
+        names = [name for name in names if module_of(name) == module]
+        if not names:
+            raise SystemExit(f"no mutant of module {module!r}.")
     sample = names if n == 0 else sorted(random.Random(seed).sample(names, min(n, len(names))))
     subprocess.run([*MUTMUT, "run", "--max-children", "1", *sample], cwd=ROOT, check=False)
     status = statuses()
     table = collections.defaultdict(collections.Counter)
     for name in sample:
         table[module_of(name)][status.get(name, "not run")] += 1
-    print(f"{len(sample)} of {len(names)} mutants (seed {seed}):")
+    print(f"{len(sample)} of {len(names)} mutants{f' of {module}' if module else ''} "
+          f"(seed {seed}):")
     total = collections.Counter()
     for module in sorted(table):
         counts = table[module]

@@ -260,3 +260,268 @@ def test_engine_legs_hand_back_after_each_contact(monkeypatch):
     assert all(len(leg.contacts) == 1 for leg in legs)
     exact_flights = len(traj.impacts) - sum(len(leg.impacts) for leg in legs)
     assert exact_flights >= 2 * len(legs)
+
+
+# -- the crossing detector, on gaps with closed-form extrema and roots -----------------------
+
+def _samples(g, dg, taus):
+    """Samples (G, D) of a gap g(τ) with rate dg(τ) at the times `taus`."""
+    return g(taus), dg(taus), taus
+
+
+def test_interval_events_find_the_dip_of_a_quadratic_between_samples():
+    """g = 2.5 τ² − 3 τ + 0.899 sampled at τ = 0, 1, 2 (the dome of the test above): the first
+    interval holds two roots and no sign change; its Hermite interpolant is g itself, whose
+    minimum is at τ = 0.6 with curvature 5 (in u = τ on a unit interval). The others have no
+    dip, the last (g ≥ 2.9 > 2.5/2, above any cubic with these slopes) is not even a
+    candidate: u and the curvature are NaN there; the end slopes are ġ Δ."""
+    G, D, taus = _samples(lambda t: 2.5 * t**2 - 3 * t + 0.899, lambda t: 5 * t - 3,
+                          np.array([0.0, 1.0, 2.0, 3.0]))
+    ev = hybrid._exact.interval_events(G, D, taus)
+    assert ev.cross.tolist() == [False] * 3 and ev.dip.tolist() == [True, False, False]
+    assert ev.u[0] == pytest.approx(0.6, rel=1e-14) and ev.curv[0] == pytest.approx(5.0, rel=1e-14)
+    assert np.isnan(ev.u[2]) and np.isnan(ev.curv[2])
+    assert ev.a1.tolist() == [-3.0, 2.0, 7.0] and ev.b1.tolist() == [2.0, 7.0, 12.0]
+
+
+def test_interval_events_locate_the_minimum_of_a_cubic_gap():
+    """A cubic gap g = 1 − 3τ + 3.6τ² − τ³ on [0, 1] (positive ends, an interior minimum
+    below half of them): its Hermite interpolant is g, whose minimum is the root of
+    g′ = −3 + 7.2τ − 3τ² = 0 below 1, τ = (7.2 − √(7.2² − 36))/6, with curvature 7.2 − 6τ;
+    a batch of two members (the leading axis of simulate_ensemble) gives it twice."""
+    taus = np.tile([0.0, 1.0], (2, 1))
+    G = 1 - 3 * taus + 3.6 * taus**2 - taus**3
+    D = -3 + 7.2 * taus - 3 * taus**2
+    ev = hybrid._exact.interval_events(G, D, taus)
+    u = (7.2 - np.sqrt(7.2**2 - 36)) / 6
+    assert ev.dip.tolist() == [[True], [True]]
+    assert np.allclose(ev.u, u, rtol=1e-14, atol=0) and np.allclose(ev.curv, 7.2 - 6 * u,
+                                                                    rtol=1e-13, atol=0)
+
+
+def test_hermite_root_of_a_triple_root_stays_at_it():
+    """P(u) = (1 − 2u)³ (g_l = 1, g_r = −1, slopes −6): the secant point 1/2 is the triple
+    root, where Newton's step is 0/0; the root stays 1/2."""
+    assert hybrid._exact.hermite_root(np.array([1.0]), np.array([-1.0]), np.array([-6.0]),
+                                      np.array([-6.0])).tolist() == [0.5]
+
+
+def test_hermite_root_of_a_quadratic_is_its_root():
+    """g(u) = 1 − 3u + u² on [0, 1]: the interpolant is g; three Newton steps from the
+    secant point 1/3 (0.049 from the root (3 − √5)/2, an error squared at each step times
+    |g″/2g′| ≈ 0.45) reach it to 2e-10: the start of the secant search on the true gap."""
+    u = hybrid._exact.hermite_root(np.array([1.0]), np.array([-1.0]), np.array([-3.0]),
+                                   np.array([-1.0]))
+    assert abs(u[0] - (3 - np.sqrt(5)) / 2) <= 1e-9
+
+
+def test_speed_scale_is_the_closed_form():
+    """A = diag(4, 1), ∇f = (1, 1): |N|² = ∇f·A⁻¹∇f = 5/4; v_rel = (1, 0), w = (0, 2) have
+    A-norms 2 and 2; ∇f·q̈ = −3 over T = 0.5: √(5/4)(2 + 2) + 1.5."""
+    from hybrid._metric import ContactFrame
+
+    A = np.diag([4.0, 1.0])
+    frame = ContactFrame.from_cholesky(A, np.linalg.cholesky(A), np.array([1.0, 1.0]), None)
+    got = hybrid._exact.speed_scale(frame, np.array([1.0, 0.0]), np.array([0.0, 2.0]), -3.0, 0.5)
+    assert got == pytest.approx(np.sqrt(1.25) * 4 + 1.5, rel=1e-15)
+
+
+# -- which flights are exact, which the engine's ---------------------------------------------
+
+@pytest.fixture
+def engine_legs(monkeypatch):
+    """The engine legs of the runs in a test (their trajectories)."""
+    import hybrid._exact as exact
+
+    legs = []
+    run = exact._EngineLeg.run
+
+    def counted(self, *args):
+        out = run(self, *args)
+        legs.append(out)
+        return out
+
+    monkeypatch.setattr(exact._EngineLeg, "run", counted)
+    return legs
+
+
+def test_plain_flights_are_never_the_engines(engine_legs):
+    """The stable period-1 orbit (r = 0.8, Γ = 1.2): every flight is a plain flight to a
+    clean impact, none goes to the engine."""
+    traj = hybrid.simulate(vibrating_table(0.8, 1.2), [0.05], [4.905], (0.0, 1e3),
+                           max_impacts=100, flow=ParabolicFlow())
+    assert len(traj.impacts) == 100 and engine_legs == []
+
+
+@pytest.mark.parametrize(("speed", "legs"), [(0.015, 0), (0.005, 1)])
+def test_the_graze_speed_is_1e3_of_the_speed_scale(engine_legs, speed, legs):
+    """A ball landing on a fixed floor at `speed`: a graze (the engine's) below 10⁻³ of the
+    speed scale |v| + g T with T = 1 for an unforced system (9.8e-3 here), an exact impact
+    above it, at the closed-form time √(2z₀/g) in both cases."""
+    z0 = speed**2 / (2 * G)
+    traj = hybrid.simulate(fixed_floor(0.9), [z0], [0.0], (0.0, 1.0), max_impacts=1,
+                           flow=ParabolicFlow(max_step=0.05))
+    assert len(engine_legs) == legs
+    assert traj.impacts[0].t == pytest.approx(np.sqrt(2 * z0 / G), rel=1e-12)
+
+
+def test_a_landing_early_in_a_later_window_is_exact(engine_legs):
+    """Elastic bounces of period 2t₁ = 48.5 h: each flight from the floor lands in the first
+    interval of the second window of samples (48 h, 49 h); exact flights find every impact
+    at t₁(1 + 2k), none goes to the engine."""
+    t1 = np.sqrt(2.0 / G)
+    traj = hybrid.simulate(fixed_floor(1.0), [1.0], [0.0], (0.0, 10.0), max_impacts=6,
+                           flow=ParabolicFlow(max_step=2 * t1 / 48.5))
+    assert np.max(np.abs(traj.impact_times - t1 * (1 + 2 * np.arange(6)))) <= 1e-13
+    assert engine_legs == []
+
+
+def test_a_start_just_above_the_surface_is_an_exact_flight(engine_legs):
+    """1e-8 above a fixed floor (far above the gap's round-off), going up at 1 m/s: an exact
+    flight to the landing at (1 + √(1 + 2g·1e-8))/g."""
+    traj = hybrid.simulate(fixed_floor(0.9), [1e-8], [1.0], (0.0, 1.0), max_impacts=1,
+                           flow=ParabolicFlow(max_step=0.05))
+    assert traj.impacts[0].t == pytest.approx((1 + np.sqrt(1 + 2 * G * 1e-8)) / G, rel=1e-14)
+    assert engine_legs == []
+
+
+def test_a_dip_whose_interpolant_misses_the_surface_is_found():
+    """No force, a particle at height −0.01 moving at 1 m/s in x over the bump
+    f = z + 2x⁴ + x² from x = −2.15 (h = 1): g(τ) dips below zero between the samples τ = 2
+    and 3 only, and its Hermite interpolant has its minimum (τ ≈ 2.30) where g > 0; the
+    search for the true minimum finds the impact at the first root of 2y² + y − 0.01 = 0,
+    y = x²."""
+    bump = hybrid.Constraint(gap=lambda t, q: q[1] + 2 * q[0] ** 4 + q[0] ** 2,
+                             gradient=lambda t, q: np.array([8 * q[0] ** 3 + 2 * q[0],
+                                                             np.ones_like(q[0])]),
+                             vectorized=True)
+    system = hybrid.MechanicalSystem(np.eye(2), lambda t, q, v: np.zeros(2), [bump])
+    traj = hybrid.simulate(system, [-2.15, -0.01], [1.0, 0.0], (0.0, 5.0), max_impacts=1,
+                           flow=ParabolicFlow(max_step=1.0))
+    first = 2.15 - np.sqrt((np.sqrt(1.08) - 1) / 4)
+    assert len(traj.impacts) == 1 and abs(traj.impacts[0].t - first) <= 1e-13
+
+
+def test_an_acceleration_constant_to_round_off_is_a_parabola():
+    """A⁻¹F = −g(1 + 10⁻¹⁴ sin t) is constant to round-off (ParabolicFlow's condition holds):
+    the floor impacts of a ball dropped from 1 m (r = 0.9), t_k = t₁(1 + 2 Σ r^j), to 1e-12."""
+    system = hybrid.MechanicalSystem(np.eye(1), lambda t, q, v: np.array([-G * (1 + 1e-14
+                                                                               * np.sin(t))]),
+                                     fixed_floor(0.9).constraints)
+    traj = hybrid.simulate(system, [1.0], [0.0], (0.0, 5.0), max_impacts=4,
+                           flow=ParabolicFlow(max_step=0.05))
+    t1 = np.sqrt(2.0 / G)
+    ref = t1 * (1 + 2 * np.cumsum(np.r_[0.0, 0.9 ** np.arange(1, 4)]))
+    assert traj.status is Status.MAX_IMPACTS and np.max(np.abs(traj.impact_times - ref)) <= 1e-12
+
+
+def test_a_plastic_impact_rests_on_the_surface_as_in_the_engine():
+    """r = 0 on a fixed floor: the impact leaves the ball resting (the engine's), a contact
+    from the landing at √(2/g) to the end of the run, as the engine stepping the same flow."""
+    system = fixed_floor(0.0)
+    traj = hybrid.simulate(system, [1.0], [0.0], (0.0, 1.0), flow=ParabolicFlow(max_step=0.05))
+    ref = _engine(system, [1.0], [0.0], (0.0, 1.0), flow=ParabolicFlow(max_step=0.05))
+    assert [(c.entered_by, c.ended_by) for c in traj.contacts] == [
+        (c.entered_by, c.ended_by) for c in ref.contacts] and len(traj.contacts) == 1
+    assert traj.contacts[0].t_start == pytest.approx(np.sqrt(2 / G), rel=1e-13)
+
+
+def test_the_impact_regime_is_the_laws():
+    """A rod with Coulomb friction at its ends (μ = 0.3, e = 0.5) falling tilted and sliding:
+    each recorded impact has the tangential regime of the law, as the engine stepping the
+    same flow records."""
+    system = rod(1.0, 1.0, law=hybrid.CoulombImpact(0.3, 0.5))
+    q0, v0 = [0.0, 1.0, 0.4], [2.0, 0.0, 0.0]
+    flow = ParabolicFlow(max_step=0.02)
+    fast = hybrid.simulate(system, q0, v0, (0.0, 2.0), max_impacts=2, flow=flow, options=STOP)
+    ref = _engine(system, q0, v0, (0.0, 2.0), 2, flow, STOP)
+    assert [i.regime for i in fast.impacts] == [i.regime for i in ref.impacts]
+    assert fast.impacts[0].regime is not None
+
+
+def test_contact_forces_are_zero_in_flight_for_every_constraint():
+    """A run without contact records the contact force of each of its constraints: λ = 0."""
+    system = rod(1.0, 1.0, 0.5)
+    traj = hybrid.simulate(system, [0.0, 1.0, 0.4], [0.0, 0.0, 0.0], (0.0, 0.3),
+                           flow=ParabolicFlow(max_step=0.02))
+    assert traj.contact_force(0.1).tolist() == [0.0, 0.0]
+
+
+# -- interrupts ------------------------------------------------------------------------------
+
+def _interrupting(after):
+    """Gravity on a ball that interrupts (KeyboardInterrupt) the run after t = `after`."""
+    def force(t, q, v):
+        if t > after:
+            raise KeyboardInterrupt
+        return np.array([-G])
+
+    return hybrid.MechanicalSystem(np.eye(1), force, fixed_floor(0.5).constraints)
+
+
+def test_an_interrupt_in_a_flight_is_reported_as_by_the_engine():
+    """Interrupted after the first impact: FAILED, with the engine's own message."""
+    with pytest.raises(KeyboardInterrupt) as ref:
+        _engine(_interrupting(0.5), [1.0], [0.0], (0.0, 5.0), flow=ParabolicFlow(max_step=0.05))
+    with pytest.raises(KeyboardInterrupt) as err:
+        hybrid.simulate(_interrupting(0.5), [1.0], [0.0], (0.0, 5.0),
+                        flow=ParabolicFlow(max_step=0.05))
+    got, want = err.value.trajectory, ref.value.trajectory
+    assert (got.status, got.message) == (want.status, want.message) == (
+        Status.FAILED, "interrupted (KeyboardInterrupt)")
+
+
+def test_an_interrupt_in_an_engine_leg_keeps_the_legs_record():
+    """r = 0.5 from 1 m: the bounces accumulate at t∞ = 3 t₁ and the ball rests (an engine
+    leg); interrupted at t = 2 in that contact, the record reaches past t∞."""
+    with pytest.raises(KeyboardInterrupt) as err:
+        hybrid.simulate(_interrupting(2.0), [1.0], [0.0], (0.0, 5.0),
+                        flow=ParabolicFlow(max_step=0.05))
+    assert err.value.trajectory.t[-1] > 3 * np.sqrt(2 / G)
+
+
+# -- the compiled kernel (the `fast` extra) as seen from the exact run -----------------------
+
+@pytest.fixture
+def kernel_calls(monkeypatch):
+    """The number of impacts each call of the compiled kernel made (needs numba)."""
+    pytest.importorskip("numba")
+    from hybrid import _compiled
+
+    calls = []
+    run = _compiled.plain_flights
+
+    def counted(*args):
+        calls.append(run(*args))
+        return calls[-1]
+
+    monkeypatch.setattr(_compiled, "plain_flights", counted)
+    return calls
+
+
+def test_compiled_impacts_are_recorded_as_impacts_in_python(kernel_calls, monkeypatch):
+    """The period-1 orbit with the kernel compiled at the first impact: its records are those
+    of the Python flights (ParabolicFlow(compiled=False)): kind, constraint, name, regime."""
+    import hybrid._exact as exact
+
+    monkeypatch.setattr(exact, "COMPILE_AFTER", 0)
+    args = (vibrating_table(0.8, 1.2), [0.05], [4.905], (0.0, 1e3))
+    fast = hybrid.simulate(*args, max_impacts=50, flow=ParabolicFlow())
+    slow = hybrid.simulate(*args, max_impacts=50, flow=ParabolicFlow(compiled=False))
+    assert sum(kernel_calls) >= 45
+    assert [(i.kind, i.constraint, i.name, i.regime) for i in fast.impacts] == [
+        (i.kind, i.constraint, i.name, i.regime) for i in slow.impacts]
+
+
+def test_a_warm_kernel_serves_a_short_run_at_once(kernel_calls, monkeypatch):
+    """Once the kernel is compiled for a constraint's callables (a first run compiling at
+    once), a run of 50 impacts, far fewer than COMPILE_AFTER, uses it from its first impact."""
+    import hybrid._exact as exact
+
+    args = (vibrating_table(0.8, 1.2), [0.05], [4.905], (0.0, 1e3))
+    with monkeypatch.context() as m:
+        m.setattr(exact, "COMPILE_AFTER", 0)
+        hybrid.simulate(*args, max_impacts=5, flow=ParabolicFlow())
+    kernel_calls.clear()
+    hybrid.simulate(*args, max_impacts=50, flow=ParabolicFlow())
+    assert sum(kernel_calls) >= 45

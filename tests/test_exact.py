@@ -447,6 +447,23 @@ def test_contact_forces_are_zero_in_flight_for_every_constraint():
     assert traj.contact_force(0.1).tolist() == [0.0, 0.0]
 
 
+
+@pytest.mark.parametrize(("delay", "kind"), [(1.0e-10, ImpactKind.SIMULTANEOUS),
+                                             (1.01e-10, ImpactKind.IMPACT)])
+def test_crossings_within_the_simultaneity_window_are_simultaneous(delay, kind):
+    """A point dropped from 1 m at t = 100 moving at 1 m/s towards a wall it reaches `delay`
+    after it lands on the floor (t ≈ 100.45): simultaneous (the engine's) within
+    simultaneity_rtol · |t| = 1.0045e-10 of each other, a single floor impact beyond."""
+    t1 = np.sqrt(2.0 / G)
+    wall = hybrid.Constraint(gap=lambda t, q: t1 + delay - q[0],
+                             gradient=lambda t, q: np.array([-1.0, 0.0]))
+    floor = hybrid.Constraint(gap=lambda t, q: q[1], gradient=lambda t, q: np.array([0.0, 1.0]))
+    system = hybrid.MechanicalSystem(np.eye(2), lambda t, q, v: np.array([0.0, -G]),
+                                     [wall, floor])
+    traj = hybrid.simulate(system, [0.0, 1.0], [1.0, 0.0], (100.0, 101.0), max_impacts=1,
+                           flow=ParabolicFlow(max_step=0.05))
+    assert traj.impacts[0].kind is kind
+
 # -- interrupts ------------------------------------------------------------------------------
 
 def _interrupting(after):
@@ -525,3 +542,18 @@ def test_a_warm_kernel_serves_a_short_run_at_once(kernel_calls, monkeypatch):
     kernel_calls.clear()
     hybrid.simulate(*args, max_impacts=50, flow=ParabolicFlow())
     assert sum(kernel_calls) >= 45
+
+
+def test_compiled_dense_output_is_the_exact_parabola(kernel_calls, monkeypatch):
+    """The kernel compiled at the first impact: traj(t) inside its flights is
+    z + w τ − g τ²/2 from the previous impact, to 1e-12."""
+    import hybrid._exact as exact
+
+    monkeypatch.setattr(exact, "COMPILE_AFTER", 0)
+    traj = hybrid.simulate(vibrating_table(0.8, 1.2), [0.05], [4.905], (0.0, 1e3),
+                           max_impacts=50, flow=ParabolicFlow())
+    assert sum(kernel_calls) >= 45
+    for prev, nxt in zip(traj.impacts[5:], traj.impacts[6:]):
+        tau = 0.37 * (nxt.t - prev.t)
+        q, _ = traj(prev.t + tau)
+        assert abs(q[0] - (prev.q[0] + prev.v_plus[0] * tau - 0.5 * G * tau**2)) <= 1e-12

@@ -500,8 +500,8 @@ class _Vectorized:
             if not r.size:
                 break
             lo = taus[r, k]
-            x, gx, dx = self._dip_search(c, fl.take(r), lo, taus[r, k + 1], ev.u[r, k],
-                                         ev.curv[r, k])
+            x, gx, dx = self._dip_search(c, fl.take(r), lo, taus[r, k + 1], D[r, k],
+                                         D[r, k + 1], ev.u[r, k])
             neg = gx <= 0
             if neg.any():
                 rn, kn = r[neg], k[neg]
@@ -513,30 +513,33 @@ class _Vectorized:
             todo, i = r[more], later[more].argmax(axis=1)
         return _Brackets.concat(parts)
 
-    def _dip_search(self, c, fl: _Flights, lo, hi, u, curv):
+    def _dip_search(self, c, fl: _Flights, lo, hi, dlo, dhi, u):
         """Where the gap is ≤ 0 in [lo, hi], an interval where the interpolant dips.
 
-        From the interpolant's minimum lo + uΔ, a few Newton steps on ġ = 0 with the
-        interpolant's curvature `curv` (in u) locate the true minimum, stopping as soon as
-        the gap is ≤ 0 there. Returns that point, g and ġ there (g = +inf where the gap
-        stays > 0), shapes (m,).
+        The true minimum of g is where ġ changes sign (ġ(lo) = `dlo` < 0 < ġ(hi) = `dhi` at
+        a dip): the interpolant's minimum lo + uΔ, then the Illinois points of that bracket
+        on ġ (:class:`~hybrid._bracket.IllinoisBrackets`), each a test of g, until g ≤ 0
+        there or the minimum is located to 4 ulp with g > 0 (the gap stays above the
+        surface); without a sign change of ġ only the interpolant's minimum is tested (the
+        scalar search of :meth:`hybrid._exact.ExactRun._dip_root`, on arrays). Returns that
+        point, g and ġ there (g = +inf where the gap stays > 0), shapes (m,).
         """
-        width = hi - lo
-        x = lo + u * width
-        slope = curv / (width * width)  # g̈ near the minimum
+        x = lo + u * (hi - lo)
         gx, dx = np.full(lo.size, np.inf), np.zeros(lo.size)
+        signed = (dlo < 0) & (dhi > 0)
+        br = IllinoisBrackets(lo, hi, np.where(signed, dlo, -1.0), np.where(signed, dhi, 1.0))
         act = np.arange(lo.size)
-        for _ in range(4):
+        xtol = 4 * _EPS * (np.abs(fl.t) + hi)
+        for _ in range(_MAX_ITER):
             g, d = self._both(c, fl.take(act), x[act])
             neg = g <= 0
             gx[act[neg]], dx[act[neg]] = g[neg], d[neg]
-            act, d = act[~neg], d[~neg]
-            step = d / slope[act]
-            moving = np.abs(step) > 1e-6 * width[act]
-            act, step = act[moving], step[moving]
+            go = ~neg & signed[act] & (d != 0) & (br.hi[act] - br.lo[act] > xtol[act])
+            act, d = act[go], d[go]
             if not act.size:
                 break
-            x[act] = np.clip(x[act] - step, lo[act], hi[act])
+            br.update(act, x[act], d)
+            x[act] = br.secant(act)
         return x, gx, dx
 
     def _refine(self, c, fl: _Flights, br: _Brackets):

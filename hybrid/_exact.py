@@ -159,10 +159,9 @@ class Intervals(NamedTuple):
     cross: np.ndarray
     #: the Hermite interpolant dips below half the smaller end value inside the interval
     dip: np.ndarray
-    #: where (in u = (τ − τ_l)/Δ) the interpolant has its minimum (NaN without a dip)
+    #: where (in u = (τ − τ_l)/Δ) the interpolant has its minimum (NaN for the intervals that
+    #: are not dip candidates; a candidate without a dip may hold any value)
     u: np.ndarray
-    #: the interpolant's curvature there (in u; NaN without a dip)
-    curv: np.ndarray
     #: the end slopes of the interval in u: ġ_l Δ and ġ_r Δ
     a1: np.ndarray
     b1: np.ndarray
@@ -190,15 +189,14 @@ def _hermite_coefficients(gl, gr, a1, b1):
 def _dip_minimum(gl, gr, a1, b1):
     """Whether the interpolant dips: an interior minimum below half min(gl, gr).
 
-    Returns (whether, where in u, the curvature there in u), elementwise.
+    Returns (whether, where in u), elementwise.
     """
     a2, a3 = _hermite_coefficients(gl, gr, a1, b1)
     with np.errstate(divide="ignore", invalid="ignore"):
         disc = a2 * a2 - 3 * a1 * a3
         u = -a1 / (a2 + np.sqrt(disc))  # the root of P′ where P″ > 0
         pmin = gl + u * (a1 + u * (a2 + u * a3))
-        ok = (disc >= 0) & (u > 0) & (u < 1) & (pmin < 0.5 * np.minimum(gl, gr))
-        return ok, u, 2 * a2 + 6 * a3 * u
+        return (disc >= 0) & (u > 0) & (u < 1) & (pmin < 0.5 * np.minimum(gl, gr)), u
 
 
 def _dip_minimum_scalar(gl: float, gr: float, a1: float, b1: float):
@@ -206,10 +204,10 @@ def _dip_minimum_scalar(gl: float, gr: float, a1: float, b1: float):
     a2, a3 = _hermite_coefficients(gl, gr, a1, b1)
     disc = a2 * a2 - 3 * a1 * a3
     if disc < 0.0 or a2 + math.sqrt(disc) == 0.0:
-        return False, math.nan, math.nan
+        return False, math.nan
     u = -a1 / (a2 + math.sqrt(disc))
     pmin = gl + u * (a1 + u * (a2 + u * a3))
-    return 0.0 < u < 1.0 and pmin < 0.5 * min(gl, gr), u, 2 * a2 + 6 * a3 * u
+    return 0.0 < u < 1.0 and pmin < 0.5 * min(gl, gr), u
 
 
 def interval_events(G: np.ndarray, D: np.ndarray, taus: np.ndarray) -> Intervals:
@@ -229,19 +227,18 @@ def interval_events(G: np.ndarray, D: np.ndarray, taus: np.ndarray) -> Intervals
         end g ≤ 0, the left one > 0 being the scan's invariant), or when the cubic Hermite
         interpolant P(u) of (g, ġ) at its ends has an interior minimum below half the
         smaller end value (``dip``): two crossings between samples, to be tested on the true
-        gap at the interpolant's minimum (`u`, `curv`).
+        gap from the interpolant's minimum (`u`).
     """
     dt = np.diff(taus, axis=-1)
     gl, gr = G[..., :-1], G[..., 1:]
     a1, b1 = D[..., :-1] * dt, D[..., 1:] * dt
     cand = np.flatnonzero(_dip_candidates(gl, gr, a1, b1))
     u = np.full(gl.shape, np.nan)
-    curv = np.full(gl.shape, np.nan)
     dip = np.zeros(gl.shape, dtype=bool)
     if cand.size:
-        ok, U, K = _dip_minimum(*(x.ravel()[cand] for x in (gl, gr, a1, b1)))
-        u.ravel()[cand], curv.ravel()[cand], dip.ravel()[cand] = U, K, ok
-    return Intervals(gr <= 0, dip, u, curv, a1, b1)
+        ok, U = _dip_minimum(*(x.ravel()[cand] for x in (gl, gr, a1, b1)))
+        u.ravel()[cand], dip.ravel()[cand] = U, ok
+    return Intervals(gr <= 0, dip, u, a1, b1)
 
 
 def hermite_root(gl, gr, a1, b1):
@@ -638,9 +635,10 @@ class ExactRun:
                 u, slope = _hermite_root_scalar(gk, gk1, ak, bk)
                 return self._refine(c, flight, lo, hi, gk, gk1, lo + u * (hi - lo),
                                     slope / (hi - lo))
-            ok, u, curv = _dip_minimum_scalar(gk, gk1, ak, bk)
+            ok, u = _dip_minimum_scalar(gk, gk1, ak, bk)
             if ok:
-                root = self._dip_root(c, flight, lo, hi, gk, float(u), float(curv))
+                root = self._dip_root(c, flight, lo, hi, gk, float(D[k]), float(D[k + 1]),
+                                      float(u))
                 if root < math.inf:
                     return root
         return math.inf
@@ -688,26 +686,27 @@ class ExactRun:
                 x = br.secant()
         return br.hi
 
-    def _dip_root(self, c, flight, lo, hi, glo, u, curv) -> float:
+    def _dip_root(self, c, flight, lo, hi, glo, dlo, dhi, u) -> float:
         """The first root in [lo, hi] where the interpolant dips (inf where g stays > 0).
 
-        From the interpolant's minimum, Newton steps on ġ = 0 with the interpolant's
-        curvature locate the true minimum; as soon as the gap is ≤ 0 there, the root is
-        refined between lo and that point.
+        The true minimum of g is where ġ changes sign (ġ(lo) = `dlo` < 0 < ġ(hi) = `dhi` at
+        a dip): the interpolant's minimum lo + uΔ, then the Illinois points of that bracket on
+        ġ, each a test of g; the first with g ≤ 0 brackets the crossing with lo (refined), a
+        minimum located to 4 ulp with g > 0 says the gap stays above the surface. Without a
+        sign change of ġ only the interpolant's minimum is tested.
         """
-        width = hi - lo
-        tau = lo + u * width
-        fddot = curv / (width * width)
-        for _ in range(4):
-            T, Q, V = flight.at(np.array([tau]))
+        x = lo + u * (hi - lo)
+        br = IllinoisBracket(lo, hi, dlo, dhi) if dlo < 0.0 < dhi else None
+        for _ in range(_MAX_ITER):
+            T, Q, V = flight.at(np.array([x]))
             g, d = c.sample(T, Q, V)
             if g[0] <= 0.0:
-                return self._refine(c, flight, lo, tau, glo, g[0], 0.5 * (lo + tau),
-                                    (g[0] - glo) / (tau - lo))
-            step = d[0] / fddot
-            if not abs(step) > 1e-6 * width:
-                break
-            tau = min(max(tau - step, lo), hi)
+                return self._refine(c, flight, lo, x, glo, g[0], 0.5 * (lo + x),
+                                    (g[0] - glo) / (x - lo))
+            if br is None or d[0] == 0.0 or br.width <= 4 * _EPS * (abs(flight.t) + hi):
+                return math.inf
+            br.update(x, d[0])
+            x = br.secant()
         return math.inf
 
     # ---------------------------------------------------------------------- reset

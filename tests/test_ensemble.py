@@ -281,3 +281,20 @@ def test_simultaneous_impacts_are_resolved_in_constraint_order_as_the_engine_doe
     assert [imp.constraint for imp in traj.impacts] == ens.constraint[0].tolist()
     assert np.max(np.abs(traj.impact_times - ens.t[0])) <= 1e-12
     assert np.max(np.abs(np.array([imp.v_plus for imp in traj.impacts]) - ens.v_plus[0])) <= 1e-9
+
+
+@pytest.mark.parametrize("quartic, quadratic, z0", [(1.0, 0.2, -1e-3), (1.0, 0.5, -1e-3),
+                                                    (20.0, 0.2, -1e-2)])
+def test_a_dip_narrower_than_the_samples_is_found_at_its_closed_form_root(quartic, quadratic,
+                                                                          z0):
+    """As tests/test_exact.py: a bump whose gap is negative only on ~0.1 h inside one sample
+    interval; each member finds the first root τ = 2.1 − √y of k₄x⁴ + k₂x² = −z0."""
+    bump = hybrid.Constraint(
+        gap=lambda t, q: q[1] + quartic * q[0] ** 4 + quadratic * q[0] ** 2,
+        gradient=lambda t, q: np.array([4 * quartic * q[0] ** 3 + 2 * quadratic * q[0],
+                                        np.ones_like(q[0])]), vectorized=True)
+    system = hybrid.MechanicalSystem(np.eye(2), lambda t, q, v: np.zeros(2), [bump])
+    ens = hybrid.simulate_ensemble(system, [[-2.1, z0], [-2.1, z0]], [[1.0, 0.0], [1.0, 0.0]],
+                                   (0.0, 5.0), max_impacts=1, flow=ParabolicFlow(max_step=1.0))
+    y = (-quadratic + np.sqrt(quadratic**2 - 4 * quartic * z0)) / (2 * quartic)
+    assert np.all(np.abs(ens.t[:, 0] - (2.1 - np.sqrt(y))) <= 1e-12)

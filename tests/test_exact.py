@@ -272,31 +272,29 @@ def _samples(g, dg, taus):
 def test_interval_events_find_the_dip_of_a_quadratic_between_samples():
     """g = 2.5 τ² − 3 τ + 0.899 sampled at τ = 0, 1, 2 (the dome of the test above): the first
     interval holds two roots and no sign change; its Hermite interpolant is g itself, whose
-    minimum is at τ = 0.6 with curvature 5 (in u = τ on a unit interval). The others have no
-    dip, the last (g ≥ 2.9 > 2.5/2, above any cubic with these slopes) is not even a
-    candidate: u and the curvature are NaN there; the end slopes are ġ Δ."""
+    minimum is at τ = 0.6 (in u = τ on a unit interval). The others have no dip, the last
+    (g ≥ 2.9 > 2.5/2, above any cubic with these slopes) is not even a candidate: u is NaN
+    there; the end slopes are ġ Δ."""
     G, D, taus = _samples(lambda t: 2.5 * t**2 - 3 * t + 0.899, lambda t: 5 * t - 3,
                           np.array([0.0, 1.0, 2.0, 3.0]))
     ev = hybrid._exact.interval_events(G, D, taus)
     assert ev.cross.tolist() == [False] * 3 and ev.dip.tolist() == [True, False, False]
-    assert ev.u[0] == pytest.approx(0.6, rel=1e-14) and ev.curv[0] == pytest.approx(5.0, rel=1e-14)
-    assert np.isnan(ev.u[2]) and np.isnan(ev.curv[2])
+    assert ev.u[0] == pytest.approx(0.6, rel=1e-14) and np.isnan(ev.u[2])
     assert ev.a1.tolist() == [-3.0, 2.0, 7.0] and ev.b1.tolist() == [2.0, 7.0, 12.0]
 
 
 def test_interval_events_locate_the_minimum_of_a_cubic_gap():
     """A cubic gap g = 1 − 3τ + 3.6τ² − τ³ on [0, 1] (positive ends, an interior minimum
     below half of them): its Hermite interpolant is g, whose minimum is the root of
-    g′ = −3 + 7.2τ − 3τ² = 0 below 1, τ = (7.2 − √(7.2² − 36))/6, with curvature 7.2 − 6τ;
-    a batch of two members (the leading axis of simulate_ensemble) gives it twice."""
+    g′ = −3 + 7.2τ − 3τ² = 0 below 1, τ = (7.2 − √(7.2² − 36))/6; a batch of two members
+    (the leading axis of simulate_ensemble) gives it twice."""
     taus = np.tile([0.0, 1.0], (2, 1))
     G = 1 - 3 * taus + 3.6 * taus**2 - taus**3
     D = -3 + 7.2 * taus - 3 * taus**2
     ev = hybrid._exact.interval_events(G, D, taus)
     u = (7.2 - np.sqrt(7.2**2 - 36)) / 6
     assert ev.dip.tolist() == [[True], [True]]
-    assert np.allclose(ev.u, u, rtol=1e-14, atol=0) and np.allclose(ev.curv, 7.2 - 6 * u,
-                                                                    rtol=1e-13, atol=0)
+    assert np.allclose(ev.u, u, rtol=1e-14, atol=0)
 
 
 def test_hermite_root_of_a_triple_root_stays_at_it():
@@ -557,3 +555,27 @@ def test_compiled_dense_output_is_the_exact_parabola(kernel_calls, monkeypatch):
         tau = 0.37 * (nxt.t - prev.t)
         q, _ = traj(prev.t + tau)
         assert abs(q[0] - (prev.q[0] + prev.v_plus[0] * tau - 0.5 * G * tau**2)) <= 1e-12
+
+
+def _bump(quartic, quadratic):
+    """f = z + k₄ x⁴ + k₂ x² ≥ 0 (vectorized), a bump the particle flies into from below."""
+    return hybrid.Constraint(
+        gap=lambda t, q: q[1] + quartic * q[0] ** 4 + quadratic * q[0] ** 2,
+        gradient=lambda t, q: np.array([4 * quartic * q[0] ** 3 + 2 * quadratic * q[0],
+                                        np.ones_like(q[0])]), vectorized=True)
+
+
+@pytest.mark.parametrize("quartic, quadratic, z0", [(1.0, 0.2, -1e-3), (1.0, 0.5, -1e-3),
+                                                    (20.0, 0.2, -1e-2)])
+def test_a_dip_narrower_than_the_samples_is_found_at_its_closed_form_root(quartic, quadratic,
+                                                                          z0):
+    """No force, from x = −2.1 at 1 m/s under the bump at height z0 < 0, h = 1: the gap
+    z0 + k₄x⁴ + k₂x² is negative only on a window ~0.1 h wide around x = 0 inside one sample
+    interval, and the interpolant's curvature is far from the gap's there; the first root is
+    where k₄x⁴ + k₂x² = −z0, x = −√y, y = (−k₂ + √(k₂² − 4k₄z0))/(2k₄), τ = 2.1 − √y."""
+    system = hybrid.MechanicalSystem(np.eye(2), lambda t, q, v: np.zeros(2),
+                                     [_bump(quartic, quadratic)])
+    traj = hybrid.simulate(system, [-2.1, z0], [1.0, 0.0], (0.0, 5.0), max_impacts=1,
+                           flow=ParabolicFlow(max_step=1.0))
+    y = (-quadratic + np.sqrt(quadratic**2 - 4 * quartic * z0)) / (2 * quartic)
+    assert len(traj.impacts) == 1 and abs(traj.impacts[0].t - (2.1 - np.sqrt(y))) <= 1e-12

@@ -81,6 +81,7 @@ from ._sections import StroboscopicSection as StroboscopicSection
 # --- errors of a computation that failed (bad input raises ValueError) ---
 from ._errors import ContinuationError as ContinuationError
 from ._errors import ConvergenceError as ConvergenceError
+from ._errors import FlowModelError as FlowModelError
 from ._errors import HybridError as HybridError
 from ._errors import NoReturnError as NoReturnError
 from ._errors import SimulationError as SimulationError

@@ -9,7 +9,8 @@ impact, with the same detector and the same numbers:
 * the same windows (τ = 0, the geometric head from 1000 δ/ḟ₊ to h, the grid h, 2h, ...), the
   same crossing test (a sign change; an interval whose Hermite interpolant of (g, ġ) may
   dip below half its smaller end value is left to Python, which tests it on the true gap),
-  the same secant refinement safeguarded by the bracket's Illinois point, to a few ulp;
+  then the windows h·(W ... 2W), h·(2W ... 3W), ..., the same secant refinement safeguarded
+  by the bracket's Illinois point, to a few ulp;
 * Newton's law in the metric of A, v⁺ = v − (1 + e) (∇f·(v − w)) / (∇fᵀA⁻¹∇f) A⁻¹∇f
   (:class:`~hybrid.Newton`, eq. (1.2) of the paper's §1);
 * it stops *before* any flight that is not plain, leaving it to the Python exact path (and so
@@ -158,9 +159,10 @@ def plain_flights(cc: CompiledConstraint, state, settings, zeno, out):
         (t, q, v, a, sep, floor): the post-impact state, the acceleration, ḟ₊ and the floor
         of the impact just made.
     settings : tuple
-        (A, A⁻¹, e, h, t_end, max_k, time_scale, contact_vtol, zeno_impacts, first_window).
+        (A, A⁻¹, e, h, t_end, max_k, time_scale, contact_vtol, zeno_impacts,
+        zeno_speed_ratio, first_window).
     zeno : tuple
-        (last_t, last_dt, run) of the constraint's ZenoMonitor (NaN for None).
+        (last_t, last_dt, run, run_speed) of the constraint's ZenoMonitor (NaN for None).
     out : tuple of ndarray
         t (K,), q, v⁻, v⁺ (K, n), P_n, ḟ₊, resolution (K,): filled up to the count returned.
     """
@@ -171,13 +173,14 @@ def plain_flights(cc: CompiledConstraint, state, settings, zeno, out):
 
 
 def _plain_flights(gap, pg, grad, pgr, vel, pv, t, q, v, a, sep, floor,  # noqa: C901
-                   A, Ainv, e, h, t_end, max_k, time_scale, contact_vtol, zeno_impacts, window,
-                   z_last_t, z_last_dt, z_run, out_t, out_q, out_vm, out_vp, out_pn, out_sep,
-                   out_res):
+                   A, Ainv, e, h, t_end, max_k, time_scale, contact_vtol, zeno_impacts,
+                   zeno_ratio, window, z_last_t, z_last_dt, z_run, z_run_speed, out_t, out_q,
+                   out_vm, out_vp, out_pn, out_sep, out_res):
     """Plain exact flights from a post-impact state: the number of impacts done (≤ max_k)."""
     S = window.shape[0]
     n = q.shape[0]
     head = 8
+    W = S - head - 1  # the grid samples of a window (later windows: W + 1 samples from W h)
     taus = window.copy()
     G = np.empty(S)
     D = np.empty(S)
@@ -195,11 +198,13 @@ def _plain_flights(gap, pg, grad, pgr, vel, pv, t, q, v, a, sep, floor,  # noqa:
         for j in range(head + 1, S):
             taus[j] = window[j]
         first_window = True
+        m = S
+        base = 0
         tau_hit = -1.0
         while tau_hit < 0.0:
             # sample by sample, each interval tested as soon as both its ends are known
             j0 = 1 if first_window else 0
-            for j in range(S):
+            for j in range(m):
                 tau = taus[j]
                 for i in range(n):
                     qs[i] = q[i] + v[i] * tau + 0.5 * a[i] * (tau * tau)
@@ -233,11 +238,12 @@ def _plain_flights(gap, pg, grad, pgr, vel, pv, t, q, v, a, sep, floor,  # noqa:
                         if 0.0 < u < 1.0 and pmin < 0.5 * min(gl, gr_):
                             return k  # a possible dip: Python tests it on the true gap
             if tau_hit < 0.0:
-                end = taus[S - 1]
-                if end >= t_end - t:
+                if taus[m - 1] >= t_end - t:
                     return k  # the end of the span: Python's last flight
-                for j in range(S):  # the next window of the same grid h, 2h, ...
-                    taus[j] = end + h * j
+                base += W  # the next window: h·(base ... base + W), as in Python
+                m = W + 1
+                for j in range(m):
+                    taus[j] = h * (base + j)
                 first_window = False
         if t + tau_hit > t_end:
             return k
@@ -260,24 +266,27 @@ def _plain_flights(gap, pg, grad, pgr, vel, pv, t, q, v, a, sep, floor,  # noqa:
             return k  # a slow approach: the engine's grazing test
         Vp = Vm - (1.0 + e) * fdot / norm2 * N
         sep_new = _dot(gr, Vp - w)
-        if sep_new <= 1e-3 * scale or sep_new <= contact_vtol * scale:
+        if sep_new <= 2.0 * max(1e-3, contact_vtol) * scale:
             return k  # slow separation: resting, captured, or a hop below round-off
         floor_new = 64 * _EPS * math.sqrt(_dot(gr, gr)) * (
             1.0 + math.sqrt(_dot(Q, Q)) + abs(T) * math.sqrt(_dot(w, w)))
         resolution = floor_new / -fdot
-        # ZenoMonitor.update's count of consecutive shrinking intervals, without firing
-        run = z_run
-        if not math.isnan(z_last_t):
+        # ZenoMonitor.update, without its side effects: an impact at which it would declare
+        # an accumulation is left to Python (which feeds the monitor every impact made here)
+        run, run_speed = z_run, z_run_speed
+        if math.isnan(z_last_t):
+            run_speed = sep_new
+        else:
             dt_imp = T - z_last_t
             if not math.isnan(z_last_dt) and dt_imp < z_last_dt + 2.0 * resolution:
                 run = z_run + 1
             else:
-                run = 0
-            if run >= zeno_impacts - 1:
-                return k  # an accumulation may be declared: Python feeds the monitor
+                run, run_speed = 0, sep_new
+            if run >= zeno_impacts and sep_new <= zeno_ratio * run_speed:
+                return k
             z_last_dt = dt_imp
         z_last_t = T
-        z_run = run
+        z_run, z_run_speed = run, run_speed
         out_t[k] = T
         for i in range(n):
             out_q[k, i] = Q[i]

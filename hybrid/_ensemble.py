@@ -42,7 +42,7 @@ import numpy as np
 from ._bracket import IllinoisBrackets
 from ._engine import ContactHandling, EngineOptions, simulate
 from ._exact import hermite_root, interval_events
-from ._flow import Flow, NumericFlow, ParabolicFlow
+from ._flow import Flow, NumericFlow, ParabolicFlow, check_constant_acceleration
 from ._laws import Newton
 from ._system import MechanicalSystem
 from ._trajectory import Status
@@ -374,9 +374,7 @@ class _Vectorized:
         bad = ~np.all(ok, axis=1)
         if bad.any():
             i = int(np.argmax(bad))
-            raise ValueError(f"ParabolicFlow needs a constant acceleration A⁻¹F; it changed "
-                             f"from {self.a[i]} to {acc[i]} by t={self.t[i]:.17g} (use "
-                             "NumericFlow).")
+            check_constant_acceleration(self.a[i], acc[i], self.t0, float(self.t[i]))
 
     # -- the next impact -----------------------------------------------------------------
 

@@ -24,12 +24,20 @@ if TYPE_CHECKING:  # pragma: no cover - annotations only
     from ._sections import SectionPoint
     from ._trajectory import Trajectory
 
-__all__ = ["ContinuationError", "ConvergenceError", "HybridError", "NoReturnError",
-           "SimulationError", "SweepError"]
+__all__ = ["ContinuationError", "ConvergenceError", "FlowModelError", "HybridError",
+           "NoReturnError", "SimulationError", "SweepError"]
 
 
 class HybridError(Exception):
     """Base class of the errors raised when a correctly set-up computation fails."""
+
+
+class FlowModelError(HybridError, ValueError):
+    """The system's force is not the model of a closed-form flow (ParabolicFlow, LinearFlow).
+
+    A ValueError (the flow given does not fit the system); the engine does not retry the
+    step that raised it as it retries a step whose stages fail.
+    """
 
 
 class _RunError(HybridError):

@@ -46,7 +46,8 @@ from ._dense import PiecewiseChebyshev, lobatto_nodes, samples_to_coefficients
 from ._engine._run import Run
 from ._engine._run import _Stop as _EngineStop
 from ._engine._zeno import ZenoMonitor
-from ._errors import SimulationError
+from ._errors import FlowModelError, SimulationError
+from ._flow import check_constant_acceleration
 from ._laws import Newton
 from ._metric import ContactFrame
 from ._trajectory import Impact, ImpactKind, Status, Trajectory
@@ -103,24 +104,25 @@ class Parabola:
         return [(self.t, self.t + tau, samples_to_coefficients(np.concatenate((Q, V), axis=1)))]
 
     def check(self, system, t, q, v) -> np.ndarray:
-        """A⁻¹F at (t, q, v), which must be `a` (ParabolicFlow's condition; else ValueError)."""
+        """A⁻¹F at (t, q, v), which must be `a` (ParabolicFlow's condition).
+
+        Raises
+        ------
+        FlowModelError
+            When it is not.
+        """
         acc = system.acceleration(t, q, v)
-        a = self.a
-        if not (acc == a).all() and not float(np.max(np.abs(acc - a) - 1e-12 * np.abs(a))) <= (
-                1e-12 * float(np.max(np.abs(a)))):
-            raise ValueError(f"ParabolicFlow needs a constant acceleration A⁻¹F; it changed "
-                             f"from {a} to {acc} over [{self.t:.17g}, {t:.17g}] (use "
-                             "NumericFlow).")
+        check_constant_acceleration(self.a, acc, self.t, t)
         return acc
 
 
 def sampling_step(flow, system, options) -> float:
     """The spacing h of the crossing search (inf: none).
 
-    The smallest of the flow's `max_step`, a sixteenth of the system's period and the
-    options' `sample_spacing`.
+    The smallest of the flow's `max_step`, the flow's own :meth:`~hybrid.Flow.sample_step`,
+    a sixteenth of the system's period and the options' `sample_spacing`.
     """
-    steps = [getattr(flow, "max_step", math.inf)]
+    steps = [getattr(flow, "max_step", math.inf), flow.sample_step(system)]
     if system.period is not None:
         steps.append(system.period / _PER_PERIOD)
     if options.sample_spacing is not None:
@@ -320,6 +322,8 @@ class ExactRun:
         self.rec_t: list[float] = []
         self.rec_y: list[np.ndarray] = []
         self.impacts: list[Impact] = []
+        #: the impacts that count towards max_impacts (not the GRAZING records)
+        self.n_impacts = 0
         #: the flights since the last engine leg: (Parabola, duration)
         self.flights: list[tuple[Parabola, float]] = []
         #: dense output so far, as arrays of PiecewiseChebyshev.to_arrays (flights, legs)
@@ -348,6 +352,18 @@ class ExactRun:
         if self.store_dense:
             self.flights.append((flight, tau))
 
+    def _unrecord_flight(self):
+        """Take back the last flight and its pre-impact sample (handed to the engine)."""
+        if self.store_dense:
+            self.flights.pop()
+        self.rec_t.pop()
+        self.rec_y.pop()
+
+    def _count(self, *impacts):
+        """Record impacts; GRAZING records do not count towards max_impacts (as the engine)."""
+        self.impacts.extend(impacts)
+        self.n_impacts += sum(imp.kind is not ImpactKind.GRAZING for imp in impacts)
+
     def _flush_flights(self):
         """The flights so far as exact quadratic pieces of dense output."""
         if self.flights:
@@ -365,7 +381,7 @@ class ExactRun:
         self._flush_flights()
         self.rec_t.extend(leg.t[1:].tolist())
         self.rec_y.extend(np.concatenate((leg.q[1:], leg.v[1:]), axis=1))
-        self.impacts.extend(leg.impacts)
+        self._count(*leg.impacts)
         if leg._dense is not None:
             self.pieces.append(leg._dense.to_arrays())
         self.contacts.extend(leg.contacts)
@@ -439,13 +455,18 @@ class ExactRun:
             tau, i = found
             T = t + tau
             Q, Vm = flight.state(tau)
-            acc = flight.check(self.system, T, Q, Vm)
-            impact, sep, floor = self._reset(i, T, Q, Vm, acc)
+            # the flight and the pre-impact state are kept if the reset fails (an error)
             self._flight(flight, tau)
             self._record(T, Q, Vm)
+            try:
+                acc = flight.check(self.system, T, Q, Vm)
+                impact, sep, floor = self._reset(i, T, Q, Vm, acc)
+            except _Handover:  # the engine flies this flight again from its start
+                self._unrecord_flight()
+                raise
             self._record(T, Q, impact.v_plus)
-            self.impacts.append(impact)
-            if self.max_impacts is not None and len(self.impacts) >= self.max_impacts:
+            self._count(impact)
+            if self.max_impacts is not None and self.n_impacts >= self.max_impacts:
                 raise _Stop(Status.MAX_IMPACTS,
                             f"stopped after max_impacts={self.max_impacts} impacts.")
             t, q, v, last = T, Q, impact.v_plus, i
@@ -481,31 +502,45 @@ class ExactRun:
         from ._compiled import plain_flights
 
         left = self.chunk if self.max_impacts is None else min(
-            self.chunk, self.max_impacts - len(self.impacts))
+            self.chunk, self.max_impacts - self.n_impacts)
         a = self.system.acceleration(t, q, v)
         zm = self.zeno[0]
         zeno = (math.nan if zm.last_t is None else zm.last_t,
-                math.nan if zm.last_dt is None else zm.last_dt, zm.run)
+                math.nan if zm.last_dt is None else zm.last_dt, zm.run, zm.run_speed)
         law = self.cons[0].law
         settings = (self.A, self.Ainv, float(law.e), self.h, t1, left, self.time_scale,
-                    self.opt.contact_vtol, self.opt.zeno_impacts, self.first_window)
+                    self.opt.contact_vtol, self.opt.zeno_impacts, self.opt.zeno_speed_ratio,
+                    self.first_window)
         k = plain_flights(self.compiled, (t, q, v, a, sep, floor), settings, zeno, self.out)
         if not k:
             return t, q, v, sep, floor
+        k = self._constant_prefix(a, self.out[0][:k], self.out[1][:k], self.out[2][:k])
+        if not k:
+            return t, q, v, sep, floor  # the flight itself locates the change of A⁻¹F
         T, Q, Vm, Vp, Pn, Sep, Res = (x[:k].copy() for x in self.out)
-        acc = self.system.acceleration(T[-1], Q[-1], Vm[-1])
-        if not np.array_equal(acc, a) and not np.allclose(acc, a, rtol=1e-12,
-                                                          atol=1e-12 * np.abs(a).max()):
-            return t, q, v, sep, floor
         self._record_compiled(t, q, v, a, T, Q, Vm, Vp, Pn)
         for j in range(k):
             zm.update(T[j], Sep[j], Res[j])
-        if self.max_impacts is not None and len(self.impacts) >= self.max_impacts:
+        if self.max_impacts is not None and self.n_impacts >= self.max_impacts:
             raise _Stop(Status.MAX_IMPACTS,
                         f"stopped after max_impacts={self.max_impacts} impacts.")
         return float(T[-1]), Q[-1], Vp[-1], float(Sep[-1]), gap_floor(
             0.0, self.cons[0].gradient_value(T[-1], Q[-1]),
             self.cons[0].surface_velocity(T[-1], Q[-1]), T[-1], Q[-1])
+
+    def _constant_prefix(self, a, T, Q, Vm) -> int:
+        """How many of the compiled impacts have A⁻¹F = a at their pre-impact states.
+
+        The Python flights check it at each impact (and at window ends); the compiled stretch
+        is kept up to its first impact where it fails, whose flight then runs in Python.
+        """
+        for j in range(T.shape[0]):
+            try:
+                check_constant_acceleration(a, self.system.acceleration(float(T[j]), Q[j], Vm[j]),
+                                            0.0, float(T[j]))
+            except FlowModelError:
+                return j
+        return T.shape[0]
 
     def _record_compiled(self, t, q, v, a, T, Q, Vm, Vp, Pn):
         """The records of k compiled flights from (t, q, v): impacts, samples, dense pieces."""
@@ -515,6 +550,7 @@ class ExactRun:
         self.impacts.extend(Impact(t_j, Q[j], Vm[j], Vp[j], 0, name, ImpactKind.IMPACT,
                                    impulse[j], p_j, None, None)
                             for j, (t_j, p_j) in enumerate(zip(T.tolist(), Pn.tolist())))
+        self.n_impacts += T.shape[0]
         self.rec_t.extend(np.repeat(T, 2).tolist())
         Y = np.empty((k, 2, 2 * n))
         Y[:, :, :n] = Q[:, None]
@@ -540,7 +576,7 @@ class ExactRun:
         """
         n = self.A.shape[0]
         t, y = self.rec_t[-1], self.rec_y[-1]
-        left = None if self.max_impacts is None else self.max_impacts - len(self.impacts)
+        left = None if self.max_impacts is None else self.max_impacts - self.n_impacts
         leg = _EngineLeg(self.system, self.flow, self.opt, left, self.h, self.zeno,
                          self.store_dense)
         try:
@@ -719,9 +755,12 @@ class ExactRun:
         Zeno monitor, as the engine's, or a hop below the gap's round-off).
         """
         c = self.cons[i]
-        grad = c.gradient_value(t, q)
+        try:
+            grad = c.gradient_value(t, q)
+            frame = ContactFrame.from_cholesky(self.A, self.L, grad, c.tangent_value(t, q))
+        except ValueError as err:  # located as the engine's frame_of
+            raise ValueError(f"constraint {i} ({c.name!r}) at t={t:.17g}: {err}") from None
         w = c.surface_velocity(t, q)
-        frame = ContactFrame.from_cholesky(self.A, self.L, grad, c.tangent_value(t, q))
         acc_n = float(grad @ acc)
         fdot = frame.normal_speed(v_minus - w)
         scale = speed_scale(frame, v_minus - w, w, acc_n, self.time_scale)
@@ -733,15 +772,19 @@ class ExactRun:
         result = c.law.resolve(frame, v_minus - w)
         v_plus = result.v_plus + w
         sep = frame.normal_speed(result.v_plus)
-        # the laws dissipate, |v_rel| does not grow: the scale after is at most `scale`
-        if sep <= self.opt.contact_vtol * scale and sep <= self.opt.contact_vtol * speed_scale(
-                frame, result.v_plus, w, acc_n, self.time_scale):
-            raise _Handover
+        # a slow separation (the scale after the impact is at most about the one before: the
+        # laws dissipate, |v_rel| does not grow): the engine's tests, with A⁻¹F at v₊
+        slow = sep <= 2.0 * max(_GRAZE_SPEED, self.opt.contact_vtol) * scale
+        if slow:
+            acc_n = float(grad @ self.system.acceleration(t, q, v_plus))
+            if sep <= self.opt.contact_vtol * speed_scale(frame, result.v_plus, w, acc_n,
+                                                          self.time_scale):
+                raise _Handover  # resting (a plastic impact) or captured: the engine's mode
         floor = gap_floor(0.0, grad, w, t, q)  # f = 0 at the located impact, to round-off
         monitor = self.zeno[i]
         before = dict(monitor.__dict__)
         hop_below_floor = False
-        if sep <= _GRAZE_SPEED * scale:  # is the hop below the gap's round-off?
+        if slow:  # is the hop below the gap's round-off?
             a_n = acc_n + c.gamma_value(t, q, v_plus, self.time_scale)
             hop_below_floor = a_n < 0.0 and sep * sep <= 2.0 * -a_n * floor
         if monitor.update(t, sep, floor / -fdot) is not None or hop_below_floor:

@@ -18,6 +18,7 @@ from typing import Any
 import numpy as np
 from scipy.integrate import BDF, DOP853, LSODA, RK23, RK45, OdeSolver, Radau
 
+from ._errors import FlowModelError
 from ._validate import check_bool, check_positive
 
 __all__ = ["Flow", "NumericFlow", "ParabolicFlow"]
@@ -135,6 +136,21 @@ class Flow(ABC):
         object or None
         """
         return None
+
+    def sample_step(self, system) -> float:
+        """The longest time between two samples of a flight that resolves the flow's own time.
+
+        inf (the default): none beyond `max_step` and the system's period.
+
+        Parameters
+        ----------
+        system : MechanicalSystem
+
+        Returns
+        -------
+        float
+        """
+        return np.inf
 
     def contact_flow(self) -> Flow:
         """The flow that integrates the phases in contact (the mode's constrained field).
@@ -327,6 +343,21 @@ class ParabolicFlow(Flow):
         return _ParabolicStepper(system, t0, y0, acc, t_bound, self.max_step)
 
 
+def check_constant_acceleration(a, acc, t0: float, t: float) -> None:
+    """ParabolicFlow's condition: A⁻¹F at t (`acc`) is the flight's `a` to 1e-12 (relative).
+
+    Raises
+    ------
+    FlowModelError
+        When it is not, naming both values and the flight's interval [t0, t].
+    """
+    if (acc == a).all() or float(np.max(np.abs(acc - a) - 1e-12 * np.abs(a))) <= (
+            1e-12 * float(np.max(np.abs(a)))):
+        return
+    raise FlowModelError(f"ParabolicFlow needs a constant acceleration A⁻¹F; it changed from "
+                         f"{a} to {acc} over [{t0:.17g}, {t:.17g}] (use NumericFlow).")
+
+
 class _ParabolicStepper:
     """OdeSolver-like stepper of :class:`ParabolicFlow`."""
 
@@ -351,10 +382,7 @@ class _ParabolicStepper:
         self.t = min(self.t + self.max_step, self.t_bound)
         self.y = self._state(self.t)
         acc = self.system.acceleration(self.t, self.y[: self.n], self.y[self.n:])
-        if not np.allclose(acc, self.acc, rtol=1e-12, atol=1e-12 * np.abs(self.acc).max()):
-            raise ValueError(f"ParabolicFlow needs a constant acceleration A⁻¹F; it changed "
-                             f"from {self.acc} to {acc} over [{self.t_old:.17g}, "
-                             f"{self.t:.17g}] (use NumericFlow).")
+        check_constant_acceleration(self.acc, acc, self.t_old, self.t)
         if self.t >= self.t_bound:
             self.status = "finished"
         return None

@@ -20,8 +20,10 @@ import math
 from dataclasses import dataclass, field
 
 import numpy as np
+from scipy.linalg import expm
 
 from ._dense import lobatto_nodes, samples_to_coefficients
+from ._errors import FlowModelError
 from ._flow import Flow, NumericFlow
 from ._validate import check_positive
 
@@ -32,8 +34,9 @@ __all__ = ["LinearFlight", "LinearFlow"]
 #: round-off)
 _NODES = 24
 _PIECE = 4.0
-#: the largest condition number of the eigenvectors accepted (else: not diagonalizable)
-_COND = 1e8
+#: the largest condition number of the eigenvectors for the modal form (which loses about
+#: cond·ε); beyond it, the matrix exponential (near or exactly critical damping)
+_COND = 1e4
 
 
 def _matrix(x, name, n):
@@ -136,6 +139,22 @@ class LinearFlow(Flow):
             self._models[key] = _LinearModel(self, A)
         return self._models[key]
 
+    def sample_step(self, system) -> float:
+        """The flow's own sampling step (:func:`hybrid._exact.sampling_step` takes it).
+
+        16 samples per period of the fastest oscillation of the system (natural or forced),
+        else π/8 of its slowest time scale.
+
+        Parameters
+        ----------
+        system : MechanicalSystem
+
+        Returns
+        -------
+        float
+        """
+        return self.model(system).step
+
     def exact_flight(self, system, t, q, v) -> LinearFlight:
         """The exact flight from (t, q, v) (module docstring).
 
@@ -159,7 +178,14 @@ class LinearFlow(Flow):
 
 
 class _LinearModel:
-    """M = V Λ V⁻¹ of the first-order system and its particular solution (module docstring)."""
+    """The first-order system of a LinearFlow for one mass matrix (module docstring).
+
+    *Modal* (eigenvectors with condition number ≤ 1e4 and, with a constant force, K
+    invertible): y = y_p + V e^{Λτ} V⁻¹ (y₀ − y_p). Otherwise (near or exactly critical damping,
+    a free mass, a singular K under a constant force) the homogeneous and constant parts come
+    from the matrix exponential of the augmented system [[M, g₀], [0, 0]] at each time (exact to
+    round-off whatever the conditioning; slower), the harmonics from their particular solution.
+    """
 
     def __init__(self, flow: LinearFlow, A):
         n = flow.dim
@@ -171,19 +197,18 @@ class _LinearModel:
         M[n:, :n] = -Ainv @ flow.stiffness
         M[n:, n:] = -Ainv @ flow.damping
         lam, V = np.linalg.eig(M)
-        if not np.isfinite(np.linalg.cond(V)) or np.linalg.cond(V) > _COND:
-            raise ValueError("LinearFlow needs a diagonalizable system: the eigenvectors of "
-                             "[[0, I], [-A⁻¹K, -A⁻¹C]] are (nearly) dependent, e.g. exactly "
-                             "critical damping; perturb `damping` or use NumericFlow.")
-        self.lam, self.V, self.Vinv = lam, V, np.linalg.inv(V)
+        self.lam = lam
         g0 = np.concatenate((np.zeros(n), Ainv @ flow.constant))
-        if np.any(g0):
-            if np.min(np.abs(lam)) <= 1e-12 * max(1.0, np.max(np.abs(lam))):
-                raise ValueError("`stiffness` must be invertible when `constant` is nonzero "
-                                 "(the motion would drift without bound).")
-            self.y0 = -np.linalg.solve(M, g0)
+        singular = np.min(np.abs(lam)) <= 1e-12 * max(1.0, np.max(np.abs(lam)))
+        cond = np.linalg.cond(V)
+        self.modal = bool(np.isfinite(cond) and cond <= _COND and not (singular and np.any(g0)))
+        if self.modal:
+            self.V, self.Vinv = V, np.linalg.inv(V)
+            self.y0 = -np.linalg.solve(M, g0) if np.any(g0) else np.zeros(2 * n)
         else:
-            self.y0 = np.zeros(2 * n)
+            self.aug = np.zeros((2 * n + 1, 2 * n + 1))
+            self.aug[:2 * n, :2 * n], self.aug[:2 * n, 2 * n] = M, g0
+            self.y0 = np.zeros(2 * n)  # the constant part is in the augmented exponential
         self.terms = []
         for k, (w, a, b) in enumerate(flow.harmonics):
             if np.min(np.abs(lam - 1j * w)) <= 1e-10 * max(1.0, w):
@@ -191,8 +216,15 @@ class _LinearModel:
                                  "of the undamped system (resonance: no periodic solution).")
             g = np.concatenate((np.zeros(n), Ainv @ (a - 1j * b)))
             self.terms.append((w, np.linalg.solve(1j * w * np.eye(2 * n) - M, g)))
-        scales = [np.max(np.abs(lam))] + [w for w, _ in self.terms]
-        self.piece = _PIECE / max(max(scales), 1e-300)
+        self.omegas = [w for w, _ in self.terms]
+        nu = max([float(np.max(np.abs(lam)))] + self.omegas)
+        self.piece = _PIECE / max(nu, 1e-300)
+        osc = max([float(np.max(np.abs(lam.imag)))] + self.omegas)
+        slowest = np.abs(lam)[np.abs(lam) > 0]
+        #: the sampling step that resolves the flow's own time scale: 16 samples per period of
+        #: its fastest oscillation (natural or forced), else π/8 of its slowest time scale
+        self.step = (np.pi / 8 / osc if osc > 0 else
+                     np.pi / 8 / float(np.min(slowest)) if slowest.size else np.inf)
 
     def particular(self, t):
         """y_p at the times `t` (shape (S,)): shape (S, 2n)."""
@@ -201,11 +233,35 @@ class _LinearModel:
             out += np.real(np.exp(1j * w * t)[:, None] * Y)
         return out
 
-    def states(self, t0, y0, tau):
+    def coefficients(self, t0, y0):
+        """The modal coefficients c = V⁻¹(y₀ − y_p(t₀)) of a flight (None: not modal)."""
+        if not self.modal:
+            return None
+        return self.Vinv @ (y0 - self.particular(np.array([t0]))[0])
+
+    def states(self, t0, y0, tau, c=None):
         """y(t₀ + τ) for the flight from y(t₀) = y0, at the flight times `tau` (S,): (S, 2n)."""
-        c = self.Vinv @ (y0 - self.particular(np.array([t0]))[0])
-        hom = np.real((np.exp(np.outer(tau, self.lam)) * c) @ self.V.T)
+        if self.modal:
+            c = self.coefficients(t0, y0) if c is None else c
+            hom = np.real((np.exp(np.outer(tau, self.lam)) * c) @ self.V.T)
+        else:
+            u0 = np.append(y0 - self.particular(np.array([t0]))[0], 1.0)
+            hom = np.array([expm(self.aug * s) @ u0 for s in tau])[:, :2 * self.n]
         return self.particular(t0 + tau) + hom
+
+    def piece_length(self, c, tau) -> float:
+        """The longest dense piece from the flight time `tau` on.
+
+        4 over the fastest rate still present (a mode whose term |cⱼ Vⱼ| e^{Re λⱼ τ} has
+        decayed below 1e-17 of the largest no longer counts), so that the pieces lengthen once
+        the fast modes have died out.
+        """
+        if c is None:
+            return self.piece
+        size = np.abs(c) * np.linalg.norm(self.V, axis=0) * np.exp(self.lam.real * tau)
+        alive = size >= 1e-17 * max(float(size.max()), 1e-300)
+        nu = max([float(np.max(np.abs(self.lam[alive])))] + self.omegas)
+        return _PIECE / max(nu, 1e-300)
 
 
 class LinearFlight:
@@ -218,21 +274,22 @@ class LinearFlight:
     q, v : ndarray, shape (n,)
     """
 
-    __slots__ = ("model", "t", "q", "v", "y0")
+    __slots__ = ("model", "t", "q", "v", "y0", "c")
 
     def __init__(self, model, t, q, v):
         self.model, self.t, self.q, self.v = model, t, q, v
         self.y0 = np.concatenate((q, v))
+        self.c = model.coefficients(t, self.y0)
 
     def at(self, tau: np.ndarray):
         """Times (S,), configurations and velocities (S, n) at the flight times `tau` (S,)."""
-        Y = self.model.states(self.t, self.y0, tau)
+        Y = self.model.states(self.t, self.y0, tau, self.c)
         n = self.model.n
         return self.t + tau, Y[:, :n], Y[:, n:]
 
     def state(self, tau: float):
         """(q, v), shapes (n,), at the flight time `tau`."""
-        Y = self.model.states(self.t, self.y0, np.array([tau]))[0]
+        Y = self.model.states(self.t, self.y0, np.array([tau]), self.c)[0]
         return Y[: self.model.n], Y[self.model.n:]
 
     def position(self, tau: float) -> np.ndarray:
@@ -240,28 +297,40 @@ class LinearFlight:
         return self.state(tau)[0]
 
     def pieces(self, tau: float):
-        """Dense pieces (a, b, Chebyshev coefficients (m, 2n)) covering [t, t + tau].
+        """Dense pieces (a, b, Chebyshev coefficients (m, 2n)) covering [t, t + tau] exactly.
 
-        Pieces at most a few of the fastest time scales long, 24 Lobatto samples each (exact
-        to round-off for the exponentials and harmonics of the flight).
+        24 Lobatto samples each, at most 4 of the fastest rates still present long
+        (:meth:`_LinearModel.piece_length`): exact to round-off for the exponentials and
+        harmonics of the flight; the last piece ends at t + tau itself.
         """
-        k = max(1, math.ceil(tau / self.model.piece))
-        edges = self.t + tau * np.arange(k + 1) / k
-        out = []
-        for a, b in zip(edges[:-1], edges[1:]):
-            Y = self.model.states(self.t, self.y0, (a - self.t) + (b - a) * lobatto_nodes(_NODES))
-            out.append((float(a), float(b), samples_to_coefficients(Y)))
+        out: list[tuple[float, float, np.ndarray]] = []
+        s = 0.0
+        while s < tau:
+            e = min(s + self.model.piece_length(self.c, s), tau)
+            if tau - e < 1e-3 * (e - s):  # no sliver at the end
+                e = tau
+            nodes = s + (e - s) * lobatto_nodes(_NODES)
+            Y = self.model.states(self.t, self.y0, nodes, self.c)
+            out.append((self.t + s, self.t + e, samples_to_coefficients(Y)))
+            s = e
         return out
 
     def check(self, system, t, q, v) -> np.ndarray:
-        """The system's A⁻¹F at (t, q, v), which must be the flow's model (else ValueError)."""
+        """The system's A⁻¹F at (t, q, v), which must be the flow's model.
+
+        Raises
+        ------
+        FlowModelError
+            When A⁻¹(F₀ + Σ harmonics − Kq − Cq̇) differs from it (relative 1e-10).
+        """
         acc = system.acceleration(t, q, v)
         flow = self.model.flow
         model = self.model.Ainv @ (flow.forcing(t) - flow.stiffness @ q - flow.damping @ v)
         if not np.allclose(acc, model, rtol=1e-10, atol=1e-12 * (1.0 + np.abs(model).max())):
-            raise ValueError(f"LinearFlow's model A⁻¹(F₀ + Σ harmonics − Kq − Cq̇) = {model} "
-                             f"differs from the system's A⁻¹F = {acc} at t={t:.17g}: the "
-                             "flow must describe the system's force (or use NumericFlow).")
+            raise FlowModelError(
+                f"LinearFlow's model A⁻¹(F₀ + Σ harmonics − Kq − Cq̇) = {model} differs from "
+                f"the system's A⁻¹F = {acc} at t={t:.17g}: the flow must describe the system's "
+                "force (or use NumericFlow).")
         return acc
 
 
@@ -274,7 +343,8 @@ class _LinearStepper:
         self.flight = flow.exact_flight(system, t0, y0[:n].copy(), y0[n:].copy())
         self.n = n
         self.t_old, self.t, self.y = None, t0, y0.copy()
-        self.t_bound, self.max_step = t_bound, flow.max_step
+        self.t_bound = t_bound
+        self.max_step = min(flow.max_step, flow.sample_step(system))
         if system.period is not None:
             self.max_step = min(self.max_step, system.period / 16)
         self.status = "running"

@@ -11,7 +11,12 @@ import pytest
 import hybrid
 import hybrid._exact as exact
 from hybrid import ParabolicFlow, Status
-from systems.bouncing_ball import exact_table_impacts, fixed_floor, vibrating_table
+from systems.bouncing_ball import (
+    exact_table_impacts,
+    fixed_floor,
+    period_m_orbit,
+    vibrating_table,
+)
 
 pytest.importorskip("numba")
 from hybrid import _compiled  # noqa: E402 (needs numba)
@@ -185,3 +190,29 @@ def test_without_numba_the_flights_run_in_python(compile_at_once, kernel_calls, 
 def test_compiled_must_be_a_bool():
     with pytest.raises(ValueError, match="`compiled` must be"):
         ParabolicFlow(compiled="yes")
+
+
+def test_a_force_that_changes_between_checks_of_a_chunk_is_not_accepted(compile_at_once):
+    """1.5 g on t ∈ [30, 32] only: every compiled impact is checked, so the stretch stops
+    before the first impact in the window and Python raises there, as without the kernel."""
+    base = vibrating_table(0.5, 3.2)
+
+    def force(t, q, v):
+        return np.array([-G * (1.5 if 30.0 <= t <= 32.0 else 1.0)])
+
+    system = hybrid.MechanicalSystem(np.eye(1), force, base.constraints, period=base.period)
+    for compiled in (True, False):
+        with pytest.raises(hybrid.SimulationError, match="needs a constant acceleration"):
+            hybrid.simulate(system, [0.05], [3.0], (0.0, 100.0),
+                            flow=ParabolicFlow(compiled=compiled))
+
+
+def test_a_periodic_orbit_runs_in_the_kernel(compile_at_once, kernel_calls):
+    """The stable period-1 orbit (r = 0.5, Γ = 1.4): equal intervals count as shrinking for
+    the Zeno monitor, whose speed test does not fire; the kernel runs on (before, it stopped
+    at every impact and Python redid each flight)."""
+    orbit = period_m_orbit(0.5, 1.4, 1)
+    assert orbit.stable
+    traj = hybrid.simulate(vibrating_table(0.5, 1.4), [orbit.height], [orbit.v_plus],
+                           (orbit.t, orbit.t + 1e4), max_impacts=3000, flow=ParabolicFlow())
+    assert len(traj.impacts) == 3000 and sum(kernel_calls) >= 2990 and len(kernel_calls) <= 20

@@ -579,3 +579,44 @@ def test_a_dip_narrower_than_the_samples_is_found_at_its_closed_form_root(quarti
                            flow=ParabolicFlow(max_step=1.0))
     y = (-quadratic + np.sqrt(quadratic**2 - 4 * quartic * z0)) / (2 * quartic)
     assert len(traj.impacts) == 1 and abs(traj.impacts[0].t - (2.1 - np.sqrt(y))) <= 1e-12
+
+
+def test_grazing_records_do_not_count_towards_max_impacts():
+    """The impact oscillator on its free response with the stop at its amplitude (3 grazing
+    touches), then a stop that moves in: max_impacts=3 stops after 3 impacts, as the engine
+    (grazing records are not impacts)."""
+    from systems.impact_oscillator import free_response, impact_oscillator
+
+    free = free_response(0.05, 2.0)
+    x0, v0, _ = free(0.0)
+    base = impact_oscillator(free.amplitude, 0.8, 0.05, 2.0)
+    start = 5.5 * np.pi
+
+    def gap(t, q):
+        return free.amplitude - 0.001 * max(0.0, t - start) ** 3 - q[0]
+
+    stop = hybrid.Constraint(gap, lambda t, q: np.array([-1.0]),
+                             velocity=lambda t, q: np.array([-0.003 * max(0.0, t - start) ** 2]),
+                             law=hybrid.Newton(0.8), name="stop")
+    system = hybrid.MechanicalSystem(base.mass, base.force, [stop], period=base.period)
+    flow = hybrid.LinearFlow([[1.0]], [[0.1]], harmonics=[(2.0, [1.0], [0.0])])
+    traj = hybrid.simulate(system, [x0], [v0], (0.0, 40 * np.pi), flow=flow, max_impacts=3)
+    ref = _engine(system, [x0], [v0], (0.0, 40 * np.pi), 3, flow)
+    kinds = [i.kind for i in traj.impacts]
+    assert kinds.count(ImpactKind.IMPACT) == 3 and ImpactKind.GRAZING in kinds
+    assert kinds == [i.kind for i in ref.impacts] and traj.status is Status.MAX_IMPACTS
+
+
+def test_a_failed_reset_keeps_the_pre_impact_state_and_names_the_constraint():
+    """A gradient that vanishes at the floor: the reset fails; the record holds the flight and
+    the pre-impact state at the closed-form landing time √(2/g), and the message names the
+    constraint and that time, as the engine's."""
+    floor = hybrid.Constraint(lambda t, q: q[0], lambda t, q: np.array([float(q[0] > 1e-6)]),
+                              law=hybrid.Newton(0.8), name="floor")
+    system = hybrid.MechanicalSystem(np.eye(1), lambda t, q, v: np.array([-G]), [floor])
+    with pytest.raises(hybrid.SimulationError, match=r"constraint 0 \('floor'\) at t=0\.4515"
+                       ) as err:
+        hybrid.simulate(system, [1.0], [0.0], (0.0, 3.0), flow=ParabolicFlow(max_step=0.05))
+    traj = err.value.trajectory
+    assert traj.t[-1] == pytest.approx(np.sqrt(2 / G), abs=1e-14)
+    assert traj.v[-1, 0] == pytest.approx(-np.sqrt(2 * G), rel=1e-13)

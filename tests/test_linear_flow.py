@@ -127,8 +127,6 @@ def test_bad_parameters_are_rejected_naming_the_argument(kwargs, match):
 
 @pytest.mark.parametrize("flow, match", [
     (LinearFlow([[1.0]], [[0.0]], harmonics=[(1.0, [1.0], [0.0])]), "resonance"),
-    (LinearFlow([[1.0]], [[2.0]], harmonics=[(2.0, [1.0], [0.0])]), "diagonalizable"),
-    (LinearFlow([[0.0]], [[0.1]], constant=[1.0]), "`stiffness` must be invertible"),
     (LinearFlow(np.eye(2), 0.1 * np.eye(2)), "n = 2 degrees of freedom"),
 ])
 def test_systems_the_flow_cannot_solve_are_rejected(flow, match):
@@ -158,3 +156,90 @@ def test_the_engine_steps_the_flow_with_user_events():
     exact = hybrid.simulate(system, [0.0], [0.0], (0.0, 30.0), max_impacts=6, flow=_flow())
     assert len(exact.impacts) == 6 and stepped.events
     assert np.max(np.abs(stepped.impact_times - exact.impact_times)) <= 1e-12
+
+
+def _free_system(force, stop=-10.0):
+    """One mass under `force`(t, q, v) with a far stop x ≥ `stop` (no impact)."""
+    wall = hybrid.Constraint(lambda t, q: q[0] - stop, lambda t, q: np.ones_like(q))
+    return hybrid.MechanicalSystem(np.eye(1), force, [wall])
+
+
+def _damped_closed_form(zeta, x0, v0, t):
+    """x(τ) = e^{−ζτ}(x₀ cosh wτ + (v₀ + ζx₀) sinh(wτ)/w), w = √(ζ² − 1), in 40 digits."""
+    mpmath = pytest.importorskip("mpmath")
+    mpmath.mp.dps = 40
+    z = mpmath.mpf(zeta)
+    w = mpmath.sqrt(mpmath.mpc(z * z - 1))
+    out = []
+    for tau in t:
+        tau = mpmath.mpf(float(tau))
+        sh = tau if w == 0 else mpmath.sinh(w * tau) / w
+        out.append(float(mpmath.re(mpmath.exp(-z * tau) * (x0 * mpmath.cosh(w * tau)
+                                                             + (v0 + z * x0) * sh))))
+    return np.array(out)
+
+
+@pytest.mark.parametrize("zeta", [1.0, 1.0 + 1e-12, 1.0 - 1e-12, 1.0 + 1e-8])
+def test_critical_damping_is_the_closed_form_to_round_off(zeta):
+    """x'' + 2ζx' + x = 0 at and near critical damping (eigenvectors (nearly) dependent: the
+    matrix exponential, not the modal form): the closed form, evaluated in 40 digits, to 1e-13
+    (the modal form lost cond(V)·ε, 4e-11 at ζ = 1 + 1e-12)."""
+    system = _free_system(lambda t, q, v: np.array([-q[0] - 2 * zeta * v[0]]))
+    traj = hybrid.simulate(system, [1.0], [0.5], (0.0, 8.0),
+                           flow=LinearFlow([[1.0]], [[2 * zeta]], max_step=0.5))
+    t = np.linspace(0.0, 8.0, 81)
+    q, _ = traj(t)
+    assert np.max(np.abs(q[:, 0] - _damped_closed_form(zeta, 1.0, 0.5, t))) <= 1e-13
+
+
+def test_a_free_damped_mass_under_a_constant_force_drifts_as_the_closed_form():
+    """K = 0, C = 0.5, F₀ = 1 (no periodic solution: a terminal velocity F₀/C): x = x₀ +
+    (F₀/C)τ + (v₀ − F₀/C)(1 − e^{−Cτ})/C, to 1e-12 over 20 s."""
+    system = _free_system(lambda t, q, v: np.array([1.0 - 0.5 * v[0]]))
+    traj = hybrid.simulate(system, [0.0], [-1.0], (0.0, 20.0),
+                           flow=LinearFlow([[0.0]], [[0.5]], constant=[1.0], max_step=0.5))
+    t = np.linspace(0.0, 20.0, 101)
+    q, _ = traj(t)
+    assert np.max(np.abs(q[:, 0] - (2 * t + (-3.0) * (1 - np.exp(-0.5 * t)) / 0.5))) <= 1e-12
+
+
+def test_a_fast_oscillation_is_sampled_at_its_own_time_scale():
+    """x'' + 2x' + 10⁴x = 0.1 cos t with a stop at x ≥ −0.5 and period 2π: the natural period
+    0.063 is far below period/16; the flow's own sampling step resolves it, and the impacts are
+    DOP853's (rtol 1e-12) to 1e-8, the record never below the stop."""
+    def force(t, q, v):
+        return np.array([0.1 * np.cos(t) - 1e4 * q[0] - 2.0 * v[0]])
+
+    stop = hybrid.Constraint(lambda t, q: q[0] + 0.5, lambda t, q: np.array([1.0]),
+                             law=hybrid.Newton(0.9))
+    system = hybrid.MechanicalSystem(np.eye(1), force, [stop], period=2 * np.pi)
+    flow = LinearFlow([[1e4]], [[2.0]], harmonics=[(1.0, [0.1], [0.0])])
+    exact = hybrid.simulate(system, [1.0], [0.0], (0.0, 3.0), flow=flow)
+    num = hybrid.simulate(system, [1.0], [0.0], (0.0, 3.0), rtol=1e-12, atol=1e-14)
+    assert len(exact.impacts) == len(num.impacts) >= 5
+    assert np.max(np.abs(exact.impact_times - num.impact_times)) <= 1e-8
+    q, _ = exact(np.linspace(0.0, 3.0, 30001))
+    assert np.min(q[:, 0] + 0.5) >= -1e-12
+
+
+def test_dense_pieces_lengthen_once_a_fast_mode_has_decayed():
+    """x'' + 10⁴x' + x = 0 (modes −10⁴ and −10⁻⁴) over 50 s without impact: a few pieces while
+    the fast mode lives, then long ones (not 4·10⁻⁴ s all along: 125,000 pieces)."""
+    system = _free_system(lambda t, q, v: np.array([-q[0] - 1e4 * v[0]]))
+    traj = hybrid.simulate(system, [1.0], [0.0], (0.0, 50.0),
+                           flow=LinearFlow([[1.0]], [[1e4]], max_step=1.0))
+    assert len(traj._dense) <= 100
+    t = np.linspace(0.0, 50.0, 11)
+    num = hybrid.simulate(system, [1.0], [0.0], (0.0, 50.0), method="Radau", rtol=1e-12,
+                          atol=1e-14)
+    assert np.max(np.abs(traj(t)[0] - num(t)[0])) <= 1e-9
+
+
+def test_dense_pieces_of_long_flights_join_exactly_at_the_impacts():
+    """ω = 0.37, ε = 0.7, 300 impacts (flights of several pieces): the pieces tile the span
+    without overlap (a piece ending 1 ulp past its impact made the record invalid)."""
+    d = 0.3 * free_response(ZETA, 0.37).amplitude
+    traj = hybrid.simulate(impact_oscillator(d, R, ZETA, 0.37), [0.0], [0.3], (0.0, 3000.0),
+                           flow=_flow(omega=0.37), max_impacts=300)
+    arrays = traj._dense.to_arrays()
+    assert len(traj.impacts) == 300 and np.all(arrays["dense_a"][1:] >= arrays["dense_end"][:-1])

@@ -21,6 +21,7 @@ from typing import Any
 import numpy as np
 
 from .._dense import PiecewiseChebyshev, lobatto_nodes
+from .._errors import FlowModelError
 from .._events import Event, EventRecord, ImpactEvent
 from .._trajectory import (
     Contact,
@@ -354,6 +355,8 @@ class Run:
         for attempt in range(_RETRIES + 1):
             try:
                 return stepper, stepper.step(), None
+            except FlowModelError:
+                raise  # the flow does not fit the system: no shorter step will change that
             except (ValueError, ArithmeticError) as err:
                 h_try = getattr(stepper, "h_abs", None) or h or (t1 - t_cur)
                 h = 0.25 * min(h_try, t1 - t_cur)

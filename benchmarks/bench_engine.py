@@ -21,6 +21,7 @@ from scipy.integrate import DOP853, RK45, solve_ivp
 import hybrid
 from benchmarks import SMOKE, best_cpu
 from systems.bouncing_ball import exact_table_impacts, vibrating_table
+from systems.bouncing_ball import flight_errors as plain_flight_errors
 
 G, OMEGA = 9.81, 2 * np.pi
 _LAST_STATUS: dict = {}
@@ -295,30 +296,6 @@ def exact_run(r, gamma, z0, w0, n_impacts, stepped=False, compiled=True, t_max=1
     return np.array([i.t for i in imps]), np.array([i.v_plus[0] for i in imps]), traj
 
 
-def exact_flight_errors(r, gamma, traj, leaving=0.1):
-    """Largest |Δt| and |Δv|/(|v| + aω) of the plain flights against the exact parabola.
-
-    Flights from the recorded post-impact state that leave the table at ≥ `leaving` and
-    contain no contact phase; returns (max Δt, max relative Δv, flights checked).
-    """
-    a = gamma * G / OMEGA**2
-    imps = [i for i in traj.impacts if i.kind is not hybrid.ImpactKind.GRAZING]
-    worst_t = worst_v = 0.0
-    checked = 0
-    for prev, nxt in zip(imps, imps[1:]):
-        w = prev.v_plus[0]
-        if (w - a * OMEGA * np.cos(OMEGA * prev.t) < leaving
-                or any(prev.t <= c.t_start < nxt.t for c in traj.contacts)):
-            continue
-        te, wm, wp = exact_table_impacts(r, gamma, prev.t, a * np.sin(OMEGA * prev.t), w, 1,
-                                         OMEGA, G)
-        worst_t = max(worst_t, abs(te[0] - nxt.t))
-        worst_v = max(worst_v, abs(wm[0] - nxt.v_minus[0]) / (abs(wm[0]) + a * OMEGA),
-                      abs(wp[0] - nxt.v_plus[0]) / (abs(wp[0]) + a * OMEGA))
-        checked += 1
-    return worst_t, worst_v, checked
-
-
 def _warm_up() -> str:
     """Compile the kernel for the table's callables (a run past COMPILE_AFTER impacts).
 
@@ -356,7 +333,7 @@ def exact_table() -> str:
             free = np.array([not any(ta <= c.t_start < tb for c in tr.contacts)
                              for ta, tb in zip(ts, ts[1:])], dtype=bool)
             counts.append("{} / {}".format(*flight_errors(r, gamma, ts, ws, free=free)))
-        errs = ["{:.1e} / {:.1e} ({})".format(*exact_flight_errors(r, gamma, tr))
+        errs = ["{:.1e} / {:.1e} ({})".format(*plain_flight_errors(tr, r, gamma, 0.1))
                 for tr in (traj_c, traj)]
         rc, rx, rs, rl = (len(ts) / t for ts, t in ((ts_c, tc), (ts_x, tx), (ts_s, tsx),
                                                    (ts_l, tl)))

@@ -30,9 +30,12 @@ from __future__ import annotations
 import functools
 import inspect
 import math
+import types
 from typing import Any
 
 import numpy as np
+
+from . import _exact
 
 numba: Any
 try:  # the optional `fast` extra
@@ -228,15 +231,8 @@ def _plain_flights(gap, pg, grad, pgr, vel, pv, t, q, v, a, sep, floor,  # noqa:
                 if gr_ <= 0.0:
                     tau_hit = _refine(gap, pg, t, q, v, a, lo, hi, gl, gr_, a1, b1)
                     break
-                dg = gr_ - gl
-                if 2 * min(gl, gr_) < max(abs(a1 - dg), abs(b1 - dg)):
-                    a2, a3 = 3 * dg - 2 * a1 - b1, a1 + b1 - 2 * dg
-                    disc = a2 * a2 - 3 * a1 * a3
-                    if disc >= 0.0 and a2 + math.sqrt(disc) != 0.0:
-                        u = -a1 / (a2 + math.sqrt(disc))
-                        pmin = gl + u * (a1 + u * (a2 + u * a3))
-                        if 0.0 < u < 1.0 and pmin < 0.5 * min(gl, gr_):
-                            return k  # a possible dip: Python tests it on the true gap
+                if _dip_candidates(gl, gr_, a1, b1) and _dip_minimum_scalar(gl, gr_, a1, b1)[0]:
+                    return k  # a possible dip: Python tests it on the true gap
             if tau_hit < 0.0:
                 if taus[m - 1] >= t_end - t:
                     return k  # the end of the span: Python's last flight
@@ -304,14 +300,7 @@ def _refine(gap, pg, t, q, v, a, lo, hi, glo, ghi, a1, b1):  # noqa: C901 (one n
     """The secant refinement of ``ExactRun._refine``, from the Hermite root."""
     if ghi == 0.0:
         return hi
-    a2, a3 = 3 * (ghi - glo) - 2 * a1 - b1, a1 + b1 - 2 * (ghi - glo)
-    u = glo / (glo - ghi)
-    slope = a1 + u * (2 * a2 + 3 * u * a3)
-    for _ in range(3):
-        if slope == 0.0:
-            break
-        u = min(max(u - (glo + u * (a1 + u * (a2 + u * a3))) / slope, 0.0), 1.0)
-        slope = a1 + u * (2 * a2 + 3 * u * a3)
+    u, slope = _hermite_root_scalar(glo, ghi, a1, b1)
     width = hi - lo
     x = lo + u * width
     slope = slope / width
@@ -373,9 +362,27 @@ def _secant(lo, hi, flo, fhi):
     return 0.5 * (lo + hi)
 
 
+def _jit_copy(fn, **jitted):
+    """`fn` compiled by numba, the globals named in `jitted` replaced by compiled ones.
+
+    The interval tests of :mod:`hybrid._exact` are plain Python (that module does not import
+    numba); the kernel compiles the very same functions, with their helpers compiled too.
+    """
+    namespace = dict(fn.__globals__)
+    namespace.update(jitted)
+    return numba.njit(types.FunctionType(fn.__code__, namespace, fn.__name__,
+                                         fn.__defaults__, fn.__closure__))
+
+
 #: the compiled kernel, built on first use (numba compiles lazily)
 _KERNEL: list = []
 if numba is not None:
+    _coefficients = numba.njit(_exact._hermite_coefficients)
+    _hermite_root_scalar = _jit_copy(_exact._hermite_root_scalar,
+                                     _hermite_coefficients=_coefficients)
+    _dip_minimum_scalar = _jit_copy(_exact._dip_minimum_scalar,
+                                    _hermite_coefficients=_coefficients)
+    _dip_candidates = _jit_copy(_exact._dip_candidates)
     _dot = numba.njit(_dot)
     _secant = numba.njit(_secant)
     _refine = numba.njit(_refine)

@@ -29,6 +29,7 @@ from hybrid import (
 __all__ = [
     "PeriodicOrbitData",
     "exact_table_impacts",
+    "flight_errors",
     "fixed_floor",
     "floor_impact_times",
     "period_m_orbit",
@@ -158,6 +159,49 @@ def floor_impact_times(height, restitution, count, g=9.81, velocity=0.0, t0=0.0)
     t1 = t0 + (velocity + u1) / g
     flights = 2 * u1 / g * r ** np.arange(1, count)
     return t1 + np.concatenate(([0.0], np.cumsum(flights)))
+
+
+def flight_errors(traj, restitution, gamma, leaving=1e-2, omega=2 * np.pi, g=9.81):
+    """The largest errors of a table run's plain flights against the exact parabola.
+
+    Each flight from a recorded post-impact state that leaves the table at ≥ `leaving` and
+    holds no contact phase is compared with :func:`exact_table_impacts` from that state.
+
+    Parameters
+    ----------
+    traj : Trajectory
+        A run of :func:`vibrating_table` (grazing records are left out).
+    restitution, gamma, omega, g : float
+        As in :func:`vibrating_table`.
+    leaving : float
+        The slowest separation speed of the flights compared (slower ones are conditioned by
+        the gap's round-off over it, for any method).
+
+    Returns
+    -------
+    dt : float
+        max |Δt| of the next impact.
+    dv : float
+        max |Δv⁻|, |Δv⁺| relative to |v| + aω (the table's speed amplitude).
+    checked : int
+        The number of flights compared.
+    """
+    a = gamma * g / omega**2
+    imps = [i for i in traj.impacts if i.kind.name != "GRAZING"]
+    worst_t = worst_v = 0.0
+    checked = 0
+    for prev, nxt in zip(imps, imps[1:]):
+        w = prev.v_plus[0]
+        if (w - a * omega * np.cos(omega * prev.t) < leaving
+                or any(prev.t <= c.t_start < nxt.t for c in traj.contacts)):
+            continue
+        te, wm, wp = exact_table_impacts(restitution, gamma, prev.t, a * np.sin(omega * prev.t),
+                                         w, 1, omega, g)
+        worst_t = max(worst_t, abs(te[0] - nxt.t))
+        worst_v = max(worst_v, abs(wm[0] - nxt.v_minus[0]) / (abs(wm[0]) + a * omega),
+                      abs(wp[0] - nxt.v_plus[0]) / (abs(wp[0]) + a * omega))
+        checked += 1
+    return worst_t, worst_v, checked
 
 
 def exact_table_impacts(restitution, gamma, t0, z0, w0, count, omega=2 * np.pi, g=9.81):

@@ -12,8 +12,8 @@ import hybrid
 import hybrid._exact as exact
 from hybrid import ParabolicFlow, Status
 from systems.bouncing_ball import (
-    exact_table_impacts,
     fixed_floor,
+    flight_errors,
     period_m_orbit,
     vibrating_table,
 )
@@ -74,17 +74,8 @@ def test_every_compiled_flight_is_the_exact_parabola(compile_at_once, kernel_cal
     traj = hybrid.simulate(vibrating_table(0.5, 3.2), [0.05], [3.0], (0.0, 1e4),
                            max_impacts=3000, flow=ParabolicFlow())
     assert sum(kernel_calls) >= 2900
-    a = 3.2 * G / OMEGA**2
-    worst_t = worst_v = 0.0
-    for prev, nxt in zip(traj.impacts, traj.impacts[1:]):
-        w = prev.v_plus[0]
-        if w - a * OMEGA * np.cos(OMEGA * prev.t) < 1e-2:
-            continue
-        te, wm, wp = exact_table_impacts(0.5, 3.2, prev.t, a * np.sin(OMEGA * prev.t), w, 1)
-        worst_t = max(worst_t, abs(te[0] - nxt.t))
-        worst_v = max(worst_v, abs(wm[0] - nxt.v_minus[0]) / (abs(wm[0]) + a * OMEGA),
-                      abs(wp[0] - nxt.v_plus[0]) / (abs(wp[0]) + a * OMEGA))
-    assert worst_t <= 1e-11 and worst_v <= 1e-11
+    worst_t, worst_v, checked = flight_errors(traj, 0.5, 3.2)
+    assert checked >= 2900 and worst_t <= 1e-11 and worst_v <= 1e-11
 
 
 def test_records_of_compiled_flights(compile_at_once):

@@ -7,7 +7,12 @@ import pytest
 import hybrid
 from hybrid import ImpactKind, ParabolicFlow, Status
 from hybrid._engine._run import Run
-from systems.bouncing_ball import exact_table_impacts, fixed_floor, vibrating_table
+from systems.bouncing_ball import (
+    exact_table_impacts,
+    fixed_floor,
+    flight_errors,
+    vibrating_table,
+)
 from systems.rigid_body import rod
 
 G, OMEGA = 9.81, 2 * np.pi
@@ -37,18 +42,7 @@ def test_every_flight_is_the_exact_parabola_to_1e11(period5):
     method). The gap is evaluated to ~ε ωt a at t ~ 10³ (the phase of sin ωt), which moves an
     impact time by that over the landing speed and the velocities by Γg times more: 1e-11 is
     10× that in t."""
-    a = 3.2 * G / OMEGA**2
-    imps = period5.impacts
-    worst_t, worst_v, checked = 0.0, 0.0, 0
-    for prev, nxt in zip(imps, imps[1:]):
-        w = prev.v_plus[0]
-        if w - a * OMEGA * np.cos(OMEGA * prev.t) < 1e-2:
-            continue
-        te, wm, wp = exact_table_impacts(0.5, 3.2, prev.t, a * np.sin(OMEGA * prev.t), w, 1)
-        worst_t = max(worst_t, abs(te[0] - nxt.t))
-        worst_v = max(worst_v, abs(wm[0] - nxt.v_minus[0]) / (abs(wm[0]) + a * OMEGA),
-                      abs(wp[0] - nxt.v_plus[0]) / (abs(wp[0]) + a * OMEGA))
-        checked += 1
+    worst_t, worst_v, checked = flight_errors(period5, 0.5, 3.2)
     assert checked >= 1400 and worst_t <= 1e-11 and worst_v <= 1e-11
 
 
@@ -239,21 +233,11 @@ def test_without_dense_output_the_impacts_are_the_same():
         lean(1.0)
 
 
-def test_engine_legs_hand_back_after_each_contact(monkeypatch):
+def test_engine_legs_hand_back_after_each_contact(engine_legs):
     """r = 0.5, Γ = 1.02: each chattering sequence, sticking phase and lift-off is one engine
     leg, which hands back at the first plain impact after the lift-off: as many legs as
     contacts, each holding one contact, and exact flights in between."""
-    import hybrid._exact as exact
-
-    legs = []
-    run = exact._EngineLeg.run
-
-    def counted(self, *args):
-        out = run(self, *args)
-        legs.append(out)
-        return out
-
-    monkeypatch.setattr(exact._EngineLeg, "run", counted)
+    legs = engine_legs
     traj = hybrid.simulate(vibrating_table(0.5, 1.02), [0.3], [0.0], (0.0, 6.0),
                            flow=ParabolicFlow())
     assert len(legs) == len(traj.contacts) >= 4

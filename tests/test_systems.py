@@ -45,7 +45,8 @@ def _cone():
 
 #: public callables of systems/ that do not build a system
 NOT_FACTORIES = {
-    "exact_table_impacts", "floor_impact_times", "period_m_orbit", "period_m_stability_interval",
+    "exact_table_impacts", "flight_errors", "floor_impact_times", "period_m_orbit",
+    "period_m_stability_interval",
     "PeriodicOrbitData", "energy", "tip_position", "impact_coefficients", "AxialOrbit",
     "MultiplierKind", "bob_position", "Paraboloid", "Shape", "SphericalCap", "centered_gamma",
     "critical_curvature", "impact_parameters", "law_parameters", "stability_bound",

@@ -281,8 +281,27 @@ class NumericFlow(Flow):
         return stepper
 
 
+class ClosedFormFlow(Flow):
+    """A flow whose free flights are known in closed form (:meth:`Flow.exact_flight`).
+
+    Its phases in contact, a constrained motion it does not describe, go to a
+    :class:`NumericFlow` with the same `max_step`.
+    """
+
+    max_step: float
+
+    def contact_flow(self) -> Flow:
+        """`NumericFlow` with the same `max_step`: a constrained motion is another system.
+
+        Returns
+        -------
+        NumericFlow
+        """
+        return NumericFlow(max_step=self.max_step)
+
+
 @dataclass(frozen=True)
-class ParabolicFlow(Flow):
+class ParabolicFlow(ClosedFormFlow):
     """Closed-form flow for a constant acceleration (e.g. a particle under gravity).
 
     Between impacts q(t) = q₀ + v₀ τ + a τ²/2 exactly, with a = A⁻¹F evaluated once at the start
@@ -311,14 +330,6 @@ class ParabolicFlow(Flow):
                            check_positive(self.max_step, "max_step", allow_inf=True))
         object.__setattr__(self, "compiled", check_bool(self.compiled, "compiled"))
 
-    def contact_flow(self) -> Flow:
-        """`NumericFlow` with the same `max_step`: a constrained motion is no parabola.
-
-        Returns
-        -------
-        NumericFlow
-        """
-        return NumericFlow(max_step=self.max_step)
 
     def exact_flight(self, system, t, q, v):
         """The parabola q + vτ + aτ²/2 from (t, q, v), a = A⁻¹F(t, q, v).

@@ -24,7 +24,7 @@ from scipy.linalg import expm
 
 from ._dense import lobatto_nodes, samples_to_coefficients
 from ._errors import FlowModelError
-from ._flow import Flow, NumericFlow
+from ._flow import ClosedFormFlow
 from ._validate import check_positive
 
 __all__ = ["LinearFlight", "LinearFlow"]
@@ -56,7 +56,7 @@ def _vector(x, name, n):
 
 
 @dataclass(frozen=True, eq=False)
-class LinearFlow(Flow):
+class LinearFlow(ClosedFormFlow):
     """Closed-form flow of A q̈ + C q̇ + K q = F₀ + Σₖ (aₖ cos ωₖt + bₖ sin ωₖt).
 
     The system's force must be this one, F = F₀ + Σₖ(...) − K q − C q̇ (checked at the end of
@@ -163,15 +163,6 @@ class LinearFlow(Flow):
         LinearFlight
         """
         return LinearFlight(self.model(system), t, q, v)
-
-    def contact_flow(self) -> Flow:
-        """`NumericFlow` with the same `max_step`: a constrained motion is another system.
-
-        Returns
-        -------
-        NumericFlow
-        """
-        return NumericFlow(max_step=self.max_step)
 
     def _start(self, system, t0, y0, t_bound, first_step):
         return _LinearStepper(self, system, t0, y0, t_bound)

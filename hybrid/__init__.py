@@ -46,6 +46,7 @@ from ._events import Direction as Direction
 from ._events import Event as Event
 from ._events import EventRecord as EventRecord
 from ._events import ImpactEvent as ImpactEvent
+from ._flow import ClosedFormFlow as ClosedFormFlow
 from ._flow import Flow as Flow
 from ._flow import NumericFlow as NumericFlow
 from ._flow import ParabolicFlow as ParabolicFlow

@@ -46,7 +46,7 @@ from ._dense import PiecewiseChebyshev, lobatto_nodes, samples_to_coefficients
 from ._engine._run import Run
 from ._engine._run import _Stop as _EngineStop
 from ._engine._zeno import ZenoMonitor
-from ._errors import FlowModelError, SimulationError
+from ._errors import SimulationError
 from ._flow import check_constant_acceleration
 from ._laws import Newton
 from ._metric import ContactFrame
@@ -196,7 +196,9 @@ def _dip_minimum(gl, gr, a1, b1):
     a2, a3 = _hermite_coefficients(gl, gr, a1, b1)
     with np.errstate(divide="ignore", invalid="ignore"):
         disc = a2 * a2 - 3 * a1 * a3
-        u = -a1 / (a2 + np.sqrt(disc))  # the root of P′ where P″ > 0
+        root = np.sqrt(disc)
+        # the root of P′ where P″ = 2√disc > 0, in the form without cancellation
+        u = np.where(a2 >= 0, -a1 / (a2 + root), (root - a2) / (3 * a3))
         pmin = gl + u * (a1 + u * (a2 + u * a3))
         return (disc >= 0) & (u > 0) & (u < 1) & (pmin < 0.5 * np.minimum(gl, gr)), u
 
@@ -205,9 +207,15 @@ def _dip_minimum_scalar(gl: float, gr: float, a1: float, b1: float):
     """:func:`_dip_minimum` for one interval, in floats."""
     a2, a3 = _hermite_coefficients(gl, gr, a1, b1)
     disc = a2 * a2 - 3 * a1 * a3
-    if disc < 0.0 or a2 + math.sqrt(disc) == 0.0:
+    if disc < 0.0:
         return False, math.nan
-    u = -a1 / (a2 + math.sqrt(disc))
+    root = math.sqrt(disc)
+    if a2 >= 0.0:  # the root of P′ where P″ = 2√disc > 0, without cancellation
+        if a2 + root == 0.0:
+            return False, math.nan
+        u = -a1 / (a2 + root)
+    else:
+        u = (root - a2) / (3 * a3) if a3 != 0.0 else math.nan
     pmin = gl + u * (a1 + u * (a2 + u * a3))
     return 0.0 < u < 1.0 and pmin < 0.5 * min(gl, gr), u
 
@@ -352,6 +360,21 @@ class ExactRun:
         if self.store_dense:
             self.flights.append((flight, tau))
 
+    def _check_at_impact(self, flight, tau, T, Q, Vm) -> np.ndarray:
+        """The flight's model check at its impact, or just before it on the admissible side.
+
+        The located impact may lie on the side g ≤ 0 by round-off, where a force defined (or
+        of the flow's form) only on the admissible side differs: then the check is made
+        16 ulp earlier, and only that one must pass.
+        """
+        try:
+            return flight.check(self.system, T, Q, Vm)
+        except ValueError:  # FlowModelError, or a force undefined beyond the surface
+            early = tau - 16 * _EPS * (abs(flight.t) + tau)
+            q, v = flight.state(early)
+            flight.check(self.system, flight.t + early, q, v)
+            return self.system.acceleration(flight.t + early, q, v)
+
     def _unrecord_flight(self):
         """Take back the last flight and its pre-impact sample (handed to the engine)."""
         if self.store_dense:
@@ -459,7 +482,7 @@ class ExactRun:
             self._flight(flight, tau)
             self._record(T, Q, Vm)
             try:
-                acc = flight.check(self.system, T, Q, Vm)
+                acc = self._check_at_impact(flight, tau, T, Q, Vm)
                 impact, sep, floor = self._reset(i, T, Q, Vm, acc)
             except _Handover:  # the engine flies this flight again from its start
                 self._unrecord_flight()
@@ -514,7 +537,7 @@ class ExactRun:
         k = plain_flights(self.compiled, (t, q, v, a, sep, floor), settings, zeno, self.out)
         if not k:
             return t, q, v, sep, floor
-        k = self._constant_prefix(a, self.out[0][:k], self.out[1][:k], self.out[2][:k])
+        k = self._constant_prefix(a, *(x[:k] for x in self.out[:4]))
         if not k:
             return t, q, v, sep, floor  # the flight itself locates the change of A⁻¹F
         T, Q, Vm, Vp, Pn, Sep, Res = (x[:k].copy() for x in self.out)
@@ -528,17 +551,18 @@ class ExactRun:
             0.0, self.cons[0].gradient_value(T[-1], Q[-1]),
             self.cons[0].surface_velocity(T[-1], Q[-1]), T[-1], Q[-1])
 
-    def _constant_prefix(self, a, T, Q, Vm) -> int:
-        """How many of the compiled impacts have A⁻¹F = a at their pre-impact states.
+    def _constant_prefix(self, a, T, Q, Vm, Vp) -> int:
+        """How many of the compiled impacts have A⁻¹F = a on both sides.
 
         The Python flights check it at each impact (and at window ends); the compiled stretch
         is kept up to its first impact where it fails, whose flight then runs in Python.
         """
         for j in range(T.shape[0]):
-            try:
-                check_constant_acceleration(a, self.system.acceleration(float(T[j]), Q[j], Vm[j]),
-                                            0.0, float(T[j]))
-            except FlowModelError:
+            try:  # before the impact, and after it (where the next flight starts)
+                for v in (Vm[j], Vp[j]):
+                    check_constant_acceleration(a, self.system.acceleration(float(T[j]), Q[j], v),
+                                                0.0, float(T[j]))
+            except ValueError:  # the flight runs again in Python, which locates the change
                 return j
         return T.shape[0]
 

@@ -1,17 +1,18 @@
 """The closed-form flow of a linear system with harmonic forcing: :class:`LinearFlow`.
 
 A q̈ + C q̇ + K q = F₀ + Σₖ (aₖ cos ωₖt + bₖ sin ωₖt), A constant (the system's mass matrix):
-in first-order form y = (q, q̇), ẏ = M y + g(t) with M = [[0, I], [−A⁻¹K, −A⁻¹C]], and the
-flight from y(t₀) is, exactly,
+in first-order form y = (q, q̇), ẏ = M y + g(t) with M = [[0, I], [−A⁻¹K, −A⁻¹C]] and
+g(t) = (0, A⁻¹F(t)) = Σ_ν ĝ_ν e^{νt} (ν = 0 for F₀, ±iωₖ for each harmonic). With M = V Λ V⁻¹
+and z = V⁻¹y each mode is, exactly (variation of constants),
 
-    y(t₀ + τ) = y_p(t₀ + τ) + V e^{Λτ} V⁻¹ (y(t₀) − y_p(t₀)),
+    zⱼ(t₀ + τ) = e^{λⱼτ} zⱼ(t₀) + Σ_ν (V⁻¹ĝ_ν)ⱼ e^{νt₀} ∫₀^τ e^{λⱼ(τ−s)} e^{νs} ds,
 
-M = V Λ V⁻¹ its eigendecomposition, y_p the periodic particular solution: −M⁻¹ g₀ for the
-constant term, Re[(iωₖ − M)⁻¹ ĝₖ e^{iωₖt}] for each harmonic (ĝₖ = (0, A⁻¹(aₖ − i bₖ))). It
-needs K invertible when F₀ ≠ 0, no forcing frequency at an undamped natural frequency
-(resonance), and a diagonalizable M (not exactly critically damped); each is checked, with an
-error naming the argument. :func:`~hybrid.simulate` finds the crossings of these flights
-itself (:mod:`hybrid._exact`), as for :class:`~hybrid.ParabolicFlow`.
+the integral (e^{ντ} − e^{λⱼτ})/(ν − λⱼ) evaluated without cancellation (φ₁ = expm1(z)/z near
+ν = λⱼ): exact at resonance (secular growth) and for a singular K under a constant force
+(a drift). Near or at critical damping (eigenvectors with condition number above 1e3, where the
+modal form would lose cond·ε) the flow takes the matrix exponential of the system augmented
+with its forcing as states instead. :func:`~hybrid.simulate` finds the crossings of these
+flights itself (:mod:`hybrid._exact`), as for :class:`~hybrid.ParabolicFlow`.
 """
 
 from __future__ import annotations
@@ -36,7 +37,7 @@ _NODES = 24
 _PIECE = 4.0
 #: the largest condition number of the eigenvectors for the modal form (which loses about
 #: cond·ε); beyond it, the matrix exponential (near or exactly critical damping)
-_COND = 1e4
+_COND = 1e3
 
 
 def _matrix(x, name, n):
@@ -126,7 +127,7 @@ class LinearFlow(ClosedFormFlow):
         return out
 
     def model(self, system) -> _LinearModel:
-        """The eigendecomposition and particular solution for `system`'s mass matrix."""
+        """The modal (or augmented) form of the flow for `system`'s mass matrix."""
         if system.dim is None:
             raise ValueError("LinearFlow needs a constant `mass` matrix; got a callable (use "
                              "NumericFlow).")
@@ -168,14 +169,32 @@ class LinearFlow(ClosedFormFlow):
         return _LinearStepper(self, system, t0, y0, t_bound)
 
 
+def _duhamel(mu, nu, tau):
+    """∫₀^τ e^{μ(τ−s)} e^{νs} ds = (e^{ντ} − e^{μτ})/(ν − μ), stable for all μ, ν, τ.
+
+    Arrays broadcast: `mu` (m,) the modes, `nu` a scalar, `tau` (S, 1); e^{μτ} τ φ₁((ν − μ)τ)
+    with φ₁(z) = expm1(z)/z where |(ν − μ)τ| < 1 (no cancellation near ν = μ: resonance, or
+    a zero mode under a constant force), the difference quotient elsewhere.
+    """
+    d = (nu - mu) * tau
+    near = np.abs(d) < 1.0
+    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
+        phi = np.where(d == 0, 1.0, np.expm1(d) / np.where(d == 0, 1.0, d))
+        close = np.exp(mu * tau) * tau * phi
+        far = (np.exp(nu * tau) - np.exp(mu * tau)) / np.where(near, 1.0, nu - mu)
+    return np.where(near, close, far)
+
+
 class _LinearModel:
     """The first-order system of a LinearFlow for one mass matrix (module docstring).
 
-    *Modal* (eigenvectors with condition number ≤ 1e4 and, with a constant force, K
-    invertible): y = y_p + V e^{Λτ} V⁻¹ (y₀ − y_p). Otherwise (near or exactly critical damping,
-    a free mass, a singular K under a constant force) the homogeneous and constant parts come
-    from the matrix exponential of the augmented system [[M, g₀], [0, 0]] at each time (exact to
-    round-off whatever the conditioning; slower), the harmonics from their particular solution.
+    *Modal* (eigenvectors with condition number ≤ 1e3): in z = V⁻¹y, each mode is
+    zⱼ(τ) = e^{λⱼτ} zⱼ(0) + Σ (forcing terms) ∫₀^τ e^{λⱼ(τ−s)} e^{ν(t₀+s)} ds
+    (:func:`_duhamel`: ν = 0 for the constant force, ±iωₖ for the harmonics), exact to
+    round-off at resonance and for a singular K too (no particular solution to cancel).
+    Otherwise (near or at critical damping) the matrix exponential of the system augmented with
+    the forcing as states, (y, 1, cos ωₖt, sin ωₖt), at each time (exact whatever the
+    conditioning; slower).
     """
 
     def __init__(self, flow: LinearFlow, A):
@@ -189,70 +208,79 @@ class _LinearModel:
         M[n:, n:] = -Ainv @ flow.damping
         lam, V = np.linalg.eig(M)
         self.lam = lam
+        self.omegas = [w for w, _, _ in flow.harmonics]
         g0 = np.concatenate((np.zeros(n), Ainv @ flow.constant))
-        singular = np.min(np.abs(lam)) <= 1e-12 * max(1.0, np.max(np.abs(lam)))
+        # the forcing as (frequency ν, vector): the constant, and e^{±iωt} of each harmonic
+        terms = [(0.0, g0.astype(complex))]
+        for w, a, b in flow.harmonics:
+            h = np.concatenate((np.zeros(n), Ainv @ (a - 1j * b) / 2))
+            terms += [(1j * w, h), (-1j * w, np.conj(h))]
         cond = np.linalg.cond(V)
-        self.modal = bool(np.isfinite(cond) and cond <= _COND and not (singular and np.any(g0)))
+        self.modal = bool(np.isfinite(cond) and cond <= _COND)
         if self.modal:
             self.V, self.Vinv = V, np.linalg.inv(V)
-            self.y0 = -np.linalg.solve(M, g0) if np.any(g0) else np.zeros(2 * n)
+            self.terms = [(nu, self.Vinv @ h) for nu, h in terms if np.any(h)]
         else:
-            self.aug = np.zeros((2 * n + 1, 2 * n + 1))
-            self.aug[:2 * n, :2 * n], self.aug[:2 * n, 2 * n] = M, g0
-            self.y0 = np.zeros(2 * n)  # the constant part is in the augmented exponential
-        self.terms = []
-        for k, (w, a, b) in enumerate(flow.harmonics):
-            if np.min(np.abs(lam - 1j * w)) <= 1e-10 * max(1.0, w):
-                raise ValueError(f"`harmonics[{k}]` forces at ω = {w!r}, a natural frequency "
-                                 "of the undamped system (resonance: no periodic solution).")
-            g = np.concatenate((np.zeros(n), Ainv @ (a - 1j * b)))
-            self.terms.append((w, np.linalg.solve(1j * w * np.eye(2 * n) - M, g)))
-        self.omegas = [w for w, _ in self.terms]
+            k = len(flow.harmonics)
+            aug = np.zeros((2 * n + 1 + 2 * k, 2 * n + 1 + 2 * k))
+            aug[:2 * n, :2 * n], aug[:2 * n, 2 * n] = M, g0
+            for j, (w, a, b) in enumerate(flow.harmonics):
+                c, sn = 2 * n + 1 + 2 * j, 2 * n + 2 + 2 * j
+                aug[n:2 * n, c], aug[n:2 * n, sn] = Ainv @ a, Ainv @ b
+                aug[c, sn], aug[sn, c] = -w, w
+            self.aug = aug
         nu = max([float(np.max(np.abs(lam)))] + self.omegas)
         self.piece = _PIECE / max(nu, 1e-300)
-        osc = max([float(np.max(np.abs(lam.imag)))] + self.omegas)
-        slowest = np.abs(lam)[np.abs(lam) > 0]
-        #: the sampling step that resolves the flow's own time scale: 16 samples per period of
-        #: its fastest oscillation (natural or forced), else π/8 of its slowest time scale
-        self.step = (np.pi / 8 / osc if osc > 0 else
-                     np.pi / 8 / float(np.min(slowest)) if slowest.size else np.inf)
-
-    def particular(self, t):
-        """y_p at the times `t` (shape (S,)): shape (S, 2n)."""
-        out = np.broadcast_to(self.y0, (t.shape[0], 2 * self.n)).copy()
-        for w, Y in self.terms:
-            out += np.real(np.exp(1j * w * t)[:, None] * Y)
-        return out
+        #: the sampling step that resolves the flow's own time scales: 16 samples per 2π over
+        #: the fastest rate of the system, |λ| of its modes or a forcing frequency
+        self.step = np.pi / 8 / nu if nu > 0 else np.inf
 
     def coefficients(self, t0, y0):
-        """The modal coefficients c = V⁻¹(y₀ − y_p(t₀)) of a flight (None: not modal)."""
-        if not self.modal:
-            return None
-        return self.Vinv @ (y0 - self.particular(np.array([t0]))[0])
+        """The modal coordinates z₀ = V⁻¹y₀ of a flight's start (None: not modal)."""
+        return self.Vinv @ y0 if self.modal else None
+
+    def transients(self, t0, z0):
+        """The amplitudes of the free (e^{λⱼτ}) part of each mode of a flight from z₀.
+
+        zⱼ(t₀ + τ) = (z₀ⱼ − Σ_ν γ_νⱼ e^{νt₀}/(ν − λⱼ)) e^{λⱼτ} + forced terms at the frequencies
+        ν; a mode forced at its own rate (resonance) grows secularly and counts as infinite.
+        """
+        out = z0.astype(complex)
+        for nu, gam in self.terms:
+            diff = nu - self.lam
+            with np.errstate(divide="ignore", invalid="ignore"):
+                part = np.where(diff == 0, np.inf, gam * np.exp(nu * t0) / diff)
+            out = out - np.where(gam == 0, 0.0, part)
+        return out
 
     def states(self, t0, y0, tau, c=None):
         """y(t₀ + τ) for the flight from y(t₀) = y0, at the flight times `tau` (S,): (S, 2n)."""
         if self.modal:
-            c = self.coefficients(t0, y0) if c is None else c
-            hom = np.real((np.exp(np.outer(tau, self.lam)) * c) @ self.V.T)
-        else:
-            u0 = np.append(y0 - self.particular(np.array([t0]))[0], 1.0)
-            hom = np.array([expm(self.aug * s) @ u0 for s in tau])[:, :2 * self.n]
-        return self.particular(t0 + tau) + hom
+            z0 = self.Vinv @ y0 if c is None else c
+            tt = tau[:, None]
+            Z = np.exp(tt * self.lam) * z0
+            for nu, gam in self.terms:
+                Z = Z + np.exp(nu * t0) * gam * _duhamel(self.lam, nu, tt)
+            return np.real(Z @ self.V.T)
+        k = len(self.omegas)
+        phases = [f(w * t0) for w in self.omegas for f in (math.cos, math.sin)]
+        u0 = np.concatenate((y0, [1.0], phases)) if k else np.append(y0, 1.0)
+        return np.array([expm(self.aug * s) @ u0 for s in tau])[:, :2 * self.n]
 
     def piece_length(self, c, tau) -> float:
         """The longest dense piece from the flight time `tau` on.
 
-        4 over the fastest rate still present (a mode whose term |cⱼ Vⱼ| e^{Re λⱼ τ} has
-        decayed below 1e-17 of the largest no longer counts), so that the pieces lengthen once
-        the fast modes have died out.
+        4 over the fastest rate still present: a decaying mode whose term |zⱼVⱼ| e^{Re λⱼ τ}
+        has fallen below 1e-17 of the largest no longer counts (a growing one always does), so
+        the pieces lengthen once the fast modes have died out; the forcing frequencies count.
         """
         if c is None:
             return self.piece
-        size = np.abs(c) * np.linalg.norm(self.V, axis=0) * np.exp(self.lam.real * tau)
-        alive = size >= 1e-17 * max(float(size.max()), 1e-300)
-        nu = max([float(np.max(np.abs(self.lam[alive])))] + self.omegas)
-        return _PIECE / max(nu, 1e-300)
+        with np.errstate(invalid="ignore"):
+            size = np.abs(c) * np.linalg.norm(self.V, axis=0) * np.exp(self.lam.real * tau)
+        alive = (size >= 1e-17 * max(float(np.nanmax(size)), 1e-300)) | (self.lam.real > 0)
+        nu = max([float(x) for x in np.abs(self.lam[alive])] + self.omegas + [1e-300])
+        return _PIECE / nu
 
 
 class LinearFlight:
@@ -265,12 +293,13 @@ class LinearFlight:
     q, v : ndarray, shape (n,)
     """
 
-    __slots__ = ("model", "t", "q", "v", "y0", "c")
+    __slots__ = ("model", "t", "q", "v", "y0", "c", "free")
 
     def __init__(self, model, t, q, v):
         self.model, self.t, self.q, self.v = model, t, q, v
         self.y0 = np.concatenate((q, v))
         self.c = model.coefficients(t, self.y0)
+        self.free = None if self.c is None else model.transients(t, self.c)
 
     def at(self, tau: np.ndarray):
         """Times (S,), configurations and velocities (S, n) at the flight times `tau` (S,)."""
@@ -297,7 +326,7 @@ class LinearFlight:
         out: list[tuple[float, float, np.ndarray]] = []
         s = 0.0
         while s < tau:
-            e = min(s + self.model.piece_length(self.c, s), tau)
+            e = min(s + self.model.piece_length(self.free, s), tau)
             if tau - e < 1e-3 * (e - s):  # no sliver at the end
                 e = tau
             nodes = s + (e - s) * lobatto_nodes(_NODES)

@@ -126,7 +126,6 @@ def test_bad_parameters_are_rejected_naming_the_argument(kwargs, match):
 
 
 @pytest.mark.parametrize("flow, match", [
-    (LinearFlow([[1.0]], [[0.0]], harmonics=[(1.0, [1.0], [0.0])]), "resonance"),
     (LinearFlow(np.eye(2), 0.1 * np.eye(2)), "n = 2 degrees of freedom"),
 ])
 def test_systems_the_flow_cannot_solve_are_rejected(flow, match):
@@ -243,3 +242,30 @@ def test_dense_pieces_of_long_flights_join_exactly_at_the_impacts():
                            flow=_flow(omega=0.37), max_impacts=300)
     arrays = traj._dense.to_arrays()
     assert len(traj.impacts) == 300 and np.all(arrays["dense_a"][1:] >= arrays["dense_end"][:-1])
+
+
+def test_forcing_at_resonance_grows_as_the_closed_form():
+    """x'' + x = cos t from rest (undamped, forced at its natural frequency): x = t sin(t)/2,
+    a secular growth, to 1e-13 (|x| ≤ 5) over 10 s."""
+    system = _free_system(lambda t, q, v: np.array([np.cos(t) - q[0]]), stop=-100.0)
+    traj = hybrid.simulate(system, [0.0], [0.0], (0.0, 10.0),
+                           flow=LinearFlow([[1.0]], [[0.0]], harmonics=[(1.0, [1.0], [0.0])]))
+    t = np.linspace(0.0, 10.0, 101)
+    q, _ = traj(t)
+    assert np.max(np.abs(q[:, 0] - t * np.sin(t) / 2)) <= 1e-13
+
+
+@pytest.mark.parametrize("stiffness", [1e-6, 1e-10])
+def test_a_soft_spring_under_a_constant_force_keeps_its_accuracy(stiffness):
+    """x'' + x' + k x = −9.81, k → 0 (the static offset −9.81/k is huge): the motion from rest
+    against DOP853 at rtol 1e-13 to 1e-9 over 5 s (the particular-solution form lost 1.3e-5 at
+    k = 1e-10)."""
+    def force(t, q, v):
+        return np.array([-9.81 - stiffness * q[0] - v[0]])
+
+    system = _free_system(force, stop=-1e6)
+    flow = LinearFlow([[stiffness]], [[1.0]], constant=[-9.81], max_step=0.5)
+    exact = hybrid.simulate(system, [0.0], [0.0], (0.0, 5.0), flow=flow)
+    num = hybrid.simulate(system, [0.0], [0.0], (0.0, 5.0), rtol=1e-13, atol=1e-14)
+    t = np.linspace(0.0, 5.0, 11)
+    assert np.max(np.abs(exact(t)[0] - num(t)[0])) <= 1e-9

@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import collections
 import json
+import os
 import random
 import shutil
 import subprocess
@@ -26,6 +27,10 @@ import sys
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parent.parent
+# mutmut wraps every mutated function in a trampoline that numba cannot compile (the kernel of
+# hybrid._compiled compiles functions of hybrid._exact): the mutation runs take numba's
+# pure-Python path, which runs the same code
+os.environ.setdefault("NUMBA_DISABLE_JIT", "1")
 MUTMUT = [sys.executable, "-m", "mutmut"]
 DETECTED = {"killed", "timeout"}
 

@@ -40,20 +40,24 @@ _PIECE = 4.0
 _COND = 1e3
 
 
-def _matrix(x, name, n):
+def _finite(x, name, shape):
+    """`x` as a float array of `shape`, finite; a ValueError naming `name` and the fault."""
     arr = np.array(x, dtype=float)
-    if arr.shape != (n, n) or not np.all(np.isfinite(arr)):
-        raise ValueError(f"`{name}` must be a finite array of shape ({n}, {n}); got "
-                         f"{np.shape(x)}.")
+    if arr.shape != shape:
+        raise ValueError(f"`{name}` must be a finite array of shape {shape}; got shape "
+                         f"{arr.shape}.")
+    if not np.all(np.isfinite(arr)):
+        raise ValueError(f"`{name}` must be a finite array of shape {shape}; got non-finite "
+                         f"values {arr!r}.")
     return arr
+
+
+def _matrix(x, name, n):
+    return _finite(x, name, (n, n))
 
 
 def _vector(x, name, n):
-    arr = np.array(x, dtype=float)
-    if arr.shape != (n,) or not np.all(np.isfinite(arr)):
-        raise ValueError(f"`{name}` must be a finite array of shape ({n},); got "
-                         f"{np.shape(x)}.")
-    return arr
+    return _finite(x, name, (n,))
 
 
 @dataclass(frozen=True, eq=False)
@@ -95,7 +99,10 @@ class LinearFlow(ClosedFormFlow):
 
     def __post_init__(self):
         K = np.array(self.stiffness, dtype=float)
-        n = K.shape[0] if K.ndim == 2 else 0
+        if K.ndim != 2 or K.shape[0] != K.shape[1] or not K.size:
+            raise ValueError(f"`stiffness` must be a square 2-D array (n, n), n ≥ 1; got shape "
+                             f"{K.shape}.")
+        n = K.shape[0]
         object.__setattr__(self, "stiffness", _matrix(self.stiffness, "stiffness", n))
         object.__setattr__(self, "damping", _matrix(self.damping, "damping", n))
         F0 = np.zeros(n) if self.constant is None else _vector(self.constant, "constant", n)

@@ -111,14 +111,17 @@ def test_a_model_that_is_not_the_systems_force_is_rejected():
 
 
 @pytest.mark.parametrize("kwargs, match", [
-    (dict(stiffness=[[1.0, 0.0]], damping=[[0.1]]), r"`stiffness` must be a finite array"),
+    (dict(stiffness=[[1.0, 0.0]], damping=[[0.1]]), r"`stiffness` must be a square 2-D array"),
+    (dict(stiffness=[1.0], damping=[[0.1]]), r"`stiffness` must be a square 2-D array \(n, n\)"
+     r", n ≥ 1; got shape \(1,\)"),
     (dict(stiffness=[[1.0]], damping=[[0.1, 0.0]]), r"`damping` must be a finite array"),
     (dict(stiffness=[[1.0]], damping=[[0.1]], constant=[1.0, 2.0]), r"`constant` must be"),
     (dict(stiffness=[[1.0]], damping=[[0.1]], harmonics=[(0.0, [1.0], [0.0])]),
      r"`harmonics\[0\] omega` must be"),
     (dict(stiffness=[[1.0]], damping=[[0.1]], harmonics=[(1.0, [1.0])]),
      r"`harmonics\[0\]` must be \(omega, a, b\)"),
-    (dict(stiffness=[[np.nan]], damping=[[0.1]]), r"`stiffness` must be a finite array"),
+    (dict(stiffness=[[np.nan]], damping=[[0.1]]), r"`stiffness` must be a finite array of "
+     r"shape \(1, 1\); got non-finite values"),
 ])
 def test_bad_parameters_are_rejected_naming_the_argument(kwargs, match):
     with pytest.raises(ValueError, match=match):

@@ -150,8 +150,8 @@ class LinearFlow(ClosedFormFlow):
     def sample_step(self, system) -> float:
         """The flow's own sampling step (:func:`hybrid._exact.sampling_step` takes it).
 
-        16 samples per period of the fastest oscillation of the system (natural or forced),
-        else π/8 of its slowest time scale.
+        π/8 over the system's fastest rate, the largest |λ| of its modes or a forcing
+        frequency: 16 samples per 2π of it.
 
         Parameters
         ----------
@@ -260,10 +260,12 @@ class _LinearModel:
             out = out - np.where(gam == 0, 0.0, part)
         return out
 
-    def states(self, t0, y0, tau, c=None):
-        """y(t₀ + τ) for the flight from y(t₀) = y0, at the flight times `tau` (S,): (S, 2n)."""
+    def states(self, t0, y0, tau, z0):
+        """y(t₀ + τ) for the flight from y(t₀) = y0, at the flight times `tau` (S,): (S, 2n).
+
+        `z0` is the flight's modal start :meth:`coefficients` (None off the modal form).
+        """
         if self.modal:
-            z0 = self.Vinv @ y0 if c is None else c
             tt = tau[:, None]
             Z = np.exp(tt * self.lam) * z0
             for nu, gam in self.terms:

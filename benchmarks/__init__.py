@@ -22,3 +22,17 @@ def best_cpu(fun, *args, repeat=1):
         out = fun(*args)
         best = min(best, time.process_time() - t0)
     return best, out
+
+
+def best_cpu_and_wall(fun, *args, repeat=1):
+    """Best CPU time and best wall time of `repeat` runs of ``fun(*args)``, and the last result.
+
+    For a run on several threads CPU time sums them all (the cost on one core); wall time is
+    the time the user waits.
+    """
+    cpu, wall, out = float("inf"), float("inf"), None
+    for _ in range(repeat):
+        c0, w0 = time.process_time(), time.perf_counter()
+        out = fun(*args)
+        cpu, wall = min(cpu, time.process_time() - c0), min(wall, time.perf_counter() - w0)
+    return cpu, wall, out

@@ -26,7 +26,7 @@ from pathlib import Path
 import numpy as np
 
 import hybrid
-from benchmarks import SMOKE, best_cpu
+from benchmarks import SMOKE, best_cpu, best_cpu_and_wall
 from benchmarks.bench_engine import handwritten_loop
 from systems.bouncing_ball import exact_table_impacts, vibrating_table
 
@@ -45,9 +45,27 @@ def _starts(gamma, m, seed=1):
     return (a + rng.uniform(0.01, 0.5, m))[:, None], rng.uniform(-1.0, 3.0, m)[:, None]
 
 
-def _ensemble(r, gamma, q0, v0):
+def _ensemble(r, gamma, q0, v0, compiled=False):
     return hybrid.simulate_ensemble(vibrating_table(r, gamma), q0, v0, (0.0, 1e4),
-                                    max_impacts=K, flow=hybrid.ParabolicFlow())
+                                    max_impacts=K, flow=hybrid.ParabolicFlow(compiled=compiled))
+
+
+def _warm_up():
+    """The first compiled ensemble of the process, compilation included.
+
+    10⁶ possible impacts, the threshold from which an ensemble compiles its kernel. Returns
+    (wall time, impacts), or None without numba.
+    """
+    try:
+        import numba  # noqa: F401 (the `fast` extra)
+    except ImportError:
+        return None
+    members = 10_000  # also in the smoke run: below the threshold nothing compiles
+    q0, v0 = _starts(1.2, members, seed=2)
+    t0 = time.perf_counter()
+    ens = hybrid.simulate_ensemble(vibrating_table(0.8, 1.2), q0, v0, (0.0, 1e4),
+                                   max_impacts=100, flow=hybrid.ParabolicFlow())
+    return time.perf_counter() - t0, int(ens.count.sum())
 
 
 def _loop(r, gamma, q0, v0):
@@ -97,28 +115,57 @@ def _flight_check(r, gamma, ens, members=FLIGHT_MEMBERS):
 
 
 def _ensemble_rows():
-    rows = ["| r, Γ | members × impacts | ensemble impacts/s | loop impacts/s | simulate "
-            "impacts/s (numeric / ParabolicFlow) | ensemble / loop | ensemble / simulate "
-            "(numeric) | max flight error t / v (flights) | missed / spurious (flights checked) | "
-            "members ending ZENO |",
-            "|---|---|---|---|---|---|---|---|---|---|"]
+    warm = _warm_up()
+    threads = _threads()
+    rows = ["| r, Γ | members × impacts | ensemble impacts/s: numpy | compiled, CPU time / wall "
+            f"time ({threads} threads) | loop impacts/s | simulate impacts/s (numeric / "
+            "ParabolicFlow) | numpy / loop | compiled / loop: CPU / wall | numpy / simulate "
+            "(numeric) | max flight error t / v (flights): numpy | compiled | missed / spurious "
+            "(flights checked): numpy; compiled | members ending ZENO: numpy / compiled |",
+            "|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
     for r, gamma in CASES:
         q0, v0 = _starts(gamma, M)
-        te, ens = best_cpu(_ensemble, r, gamma, q0, v0, repeat=1 if SMOKE else 3)
+        repeat = 1 if SMOKE else 3
+        te, ens = best_cpu(_ensemble, r, gamma, q0, v0, repeat=repeat)
+        if warm is not None:
+            tc, wc, fast = best_cpu_and_wall(_ensemble, r, gamma, q0, v0, True, repeat=repeat)
         tl, n_loop = best_cpu(_loop, r, gamma, q0[:N_LOOP], v0[:N_LOOP])
         ts, n_sim = best_cpu(_simulate, r, gamma, q0[:N_LOOP], v0[:N_LOOP])
         parabolic = hybrid.ParabolicFlow(max_step=1 / 16)
         tp, n_par = best_cpu(_simulate, r, gamma, q0[:N_PARABOLIC], v0[:N_PARABOLIC], parabolic)
         rate_e, rate_l, rate_s, rate_p = (int(ens.count.sum()) / te, n_loop / tl, n_sim / ts,
                                           n_par / tp)
-        err, err_v, good, missed, spurious, checked = _flight_check(r, gamma, ens)
-        zeno = sum(s is hybrid.Status.ZENO for s in ens.status)
+        checks = [_flight_check(r, gamma, ens)]
+        zeno = [sum(s is hybrid.Status.ZENO for s in ens.status)]
+        if warm is not None:
+            rate_c, rate_w = int(fast.count.sum()) / tc, int(fast.count.sum()) / wc
+            checks.append(_flight_check(r, gamma, fast))
+            zeno.append(sum(s is hybrid.Status.ZENO for s in fast.status))
+            compiled = (f"{rate_c:,.0f} / {rate_w:,.0f}",
+                        f"{rate_c / rate_l:.0f} / {rate_w / rate_l:.0f}")
+        else:
+            compiled = ("n/a (no numba)", "n/a")
+        errors = " | ".join(f"{c[0]:.1e} / {c[1]:.1e} ({c[2]})" for c in checks)
+        if len(checks) == 1:
+            errors += " | n/a"
+        counts = "; ".join(f"{c[3]} / {c[4]} ({c[5]})" for c in checks)
         rows.append(f"| {r}, {gamma} | {M} × {K} ({int(ens.count.sum())} impacts) | "
-                    f"{rate_e:,.0f} | {rate_l:,.0f} | {rate_s:,.0f} / {rate_p:,.0f} | "
-                    f"{rate_e / rate_l:.0f} | {rate_e / rate_s:.0f} | "
-                    f"{err:.1e} / {err_v:.1e} ({good}) | {missed} / {spurious} ({checked}) | "
-                    f"{zeno} |")
+                    f"{rate_e:,.0f} | {compiled[0]} | {rate_l:,.0f} | "
+                    f"{rate_s:,.0f} / {rate_p:,.0f} | {rate_e / rate_l:.0f} | {compiled[1]} | "
+                    f"{rate_e / rate_s:.0f} | {errors} | {counts} | "
+                    f"{' / '.join(str(z) for z in zeno)} |")
+    if warm is not None:
+        rows += ["", f"The first compiled ensemble of the process ({warm[1]:,} impacts, "
+                 "compilation included) took {:.1f} s of wall time.".format(warm[0])]
     return rows
+
+
+def _threads() -> int:
+    try:
+        import numba
+    except ImportError:
+        return 1
+    return numba.get_num_threads()
 
 
 def brute_force_point(gamma, r=0.8, n_impacts=160):

@@ -61,6 +61,13 @@ _MAX_ITER = 200
 _MODEL_STEPS = 8
 #: samples per block of a window scan
 _BLOCK = 32768
+#: impacts from which the ensembles of one set of callables compile their kernel: those made
+#: in numpy in this process and those the next ensemble may make (members × max_impacts).
+#: Compiling takes about 6 s, once per process and set of callables, as long as numpy takes
+#: for ~2·10⁶ impacts; the kernel then makes them about 2× faster per core, on every core
+COMPILE_AFTER = 1_000_000
+#: impacts made in numpy in this process, by the constraint's callables (hybrid._compiled)
+_MADE: dict = {}
 
 
 @dataclass(frozen=True)
@@ -304,9 +311,11 @@ class _Vectorized:
             raise ValueError("simulate_ensemble with ParabolicFlow samples each flight on a "
                              "time grid: give `flow=ParabolicFlow(max_step=...)` (the time "
                              "scale of the constraints) or a system with a `period`.")
-        self.system, self.t0, self.t1, self.K = system, t0, t1, K
+        self.system, self.flow, self.t0, self.t1, self.K = system, flow, t0, t1, K
         self.cons = system.constraints
         self.Ainv = np.linalg.inv(np.asarray(system.mass, dtype=float))  # constant
+        #: the callables' key of the compiled kernel's bookkeeping (None: no kernel possible)
+        self.key: tuple | None = None
 
     def _both(self, c, fl: _Flights, tau):
         """The gap and its rate ġ = ḟ along the flights `fl` at times `tau`, (m,) or (m, S)."""
@@ -321,33 +330,84 @@ class _Vectorized:
         self.t = np.full(M, self.t0)
         self.q, self.v = Q0.copy(), V0.copy()
         self.a = np.array([self.system.acceleration(self.t0, q, v) for q, v in zip(Q0, V0)])
-        last = np.full(M, -1)
-        sep = np.full(M, np.inf)  # ḟ₊ of the constraint just hit
+        self.last = np.full(M, -1)
+        self.sep = np.full(M, np.inf)  # ḟ₊ of the constraint just hit
         rec = _Record(M, self.K, n)
+        kernel = None
         active = np.arange(M)
-        for k in range(self.K):
-            if not active.size:
-                break
-            fl = _Flights(self.t[active], self.q[active], self.v[active], self.a[active])
-            tau, con, ended = self._next_impacts(fl, last[active], sep[active])
-            rec.status[active[ended == 1]] = Status.COMPLETED
-            rec.status[active[ended == 2]] = Status.ZENO
-            hit = np.flatnonzero(ended == 0)
-            rows, tau, con = active[hit], tau[hit], con[hit]
-            T, Q, Vm = fl.take(hit).at(tau)
-            Vp, sp = self._reset(con, T, Q, Vm)
-            bad = ~np.all(np.isfinite(Vp), axis=1)  # e.g. a zero gradient at the impact
-            if bad.any():
-                rec.status[rows[bad]] = Status.FAILED
-                rows, T, Q, Vm, Vp, con, sp = (x[~bad] for x in (rows, T, Q, Vm, Vp, con, sp))
-            rec.t[rows, k], rec.q[rows, k], rec.vm[rows, k], rec.vp[rows, k] = T, Q, Vm, Vp
-            rec.con[rows, k] = con
-            rec.count[rows] += 1
-            self.t[rows], self.q[rows], self.v[rows], last[rows] = T, Q, Vp, con
-            sep[rows] = sp
-            active = rows
+        while active.size:
+            active = self._round(active, rec)
+            if kernel is None and active.size:
+                kernel = self._kernel(Q0)
+            if kernel and active.size:
+                active = self._compiled_round(kernel, active, rec)
+        if kernel:  # the one constraint: every impact the kernel recorded is on it
+            rec.con[~np.isnan(rec.t)] = 0
+        elif self.key is not None:
+            _MADE[self.key] = _MADE.get(self.key, 0) + int(rec.count.sum())
         self._check_constant_force()
         return rec.result()
+
+    def _round(self, active, rec: _Record):
+        """The next impact of each member of `active` (or its end): the members to go on."""
+        fl = _Flights(self.t[active], self.q[active], self.v[active], self.a[active])
+        tau, con, ended = self._next_impacts(fl, self.last[active], self.sep[active])
+        rec.status[active[ended == 1]] = Status.COMPLETED
+        rec.status[active[ended == 2]] = Status.ZENO
+        hit = np.flatnonzero(ended == 0)
+        rows, tau, con = active[hit], tau[hit], con[hit]
+        T, Q, Vm = fl.take(hit).at(tau)
+        Vp, sp = self._reset(con, T, Q, Vm)
+        bad = ~np.all(np.isfinite(Vp), axis=1)  # e.g. a zero gradient at the impact
+        if bad.any():
+            rec.status[rows[bad]] = Status.FAILED
+            rows, T, Q, Vm, Vp, con, sp = (x[~bad] for x in (rows, T, Q, Vm, Vp, con, sp))
+        k = rec.count[rows]
+        rec.t[rows, k], rec.q[rows, k], rec.vm[rows, k], rec.vp[rows, k] = T, Q, Vm, Vp
+        rec.con[rows, k] = con
+        rec.count[rows] += 1
+        self.t[rows], self.q[rows], self.v[rows], self.last[rows] = T, Q, Vp, con
+        self.sep[rows] = sp
+        return rows[rec.count[rows] < self.K]
+
+    # -- the compiled kernel (hybrid._compiled_ensemble) -------------------------------------
+
+    def _kernel(self, Q0):
+        """The compiled callables for :mod:`hybrid._compiled_ensemble`, or False.
+
+        Used for one constraint with a Newton law whose callables compile, when the flow
+        allows it (``ParabolicFlow(compiled=True)``, numba installed) and the kernel is
+        compiled in this process already, or the impacts made in numpy with these callables
+        and those this ensemble may make reach `COMPILE_AFTER` (compiling takes seconds:
+        fewer run faster in numpy).
+        """
+        from . import _compiled
+
+        if not (self.flow.compiled and _compiled.available() and len(self.cons) == 1
+                and type(self.cons[0].law) is Newton):
+            return False
+        from . import _compiled_ensemble
+
+        self.key = _compiled._functions(self.cons[0])
+        if not (_MADE.get(self.key, 0) + Q0.shape[0] * self.K >= COMPILE_AFTER
+                or _compiled_ensemble.is_warm(self.cons[0])):
+            return False
+        cc = _compiled_ensemble.compile_vectorized(self.cons[0], self.t0, Q0)
+        return False if cc is None else cc
+
+    def _compiled_round(self, cc, active, rec: _Record):
+        """The plain impacts of `active` in the kernel: the members handed back to numpy."""
+        from . import _compiled_ensemble as kernel
+
+        law = self.cons[0].law
+        assert isinstance(law, Newton)  # (_kernel's condition)
+        ended = kernel.members(cc, active, (self.t, self.q, self.v, self.a, self.sep,
+                                            rec.count),
+                               (self.Ainv, float(law.e), self.h, self.t1, self.K),
+                               (rec.t, rec.q, rec.vm, rec.vp))
+        rec.status[active[ended == kernel.COMPLETED]] = Status.COMPLETED
+        rec.status[active[ended == kernel.ZENO]] = Status.ZENO
+        return active[ended == kernel.HANDED]
 
     def _check_starts(self, Q0, V0):
         """Admissible starts: the full checks on the first member, the gaps on all of them."""

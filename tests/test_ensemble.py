@@ -1,10 +1,19 @@
-"""simulate_ensemble: the vectorized exact flights against closed forms and the engine."""
+"""simulate_ensemble: the vectorized exact flights against closed forms and the engine.
+
+The tests of the vectorized path run on both of its implementations (the `path` fixtures):
+numpy alone, and with the compiled kernel of hybrid._compiled_ensemble (the `fast` extra,
+numba) making the plain impacts from the first round on; tests/test_compiled_ensemble.py
+tests what is the kernel's own (its hand-backs to numpy, when it compiles).
+"""
+
+import contextlib
+import math
 
 import numpy as np
 import pytest
 
 import hybrid
-from hybrid import ParabolicFlow, Status
+from hybrid import ParabolicFlow, Status, _compiled, _ensemble
 from hybrid.relief import Sawtooth
 from systems.bouncing_ball import (
     exact_table_impacts,
@@ -19,18 +28,40 @@ G, OMEGA = 9.81, 2 * np.pi
 STOP = hybrid.EngineOptions(contact=hybrid.ContactHandling.STOP)
 
 
+PATHS = ["numpy", pytest.param("compiled", marks=pytest.mark.skipif(
+    not _compiled.available(), reason="the compiled kernel needs numba (`fast` extra)"))]
+
+
+@contextlib.contextmanager
+def vectorized_path(name):
+    """The vectorized path in numpy alone, or with the compiled kernel from the first round."""
+    with pytest.MonkeyPatch.context() as mp:
+        mp.setattr(_ensemble, "COMPILE_AFTER", 0 if name == "compiled" else math.inf)
+        if name == "numpy" and _compiled.available():
+            from hybrid import _compiled_ensemble
+            mp.setattr(_compiled_ensemble, "_WARM", set())  # a warm kernel would run too
+        yield
+
+
+@pytest.fixture(params=PATHS)
+def path(request):
+    with vectorized_path(request.param):
+        yield request.param
+
+
 def _table_starts(gamma, M, seed=1):
     a = gamma * G / OMEGA**2
     rng = np.random.default_rng(seed)
     return (a + rng.uniform(0.01, 0.5, M))[:, None], rng.uniform(-1.0, 3.0, M)[:, None]
 
 
-@pytest.fixture(scope="module")
-def period5_window():
+@pytest.fixture(scope="module", params=PATHS)
+def period5_window(request):
     """40 members in the period-5 window (r = 0.5, Γ = 3.2), 60 impacts, chattering included."""
     q0, v0 = _table_starts(3.2, 40)
-    ens = hybrid.simulate_ensemble(vibrating_table(0.5, 3.2), q0, v0, (0.0, 400.0),
-                                   max_impacts=60, flow=ParabolicFlow())
+    with vectorized_path(request.param):
+        ens = hybrid.simulate_ensemble(vibrating_table(0.5, 3.2), q0, v0, (0.0, 400.0),
+                                       max_impacts=60, flow=ParabolicFlow())
     return q0, v0, ens
 
 
@@ -90,7 +121,7 @@ def test_first_impacts_from_the_starts_are_exact(period5_window):
         assert abs(te[0] - ens.t[i, 0]) <= 1e-12 and abs(wp[0] - ens.v_plus[i, 0, 0]) <= 1e-11
 
 
-def test_stable_orbit_sequence_matches_the_exact_reference():
+def test_stable_orbit_sequence_matches_the_exact_reference(path):
     """On the stable period-1 orbit (r = 0.8, Γ = 0.9) errors do not grow: the whole sequence
     of 40 impacts equals exact_table_impacts' from the same start."""
     q0, v0 = np.array([[0.3], [0.5]]), np.array([[1.0], [0.0]])
@@ -114,7 +145,7 @@ def test_same_impacts_as_the_numeric_engine(period5_window):
         assert k >= 10 and np.max(np.abs(ts[:k] - ens.t[i, :k])) <= 1e-7
 
 
-def test_floor_impacts_are_the_closed_form_until_zeno():
+def test_floor_impacts_are_the_closed_form_until_zeno(path):
     """A ball dropped on a fixed floor (r = 0.5): impact times of floor_impact_times to 1e-11;
     the impacts accumulate and each member ends with Status.ZENO before max_impacts."""
     h = np.array([0.3, 1.0, 2.0])
@@ -144,7 +175,7 @@ def test_status_says_how_each_member_ended(period5_window):
     assert all(s is Status.ZENO for s in ens.status[~full]) and (~full).any()
 
 
-def test_members_that_reach_the_end_of_t_span_complete():
+def test_members_that_reach_the_end_of_t_span_complete(path):
     q0, v0 = np.array([[0.5], [0.7], [1.0]]), np.zeros((3, 1))  # none of them chatters
     ens = hybrid.simulate_ensemble(vibrating_table(0.8, 0.9), q0, v0, (0.0, 3.0),
                                    max_impacts=500, flow=ParabolicFlow())
@@ -232,7 +263,7 @@ def test_a_closed_form_flow_without_a_time_scale_is_rejected():
                                  flow=ParabolicFlow())
 
 
-def test_a_force_that_changes_is_rejected_on_the_closed_form_path():
+def test_a_force_that_changes_is_rejected_on_the_closed_form_path(path):
     table = vibrating_table(0.5, 1.0)
     system = hybrid.MechanicalSystem(np.eye(1), lambda t, q, v: np.array([-G - 0.1 * t]),
                                      table.constraints, period=1.0)
@@ -253,7 +284,7 @@ def _pulse(t, c=5.025, s=0.03):
     return 1.5 * np.exp(-(((t - c) / s) ** 2))
 
 
-def test_a_surface_pulse_between_two_samples_is_found_at_its_closed_form_time():
+def test_a_surface_pulse_between_two_samples_is_found_at_its_closed_form_time(path):
     """A ball at rest at q = 1 (no force) and a surface s(t) = 1.5 exp(−((t − c)/σ)²) that
     rises through it between two samples of the grid (h = 0.05, samples at 5.0 and 5.05 where
     the gap is still 0.25): the impact is at s(t) = 1, t = c − σ √(ln 1.5)."""
@@ -285,7 +316,7 @@ def test_simultaneous_impacts_are_resolved_in_constraint_order_as_the_engine_doe
 
 @pytest.mark.parametrize("quartic, quadratic, z0", [(1.0, 0.2, -1e-3), (1.0, 0.5, -1e-3),
                                                     (20.0, 0.2, -1e-2)])
-def test_a_dip_narrower_than_the_samples_is_found_at_its_closed_form_root(quartic, quadratic,
+def test_a_dip_narrower_than_the_samples_is_found_at_its_closed_form_root(path, quartic, quadratic,
                                                                           z0):
     """As tests/test_exact.py: a bump whose gap is negative only on ~0.1 h inside one sample
     interval; each member finds the first root τ = 2.1 − √y of k₄x⁴ + k₂x² = −z0."""

@@ -69,20 +69,23 @@ class FreshSolverFlow(hybrid.NumericFlow):
 
 
 def engine_run(r, gamma, z0, w0, n_impacts, method, rtol, atol, t_max=1e4, reuse=True,
-               dense=True):
+               dense=True, compiled=False):
     """Impact times and post-impact velocities of :func:`hybrid.simulate` on the table.
 
     Also records, in ``_LAST_STATUS["free"]``, which consecutive pairs of impacts are a free
     flight (no contact phase between them). `method` may be an OdeSolver subclass.
+    `compiled` allows the compiled numeric flights (hybrid._compiled_numeric; numba).
     """
     system = vibrating_table(r, gamma, OMEGA, G)
-    flow = (hybrid.NumericFlow if reuse else FreshSolverFlow)(method, rtol=rtol, atol=atol)
+    flow = (hybrid.NumericFlow if reuse else FreshSolverFlow)(method, rtol=rtol, atol=atol,
+                                                              compiled=compiled)
     traj = hybrid.simulate(system, [z0], [w0], (0.0, t_max), max_impacts=n_impacts, flow=flow,
                            dense=dense)
     imps = [i for i in traj.impacts if i.kind is not hybrid.ImpactKind.GRAZING]
     ts = np.array([i.t for i in imps])
     ws = np.array([i.v_plus[0] for i in imps])
     _LAST_STATUS["engine"] = traj.status
+    _LAST_STATUS["traj"] = traj
     _LAST_STATUS["free"] = np.array([not any(ta <= c.t_start < tb for c in traj.contacts)
                                      for ta, tb in zip(ts, ts[1:])], dtype=bool)
     _LAST_STATUS["contacts"] = len(traj.contacts)
@@ -131,43 +134,76 @@ CASES = [
 ]
 
 
+def _warm_up_numeric() -> str:
+    """Compile the numeric kernel for the table's callables (a run past COMPILE_AFTER).
+
+    Returns what the compilation cost, as a sentence for the notes of the table.
+    """
+    from hybrid import _compiled, _compiled_numeric
+
+    if not _compiled.available():
+        return "numba is not installed: the compiled column is the engine on scipy's solver."
+    n = _compiled_numeric.COMPILE_AFTER + 1000
+    args = (0.8, 1.2, 0.05, 4.905, n, "DOP853", 1e-10, 1e-12, 1e5)
+    t_engine, _ = best_cpu(engine_run, *args)
+    t_first, _ = best_cpu(lambda *a: engine_run(*a, compiled=True), *args)
+    return (f"The first run past COMPILE_AFTER = {_compiled_numeric.COMPILE_AFTER} impacts "
+            f"compiles the numeric kernel for the table's callables, once per process: {n} "
+            f"impacts took {t_first:.1f} s against {t_engine:.1f} s on scipy's solver.")
+
+
 def main() -> str:
     """The markdown table of the engine against the hand-written loop."""
+    note = _warm_up_numeric()
     rows = ["| r, Γ | method | impacts (engine / loop) | contact phases (engine) "
-            "| engine impacts/s | engine, dense=False | loop impacts/s "
-            "| speed ratio | ratio, dense=False "
-            "| missed / spurious / zero-length flights: engine | ... loop |",
-            "|---|---|---|---|---|---|---|---|---|---|---|"]
+            "| engine impacts/s: compiled flights / scipy | engine on scipy, dense=False "
+            "| loop impacts/s | speed ratio: compiled / scipy | ratio, dense=False (scipy) "
+            "| missed / spurious / zero-length flights: compiled; scipy | ... loop "
+            "| max flight error Δt: compiled / scipy (flights) |",
+            "|---|---|---|---|---|---|---|---|---|---|---|---|"]
     for r, gamma, z0, w0, n in CASES:
         n = min(n, 60) if SMOKE else n
         for method in ("DOP853", "RK45"):
             args = (r, gamma, z0, w0, n, method, 1e-10, 1e-12)
+            tc, (ts_c, ws_c) = _time(lambda *a: engine_run(*a, compiled=True), *args)
+            free_c, contacts_c = _LAST_STATUS["free"], _LAST_STATUS["contacts"]
+            traj_c = _LAST_STATUS["traj"]
             te, (ts_e, ws_e) = _time(engine_run, *args)
             free, contacts = _LAST_STATUS["free"], _LAST_STATUS["contacts"]
+            traj_e = _LAST_STATUS["traj"]
             ts_, (ts_s, ws_s) = _time(lambda *a: engine_run(*a, dense=False), *args)
             if not (np.array_equal(ts_s, ts_e) and np.array_equal(ws_s, ws_e)):
                 raise AssertionError("dense=False changed the impacts")
             tl, (ts_l, ws_l) = _time(handwritten_loop, *args)
             me, se = flight_errors(r, gamma, ts_e, ws_e, free=free)
+            mc, sc = flight_errors(r, gamma, ts_c, ws_c, free=free_c)
             ml, sl = flight_errors(r, gamma, ts_l, ws_l)
+            (dt_c, _, n_c), (dt_e, _, n_e) = (plain_flight_errors(traj, r, gamma)
+                                              for traj in (traj_c, traj_e))
             # a run that stops short of n impacts has flown through the table if the exact
             # flight from its last impact comes back to it
             if len(ts_l) < n and _comes_back(r, gamma, ts_l[-1], ws_l[-1]):
                 ml += 1
-            ze, zl = (int(np.sum(np.diff(ts) < 1e-12)) for ts in (ts_e, ts_l))
-            rate_e, rate_s, rate_l = len(ts_e) / te, len(ts_s) / ts_, len(ts_l) / tl
-            chatter = contacts or ze or zl
-            ratio = "n/a (chattering)" if chatter else f"{rate_e / rate_l:.2f}"
+            zc, ze, zl = (int(np.sum(np.diff(ts) < 1e-12)) for ts in (ts_c, ts_e, ts_l))
+            rate_c, rate_e, rate_s, rate_l = (len(ts_c) / tc, len(ts_e) / te, len(ts_s) / ts_,
+                                              len(ts_l) / tl)
+            chatter = contacts or contacts_c or ze or zl
+            ratio = ("n/a (chattering)" if chatter
+                     else f"{rate_c / rate_l:.2f} / {rate_e / rate_l:.2f}")
             ratio_s = "n/a" if chatter else f"{rate_s / rate_l:.2f}"
-            rows.append(f"| {r}, {gamma} | {method} | {len(ts_e)} / {len(ts_l)} | {contacts} | "
-                        f"{rate_e:,.0f} | {rate_s:,.0f} | {rate_l:,.0f} | {ratio} | {ratio_s} "
-                        f"| {me} / {se} / {ze} | {ml} / {sl} / {zl} |")
+            rows.append(f"| {r}, {gamma} | {method} | {len(ts_c)}, {len(ts_e)} / {len(ts_l)} | "
+                        f"{contacts_c}, {contacts} | {rate_c:,.0f} / {rate_e:,.0f} | "
+                        f"{rate_s:,.0f} | {rate_l:,.0f} | {ratio} | {ratio_s} "
+                        f"| {mc} / {sc} / {zc}; {me} / {se} / {ze} | {ml} / {sl} / {zl} "
+                        f"| {dt_c:.1e} / {dt_e:.1e} ({n_c}, {n_e}) |")
     rows += ["", "Impacts/s from CPU time, best of 3. Where the ball chatters the engine "
              "completes the accumulation and continues in contact (the contact phases column; "
              "flights across a contact phase are not compared with a free parabola); the loop "
              "either keeps re-firing at the restart instant (zero-length flights) or misses "
              "an impact and falls through the table, so rates mean nothing there. dense=False "
-             "gives the same impacts (checked).", "",
+             "gives the same impacts (checked). Compiled flights: `NumericFlow(compiled=True)` "
+             "with the kernel warm (" + note + ") Flight error: every plain flight leaving at "
+             "≥ 1e-2 against exact_table_impacts from its recorded post-impact state.", "",
              reuse_table(), "", floor_table(), "", memory_table(), "", exact_table(), "",
              linear_table()]
     return "\n".join(rows)

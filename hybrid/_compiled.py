@@ -190,6 +190,7 @@ def _plain_flights(gap, pg, grad, pgr, vel, pv, t, q, v, a, sep, floor,  # noqa:
     q = q.copy()
     v = v.copy()
     qs = np.empty(n)
+    zeno = np.array([z_last_t, z_last_dt, float(z_run), z_run_speed])
     k = 0
     while k < max_k:
         first = 1e3 * floor / sep
@@ -229,7 +230,8 @@ def _plain_flights(gap, pg, grad, pgr, vel, pv, t, q, v, a, sep, floor,  # noqa:
                 dt = hi - lo
                 a1, b1 = D[j - 1] * dt, D[j] * dt
                 if gr_ <= 0.0:
-                    tau_hit = _refine(gap, pg, t, q, v, a, lo, hi, gl, gr_, a1, b1)
+                    tau_hit = _refine(gap, pg, _parabola_at, (q, v, a), qs, t, lo, hi, gl,
+                                      gr_, a1, b1, _gap_scale(q))
                     break
                 if _dip_candidates(gl, gr_, a1, b1) and _dip_minimum_scalar(gl, gr_, a1, b1)[0]:
                     return k  # a possible dip: Python tests it on the true gap
@@ -248,47 +250,17 @@ def _plain_flights(gap, pg, grad, pgr, vel, pv, t, q, v, a, sep, floor,  # noqa:
         Vm = v + a * tau_hit
         gr = grad(T, Q, *pgr)
         w = vel(T, Q, *pv)
-        N = Ainv @ gr
-        norm2 = _dot(gr, N)
-        if not norm2 > 0.0:
+        ok, Vp, pn, sep_new, floor_new, resolution = _plain_impact(
+            T, Q, Vm, gr, w, a, A, Ainv, e, time_scale, contact_vtol, zeno_impacts, zeno_ratio,
+            zeno)
+        if not ok:
             return k
-        vrel = Vm - w
-        fdot = _dot(gr, vrel)
-        acc_n = _dot(gr, a)
-        nN = math.sqrt(norm2)
-        scale = nN * (math.sqrt(max(_dot(vrel, A @ vrel), 0.0))
-                      + math.sqrt(max(_dot(w, A @ w), 0.0))) + abs(acc_n) * time_scale
-        if -fdot <= 1e-3 * scale:
-            return k  # a slow approach: the engine's grazing test
-        Vp = Vm - (1.0 + e) * fdot / norm2 * N
-        sep_new = _dot(gr, Vp - w)
-        if sep_new <= 2.0 * max(1e-3, contact_vtol) * scale:
-            return k  # slow separation: resting, captured, or a hop below round-off
-        floor_new = 64 * _EPS * math.sqrt(_dot(gr, gr)) * (
-            1.0 + math.sqrt(_dot(Q, Q)) + abs(T) * math.sqrt(_dot(w, w)))
-        resolution = floor_new / -fdot
-        # ZenoMonitor.update, without its side effects: an impact at which it would declare
-        # an accumulation is left to Python (which feeds the monitor every impact made here)
-        run, run_speed = z_run, z_run_speed
-        if math.isnan(z_last_t):
-            run_speed = sep_new
-        else:
-            dt_imp = T - z_last_t
-            if not math.isnan(z_last_dt) and dt_imp < z_last_dt + 2.0 * resolution:
-                run = z_run + 1
-            else:
-                run, run_speed = 0, sep_new
-            if run >= zeno_impacts and sep_new <= zeno_ratio * run_speed:
-                return k
-            z_last_dt = dt_imp
-        z_last_t = T
-        z_run, z_run_speed = run, run_speed
         out_t[k] = T
         for i in range(n):
             out_q[k, i] = Q[i]
             out_vm[k, i] = Vm[i]
             out_vp[k, i] = Vp[i]
-        out_pn[k] = _dot(gr, Vp - Vm) / norm2
+        out_pn[k] = pn
         out_sep[k] = sep_new
         out_res[k] = resolution
         k += 1
@@ -296,8 +268,71 @@ def _plain_flights(gap, pg, grad, pgr, vel, pv, t, q, v, a, sep, floor,  # noqa:
     return k
 
 
-def _refine(gap, pg, t, q, v, a, lo, hi, glo, ghi, a1, b1):  # noqa: C901 (one numba loop)
-    """The secant refinement of ``ExactRun._refine``, from the Hermite root."""
+def _plain_impact(T, Q, Vm, gr, w, a, A, Ainv, e, time_scale, contact_vtol, zeno_impacts,
+                  zeno_ratio, zeno):
+    """Newton's impact at (T, Q, Vm) if it is a plain one, as the engine would see it.
+
+    Plain: an approach faster than the engine's grazing test (−ḟ > 10⁻³ × the speed scale
+    |N|(|v − w| + |w|) + |∇f·a| T of :func:`hybrid._exact.speed_scale`), a separation faster
+    than 2 max(10⁻³, contact_vtol) × that scale (not resting, captured, or a hop below
+    round-off), and not the impact at which the constraint's
+    :class:`~hybrid._engine._zeno.ZenoMonitor` (its state `zeno` = (last t, last Δt, run,
+    run speed), NaN for None) would declare an accumulation; then the monitor's update is
+    made in `zeno`. Newton's law in the metric of A (:class:`~hybrid.Newton`, eq. (1.2)):
+    v⁺ = v⁻ − (1 + e) (∇f·(v⁻ − w)) / (∇fᵀA⁻¹∇f) A⁻¹∇f.
+
+    Returns
+    -------
+    (plain, v⁺, P_n, ḟ₊, the gap's floor after it, the impact's time resolution)
+    """
+    N = Ainv @ gr
+    norm2 = _dot(gr, N)
+    if not norm2 > 0.0:
+        return False, Vm, 0.0, 0.0, 0.0, 0.0
+    vrel = Vm - w
+    fdot = _dot(gr, vrel)
+    acc_n = _dot(gr, a)
+    nN = math.sqrt(norm2)
+    scale = nN * (math.sqrt(max(_dot(vrel, A @ vrel), 0.0))
+                  + math.sqrt(max(_dot(w, A @ w), 0.0))) + abs(acc_n) * time_scale
+    if -fdot <= 1e-3 * scale:
+        return False, Vm, 0.0, 0.0, 0.0, 0.0  # a slow approach: the engine's grazing test
+    Vp = Vm - (1.0 + e) * fdot / norm2 * N
+    sep_new = _dot(gr, Vp - w)
+    if sep_new <= 2.0 * max(1e-3, contact_vtol) * scale:
+        # slow separation: resting, captured, or a hop below round-off
+        return False, Vm, 0.0, 0.0, 0.0, 0.0
+    floor_new = 64 * _EPS * math.sqrt(_dot(gr, gr)) * (
+        1.0 + math.sqrt(_dot(Q, Q)) + abs(T) * math.sqrt(_dot(w, w)))
+    resolution = floor_new / -fdot
+    # ZenoMonitor.update, without its side effects: an impact at which it would declare
+    # an accumulation is left to Python (which feeds the monitor every impact made here)
+    z_last_t, z_last_dt, z_run, z_run_speed = zeno[0], zeno[1], zeno[2], zeno[3]
+    run, run_speed = z_run, z_run_speed
+    if math.isnan(z_last_t):
+        run_speed = sep_new
+    else:
+        dt_imp = T - z_last_t
+        if not math.isnan(z_last_dt) and dt_imp < z_last_dt + 2.0 * resolution:
+            run = z_run + 1.0
+        else:
+            run, run_speed = 0.0, sep_new
+        if run >= zeno_impacts and sep_new <= zeno_ratio * run_speed:
+            return False, Vm, 0.0, 0.0, 0.0, 0.0
+        zeno[1] = dt_imp
+    zeno[0] = T
+    zeno[2], zeno[3] = run, run_speed
+    return True, Vp, _dot(gr, Vp - Vm) / norm2, sep_new, floor_new, resolution
+
+
+def _refine(gap, pg, at, pargs, qs, t, lo, hi, glo, ghi, a1, b1, ftol):  # noqa: C901
+    """The secant refinement of ``ExactRun._refine``, from the Hermite root.
+
+    The gap is g(τ) = gap(t + τ, q(τ)), the configuration q(τ) filled in by
+    ``at(τ, qs, *pargs)`` into the work array `qs` (:func:`_parabola_at` for an exact flight,
+    a dense output for a numeric step); `ftol` is the gap's round-off, 4ε(1 + max|qᵢ|) of the
+    flight's start.
+    """
     if ghi == 0.0:
         return hi
     u, slope = _hermite_root_scalar(glo, ghi, a1, b1)
@@ -308,15 +343,9 @@ def _refine(gap, pg, t, q, v, a, lo, hi, glo, ghi, a1, b1):  # noqa: C901 (one n
     if not blo < x < bhi:
         x = _secant(blo, bhi, flo, fhi)
     x_prev, g_prev = math.nan, math.nan
-    qmax = 0.0
-    for i in range(q.shape[0]):
-        qmax = max(qmax, abs(q[i]))
-    ftol = 4 * _EPS * (1.0 + qmax)
     t_abs = abs(t)
-    qs = np.empty(q.shape[0])
     for _ in range(100):
-        for i in range(q.shape[0]):
-            qs[i] = q[i] + v[i] * x + 0.5 * a[i] * (x * x)
+        at(x, qs, *pargs)
         g = gap(t + x, qs, *pg)
         if g == 0.0:
             return x
@@ -343,6 +372,20 @@ def _refine(gap, pg, t, q, v, a, lo, hi, glo, ghi, a1, b1):  # noqa: C901 (one n
         if not blo < x < bhi:
             x = _secant(blo, bhi, flo, fhi)
     return bhi
+
+
+def _parabola_at(tau, out, q, v, a):
+    """Q + vτ + aτ²/2 into `out` (the configuration along an exact flight)."""
+    for i in range(q.shape[0]):
+        out[i] = q[i] + v[i] * tau + 0.5 * a[i] * (tau * tau)
+
+
+def _gap_scale(q) -> float:
+    """The gap's round-off scale for the refinement: 4ε(1 + max|qᵢ|)."""
+    qmax = 0.0
+    for i in range(q.shape[0]):
+        qmax = max(qmax, abs(q[i]))
+    return 4 * _EPS * (1.0 + qmax)
 
 
 def _dot(x, y):
@@ -384,6 +427,9 @@ if numba is not None:
                                     _hermite_coefficients=_coefficients)
     _dip_candidates = _jit_copy(_exact._dip_candidates)
     _dot = numba.njit(_dot)
+    _plain_impact = numba.njit(_plain_impact)
     _secant = numba.njit(_secant)
+    _parabola_at = numba.njit(_parabola_at)
+    _gap_scale = numba.njit(_gap_scale)
     _refine = numba.njit(_refine)
     _KERNEL.append(numba.njit(_plain_flights))

@@ -21,9 +21,12 @@ A member ends in the kernel as it ends in numpy: ``ZENO`` when its surface does 
 (ḟ₊ = 0, the first sample at or beyond h, or the first sample at round-off), ``COMPLETED`` when
 no root comes before the end of the span. It is handed back to numpy, before its next flight,
 at anything else: a possible dip of the Hermite interpolant (numpy tests it on the true gap),
-ḟ₊ < 0, a non-finite value or velocity (numpy raises the callable's error or ends it with
-FAILED). numpy then makes that member's next impact (or ends it) and the kernel takes the
-member on again.
+ḟ₊ < 0, a non-finite value, a zero gradient or a non-finite velocity at the impact (numpy
+raises the callable's error or ends it with FAILED). numpy then makes that member's next
+impact (or ends it) and the kernel takes the member on again. A kernel that raises (numba
+cannot type a callable on its windows, or a callable raises in it) leaves the ensemble, and
+later ones with these callables, to numpy: each member's state is written back whole at its
+end, so numpy goes on from where each one is.
 
 The callables are compiled as :mod:`hybrid._compiled` compiles them (plain functions or
 partials of them, in the numpy that numba supports), and must give, on a window of S samples,
@@ -40,7 +43,7 @@ from typing import Any
 import numpy as np
 
 from . import _compiled
-from ._compiled import CompiledConstraint, _refine
+from ._compiled import CompiledConstraint, _gap_scale, _parabola_at, _refine
 from ._exact import _dip_candidates, _dip_minimum_scalar
 
 __all__ = ["compile_vectorized", "members"]
@@ -135,8 +138,9 @@ def _member(gap, pg, grad, pgr, vel, pv, i, t_a, q_a, v_a, a_a, sep_a, count_a, 
     q, v, a = q_a[i].copy(), v_a[i].copy(), a_a[i]
     S = _HEAD + _WINDOW
     taus = np.empty(S)
-    Ts = np.empty(S)
-    Qs = np.empty((n, S))
+    # contiguous windows of the callables: the first (S samples), the later ones (W + 1)
+    Ts_first, Qs_first = np.empty(S), np.empty((n, S))
+    Ts_later, Qs_later = np.empty(_WINDOW + 1), np.empty((n, _WINDOW + 1))
     G = np.empty(S)
     D = np.empty(S)
     N = np.empty(n)
@@ -164,7 +168,8 @@ def _member(gap, pg, grad, pgr, vel, pv, i, t_a, q_a, v_a, a_a, sep_a, count_a, 
         lo = hi = glo = ghi = a1 = b1 = math.nan
         found = False
         while True:
-            if not _sample(gap, pg, grad, pgr, vel, pv, t, q, v, a, taus, m, Ts, Qs, G, D):
+            Ts, Qs = (Ts_first, Qs_first) if first_window else (Ts_later, Qs_later)
+            if not _sample(gap, pg, grad, pgr, vel, pv, t, q, v, a, taus, Ts, Qs, G, D):
                 code = HANDED  # numpy raises the callable's error
                 break
             if first_window and G[0] <= noise:
@@ -196,7 +201,8 @@ def _member(gap, pg, grad, pgr, vel, pv, i, t_a, q_a, v_a, a_a, sep_a, count_a, 
                 taus[j] = h * (start + j)
         if code != MAX_IMPACTS:
             break
-        tau = _refine(gap, pg, t, q, v, a, lo, hi, glo, ghi, a1, b1)
+        tau = _refine(gap, pg, _parabola_at, (q, v, a), N, t, lo, hi, glo, ghi, a1, b1,
+                      _gap_scale(q))
         if t + tau > t_end:
             code = COMPLETED
             break
@@ -214,6 +220,9 @@ def _member(gap, pg, grad, pgr, vel, pv, i, t_a, q_a, v_a, a_a, sep_a, count_a, 
         for d in range(n):
             norm2 += gq[d] * N[d]
             fdot += gq[d] * (Vm[d] - wq[d])
+        if not norm2 > 0.0:
+            code = HANDED  # a zero gradient: numpy ends it with FAILED
+            break
         Vp = Vm - (1.0 + e) * fdot / norm2 * N
         new_sep = 0.0
         ok = True
@@ -237,20 +246,22 @@ def _member(gap, pg, grad, pgr, vel, pv, i, t_a, q_a, v_a, a_a, sep_a, count_a, 
     return code
 
 
-def _sample(gap, pg, grad, pgr, vel, pv, t, q, v, a, taus, m, Ts, Qs, G, D) -> bool:
-    """Sample the gap g and its rate ġ = ∇f·(v + aτ − w) into G, D at the first `m` `taus`.
+def _sample(gap, pg, grad, pgr, vel, pv, t, q, v, a, taus, Ts, Qs, G, D) -> bool:
+    """Sample the gap g and its rate ġ = ∇f·(v + aτ − w) into G, D at the first m `taus`.
 
-    One call of each callable for the samples together (shapes (m,) and (n, m)); False if a
+    m = len(Ts): one call of each callable for the samples together, on the contiguous work
+    arrays Ts (m,) and Qs (n, m) (the layout the callables were checked with); False if a
     value is not finite.
     """
     n = q.shape[0]
+    m = Ts.shape[0]
     for j in range(m):
         Ts[j] = t + taus[j]
         for d in range(n):
             Qs[d, j] = q[d] + (v[d] + 0.5 * a[d] * taus[j]) * taus[j]
-    g = gap(Ts[:m], Qs[:, :m], *pg)
-    gr = grad(Ts[:m], Qs[:, :m], *pgr)
-    w = vel(Ts[:m], Qs[:, :m], *pv)
+    g = gap(Ts, Qs, *pg)
+    gr = grad(Ts, Qs, *pgr)
+    w = vel(Ts, Qs, *pv)
     ok = True
     for j in range(m):
         G[j] = g[j]

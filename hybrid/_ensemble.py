@@ -68,6 +68,8 @@ _BLOCK = 32768
 COMPILE_AFTER = 1_000_000
 #: impacts made in numpy in this process, by the constraint's callables (hybrid._compiled)
 _MADE: dict = {}
+#: the callables whose kernel raised in this process (numpy alone from then on)
+_BROKEN: set = set()
 
 
 @dataclass(frozen=True)
@@ -316,6 +318,8 @@ class _Vectorized:
         self.Ainv = np.linalg.inv(np.asarray(system.mass, dtype=float))  # constant
         #: the callables' key of the compiled kernel's bookkeeping (None: no kernel possible)
         self.key: tuple | None = None
+        #: the kernel raised (e.g. a callable that numba does not type for its windows)
+        self.broken = False
 
     def _both(self, c, fl: _Flights, tau):
         """The gap and its rate ġ = ḟ along the flights `fl` at times `tau`, (m,) or (m, S)."""
@@ -339,7 +343,7 @@ class _Vectorized:
             active = self._round(active, rec)
             if kernel is None and active.size:
                 kernel = self._kernel(Q0)
-            if kernel and active.size:
+            if kernel and active.size and not self.broken:
                 active = self._compiled_round(kernel, active, rec)
         if kernel:  # the one constraint: every impact the kernel recorded is on it
             rec.con[~np.isnan(rec.t)] = 0
@@ -389,8 +393,9 @@ class _Vectorized:
         from . import _compiled_ensemble
 
         self.key = _compiled._functions(self.cons[0])
-        if not (_MADE.get(self.key, 0) + Q0.shape[0] * self.K >= COMPILE_AFTER
-                or _compiled_ensemble.is_warm(self.cons[0])):
+        made = _MADE.get(self.key, 0) + Q0.shape[0] * self.K
+        if self.key in _BROKEN or not (made >= COMPILE_AFTER
+                                       or _compiled_ensemble.is_warm(self.cons[0])):
             return False
         cc = _compiled_ensemble.compile_vectorized(self.cons[0], self.t0, Q0)
         return False if cc is None else cc
@@ -401,10 +406,16 @@ class _Vectorized:
 
         law = self.cons[0].law
         assert isinstance(law, Newton)  # (_kernel's condition)
-        ended = kernel.members(cc, active, (self.t, self.q, self.v, self.a, self.sep,
-                                            rec.count),
-                               (self.Ainv, float(law.e), self.h, self.t1, self.K),
-                               (rec.t, rec.q, rec.vm, rec.vp))
+        try:
+            ended = kernel.members(cc, active, (self.t, self.q, self.v, self.a, self.sep,
+                                                rec.count),
+                                   (self.Ainv, float(law.e), self.h, self.t1, self.K),
+                                   (rec.t, rec.q, rec.vm, rec.vp))
+        except Exception:  # numba's typing of the kernel, or an exception raised in it
+            # each member's state is written back whole at its end: numpy goes on from there
+            self.broken = True
+            _BROKEN.add(self.key)
+            return active[rec.count[active] < self.K]
         rec.status[active[ended == kernel.COMPLETED]] = Status.COMPLETED
         rec.status[active[ended == kernel.ZENO]] = Status.ZENO
         return active[ended == kernel.HANDED]

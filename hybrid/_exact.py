@@ -350,6 +350,8 @@ class ExactRun:
                            and type(self.cons[0].law) is Newton
                            and self.cons[0].tangent is None)
         self.chunk = 0
+        #: the length of the last engine leg's last step (None: none yet)
+        self.h_step: float | None = None
 
     # -------------------------------------------------------------------- records
     def _record(self, t, q, v):
@@ -591,18 +593,19 @@ class ExactRun:
             self.pieces.append({"dense_a": t0, "dense_b": T.copy(), "dense_end": T.copy(),
                                 "dense_c": samples_to_coefficients(values)})
 
-    def _engine_leg(self, t1):
+    def _engine_leg(self, t1, after=0):
         """The engine from the last recorded state, until it hands back or the run ends.
 
         The engine (:class:`_EngineLeg`) hands back after a plain impact that follows a
-        flight of at least h (the chattering, contact or graze it was given is over); returns
-        the state after it: (t, q, v, constraint, ḟ₊, the gap's floor).
+        flight of at least h (the chattering, contact or graze it was given is over), and
+        not before it has made `after` impacts; returns the state after it: (t, q, v,
+        constraint, ḟ₊, the gap's floor).
         """
         n = self.A.shape[0]
         t, y = self.rec_t[-1], self.rec_y[-1]
         left = None if self.max_impacts is None else self.max_impacts - self.n_impacts
         leg = _EngineLeg(self.system, self.flow, self.opt, left, self.h, self.zeno,
-                         self.store_dense)
+                         self.store_dense, after)
         try:
             tail = leg.run(t, t1, y[:n].copy(), y[n:].copy())
         except SimulationError as err:
@@ -617,6 +620,12 @@ class ExactRun:
         if tail.message != _BACK:
             raise _Stop(tail.status, tail.message)
         self.zeno = leg.zeno
+        #: the length of the leg's last step (which held its last impact)
+        self.h_step = getattr(leg.stepper, "step_size", None)
+        return self._handed_state()
+
+    def _handed_state(self):
+        """(t, q, v, constraint, ḟ₊, the gap's floor) after the last recorded impact."""
         imp = self.impacts[-1]
         c = self.cons[imp.constraint]
         w = c.surface_velocity(imp.t, imp.q)
@@ -840,10 +849,12 @@ class _EngineLeg(Run):
     inside an accumulating sequence). The run then stops with the message :data:`_BACK`.
     """
 
-    def __init__(self, system, flow, options, max_impacts, h, zeno, dense):
+    def __init__(self, system, flow, options, max_impacts, h, zeno, dense, after=0):
         super().__init__(system, flow, options, max_impacts, dense=dense)
         self.zeno = zeno  # the accumulating sequence goes on in the engine
         self.h = h
+        #: impacts to make before handing back
+        self.after = after
         self.t_prev: float | None = None
 
     def _phase(self, t, y, t1, first_step):
@@ -854,7 +865,8 @@ class _EngineLeg(Run):
         new = self.impacts[before:]
         t_now = self.rec_t[-1]
         if (len(new) == 1 and new[0].kind is ImpactKind.IMPACT and new[0].t == t_now
-                and not self.mode and not self.open and t_now - self.t_prev >= self.h):
+                and not self.mode and not self.open and t_now - self.t_prev >= self.h
+                and len(self.impacts) >= self.after):
             raise _EngineStop(Status.EVENT, _BACK)
         self.t_prev = t_now
         return out

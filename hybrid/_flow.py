@@ -184,6 +184,12 @@ class NumericFlow(Flow):
         Largest step (default: unbounded).
     options : dict
         Further keyword arguments for the solver.
+    compiled : bool
+        With method "DOP853" or "RK45", no `options`, the ``fast`` extra (numba) installed
+        and a system with a constant mass matrix and one Newton constraint whose callables
+        and force numba compiles, :func:`~hybrid.simulate` runs the plain stretches of a long
+        run in the compiled kernel of :mod:`hybrid._compiled_numeric` (the same method, step
+        control and tolerances); False: always the engine on scipy's solver.
 
     Notes
     -----
@@ -197,8 +203,10 @@ class NumericFlow(Flow):
     atol: float = 1e-12
     max_step: float = np.inf
     options: dict[str, Any] = field(default_factory=dict, hash=False)
+    compiled: bool = True
 
     def __post_init__(self):
+        object.__setattr__(self, "compiled", check_bool(self.compiled, "compiled"))
         m = self.method
         if isinstance(m, str):
             if m not in METHODS:

@@ -99,8 +99,8 @@ def _table_gamma(t, q, v, *, a, omega):
     return a * omega**2 * np.sin(omega * t)
 
 
-def _constant(*args, value):
-    """`value`, whatever the arguments (a constant force, gradient or load)."""
+def _constant(t, q, v, value):
+    """`value`, whatever (t, q, v): a constant force."""
     return value
 
 

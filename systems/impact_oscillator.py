@@ -39,7 +39,8 @@ __all__ = ["FreeResponse", "ImpactingOrbit", "free_response", "grazing_distance"
 
 
 # ------------------------------------------------------------------ the system (picklable)
-def _force(zeta, omega, t, q, v):
+# (module-level callables bound by keyword: numba compiles them, hybrid._compiled_numeric)
+def _force(t, q, v, zeta, omega):
     return np.array([np.cos(omega * t) - q[0] - 2.0 * zeta * v[0]])
 
 
@@ -47,7 +48,7 @@ def _field_jacobian(zeta, t, y):
     return np.array([[0.0, 1.0], [-1.0, -2.0 * zeta]])
 
 
-def _gap(d, t, q):
+def _gap(t, q, d):
     return d - q[0]
 
 
@@ -85,8 +86,9 @@ def impact_oscillator(d, r=0.8, zeta=0.05, omega=2.0) -> MechanicalSystem:
     """
     d = check_real(d, "d")
     r, zeta, omega = _check(r, zeta, omega)
-    stop = Constraint(partial(_gap, d), _gradient, law=Newton(r), name="stop", vectorized=True)
-    return MechanicalSystem(np.eye(1), partial(_force, zeta, omega), [stop],
+    stop = Constraint(partial(_gap, d=d), _gradient, law=Newton(r), name="stop",
+                      vectorized=True)
+    return MechanicalSystem(np.eye(1), partial(_force, zeta=zeta, omega=omega), [stop],
                             period=2 * np.pi / omega,
                             field_jacobian=partial(_field_jacobian, zeta))
 

@@ -115,9 +115,11 @@ def _bump(quartic, quadratic):
                              vectorized=True, name="bump")
 
 
-def _launch(c, q, v, h, t_end=10.0, K=3, sep=1.0, a=(0.0, 0.0), e=1.0):
+def _launch(c, q, v, h, t_end=10.0, K=3, sep=None, a=None, e=1.0):
     """One member through the kernel from a post-impact state: (how it left, count, t)."""
     q, v = np.array([q], dtype=float), np.array([v], dtype=float)
+    sep = float(v[0, -1]) if sep is None else sep  # ḟ₊ of a floor-like gap
+    a = np.zeros(q.shape[1]) if a is None else a
     cc = _compiled_ensemble.compile_vectorized(c, 0.0, q)
     assert cc is not None
     n = q.shape[1]
@@ -133,10 +135,11 @@ def test_a_dip_between_samples_is_handed_to_numpy_before_the_flight():
     """The bump of tests/test_ensemble.py (gap < 0 only on ~0.1 h inside one interval,
     h = 1): the kernel does not fly it, it hands the member back with nothing recorded; a
     bump crossed with a sign change at the samples is flown to its closed-form root."""
-    ended, count, _ = _launch(_bump(1.0, 0.2), [-2.1, -1e-3], [1.0, 0.0], h=1.0)
+    ended, count, _ = _launch(_bump(1.0, 0.2), [-2.1, -1e-3], [1.0, 0.0], h=1.0, sep=1.0)
     assert ended == _compiled_ensemble.HANDED and count == 0
     # z0 = -0.5: the gap is negative over a wide interval, a sign change between samples
-    ended, count, t = _launch(_bump(1.0, 0.2), [-2.1, -0.5], [1.0, 0.0], h=1.0, K=1)
+    ended, count, t = _launch(_bump(1.0, 0.2), [-2.1, -0.5], [1.0, 0.0], h=1.0, K=1,
+                              sep=1.0)
     y = (-0.2 + np.sqrt(0.2**2 + 4 * 0.5)) / 2
     assert ended == _compiled_ensemble.MAX_IMPACTS and count == 1
     assert abs(t[0] - (2.1 - np.sqrt(y))) <= 1e-12
@@ -168,6 +171,84 @@ def test_the_end_of_the_span_completes_the_member():
                               K=2, e=0.5)
     assert ended == _compiled_ensemble.MAX_IMPACTS and count == 2
     assert np.allclose(t, [2 / G, 2 / G + 1 / G], rtol=0, atol=1e-14)
+
+
+def test_the_later_windows_hold_every_interval():
+    """A flight through three windows (the floor, launched at 1 m/s; h = (2/g)/47.5 and
+    (2/g)/71.5): its root between the samples 47h and 48h, or 71h and 72h, is found at the
+    closed form 2/g, every interval of the later windows h·(24k … 24k + 24) being tested."""
+    floor = fixed_floor(0.5).constraints[0]
+    for parts in (47.5, 71.5):
+        ended, count, t = _launch(floor, [0.0], [1.0], h=2 / G / parts, sep=1.0, a=(-G,), K=1)
+        assert ended == _compiled_ensemble.MAX_IMPACTS and abs(t[0] - 2 / G) <= 1e-14
+
+
+_NOISE = 64 * np.finfo(float).eps  # the gaps' round-off at |q| ≪ 1
+
+
+def test_the_zeno_thresholds_are_numpys_on_either_side():
+    """No force (the member rises for ever): a separation at 2000 noise/h is flown (to the
+    end of the span), at 500 noise/h it is ZENO (numpy: 1000 noise/ḟ₊ ≥ h); a first sample
+    at noise/2 above the floor is ZENO, at 2 noise it is flown; a flight shorter than
+    numpy's earliest first sample 1e-9 h (a = −1e10) is ZENO."""
+    floor = fixed_floor(0.5).constraints[0]
+    h = 0.05
+    fast, slow = 2e3 * _NOISE / h, 0.5e3 * _NOISE / h
+    assert _launch(floor, [0.0], [fast], h=h, sep=fast, t_end=1.0)[0] == \
+        _compiled_ensemble.COMPLETED
+    assert _launch(floor, [0.0], [slow], h=h, sep=slow, t_end=1.0)[0] == _compiled_ensemble.ZENO
+    first = max(1e3 * _NOISE, 1e-9 * h)  # the first sample (ḟ₊ = 1)
+    assert _launch(floor, [-first + 0.5 * _NOISE], [1.0], h=h, t_end=1.0)[0] == \
+        _compiled_ensemble.ZENO
+    assert _launch(floor, [-first + 2 * _NOISE], [1.0], h=h, t_end=1.0)[0] == \
+        _compiled_ensemble.COMPLETED
+    assert _launch(floor, [0.0], [1.0], h=1.0, a=(-1e10,), K=1)[0] == _compiled_ensemble.ZENO
+
+
+def test_an_impact_exactly_at_the_end_of_the_span_is_made():
+    """numpy keeps a root with t + τ ≤ t_end: q = 1 falling at 1 m/s without force lands at
+    exactly t_end = 1."""
+    floor = fixed_floor(0.5).constraints[0]
+    assert _launch(floor, [1.0], [-1.0], h=0.05, sep=1.0, t_end=1.0, K=1)[:2] == (
+        _compiled_ensemble.MAX_IMPACTS, 1)
+
+
+def test_only_the_first_window_tests_its_first_sample_for_round_off():
+    """A flight that grazes the floor noise/2 above it at the 24th sample (a window's end)
+    flies on: only the first sample of the first window is tested for round-off."""
+    floor = fixed_floor(0.5).constraints[0]
+    h, acc = 0.05, 1.0
+    t_min = 24 * h
+    q0 = 0.5 * _NOISE + 0.5 * acc * t_min**2
+    assert _launch(floor, [q0], [-acc * t_min], h=h, sep=1.0, a=(acc,), t_end=3.0)[0] == \
+        _compiled_ensemble.COMPLETED
+
+
+def test_the_floor_sequence_is_numpys_impact_for_impact(kernel_impacts):
+    """The fixed floor from 5 heights, 200 impacts each until Zeno: the same counts, ends
+    and impact times (to 1e-11) as numpy, nearly all made by the kernel."""
+    h = np.array([0.3, 1.0, 2.0, 0.7, 1.3])[:, None]
+    flows = (ParabolicFlow(max_step=0.05), ParabolicFlow(max_step=0.05, compiled=False))
+    fast, slow = (hybrid.simulate_ensemble(fixed_floor(0.5), h, np.zeros((5, 1)), (0.0, 50.0),
+                                           max_impacts=200, flow=flow) for flow in flows)
+    assert sum(kernel_impacts) >= 0.9 * fast.count.sum()
+    assert np.array_equal(fast.count, slow.count) and list(fast.status) == list(slow.status)
+    assert np.nanmax(np.abs(fast.t - slow.t)) <= 1e-11
+
+
+def _contiguous_gap(t, q):
+    return q.reshape(q.shape)[0]  # numba: reshape() supports contiguous arrays only
+
+
+def test_callables_get_contiguous_windows():
+    """A gap that numba compiles only for contiguous arrays runs in the kernel: its windows
+    are contiguous work arrays, as in the check of compile_vectorized."""
+    floor = fixed_floor(0.5).constraints[0]
+    c = hybrid.Constraint(gap=_contiguous_gap, gradient=floor.gradient, law=floor.law,
+                          vectorized=True)
+    assert _compiled_ensemble.compile_vectorized(c, 0.0, np.array([[1.0], [2.0]])) is not None
+    assert _launch(c, [0.0], [1.0], h=0.05, a=(-G,), K=2, e=0.5)[:2] == (
+        _compiled_ensemble.MAX_IMPACTS, 2)
 
 
 def _nan_after(t, q, a, omega, t_nan):
@@ -230,6 +311,23 @@ def test_the_kernel_compiles_once_the_callables_have_made_compile_after_impacts(
     launches.clear()
     ensemble(compiled=False)
     assert not launches
+
+
+def test_every_table_of_a_sweep_reuses_the_compiled_kernel(kernel_impacts):
+    """The table's Γ is a parameter (an argument of the compiled callables): ensembles at
+    another Γ and another r run the kernel compiled for the first, with no new signature."""
+    def ensemble(r, gamma):
+        return hybrid.simulate_ensemble(vibrating_table(r, gamma), [[0.3], [0.5]],
+                                        [[1.0], [0.0]], (0.0, 50.0), max_impacts=20,
+                                        flow=ParabolicFlow())
+
+    ensemble(0.8, 0.9)
+    signatures = len(_compiled_ensemble._KERNEL[0].signatures)
+    kernel_impacts.clear()
+    ensemble(0.8, 1.2)
+    ensemble(0.5, 3.2)
+    assert sum(kernel_impacts) > 40
+    assert len(_compiled_ensemble._KERNEL[0].signatures) == signatures
 
 
 def _python_only(t):

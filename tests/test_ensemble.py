@@ -183,6 +183,27 @@ def test_members_that_reach_the_end_of_t_span_complete(path):
     assert np.nanmax(ens.t) <= 3.0 and np.all(ens.count < 500)
 
 
+def _unit_until(t, q):
+    return np.ones_like(q) * (t < 0.9)  # ∇f = 0 from t = 0.9 on
+
+
+def _height(t, q):
+    return q[0]
+
+
+@pytest.mark.filterwarnings("ignore:divide by zero", "ignore:invalid value")
+def test_a_zero_gradient_at_an_impact_ends_the_member_failed(path):
+    """A floor whose gradient vanishes from t = 0.9 on (after the first impact at 0.45):
+    Newton's reset there is not defined; each member ends with Status.FAILED after its
+    first impact, keeping it."""
+    c = hybrid.Constraint(gap=_height, gradient=_unit_until, vectorized=True, name="floor")
+    system = hybrid.MechanicalSystem(np.eye(1), fixed_floor(0.5).force, [c])
+    ens = hybrid.simulate_ensemble(system, [[1.0], [1.0]], [[0.0], [0.0]], (0.0, 5.0),
+                                   max_impacts=5, flow=ParabolicFlow(max_step=0.05))
+    assert all(s is Status.FAILED for s in ens.status) and np.all(ens.count == 1)
+    assert np.allclose(ens.t[:, 0], np.sqrt(2 / G), rtol=0, atol=1e-12)
+
+
 def test_the_result_is_read_only(period5_window):
     with pytest.raises(ValueError, match="read-only"):
         period5_window[2].t[0, 0] = 1.0

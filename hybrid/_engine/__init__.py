@@ -13,6 +13,8 @@ import math
 
 import numpy as np
 
+from .. import _compiled_numeric
+from .._compiled_numeric import NumericRun
 from .._events import Event, ImpactEvent
 from .._exact import ExactRun, sampling_step
 from .._flow import Flow, NumericFlow
@@ -106,11 +108,19 @@ def simulate(system, q0, v0, t_span, *, max_impacts=None, method="DOP853", rtol=
                              f"{len(system.constraints)} constraints; got {ev.constraint}.")
     dense = check_bool(dense, "dense")
     q, v = _validated_start(system, t0, q0, v0)
-    if not events and flow.exact_flight(system, t0, q, v) is not None:
-        h = sampling_step(flow, system, options)
-        if math.isfinite(h):  # the flow finds its own crossings (hybrid._exact)
-            return ExactRun(system, flow, options, max_impacts, h, dense=dense).run(t0, t1, q, v)
-    return Run(system, flow, options, max_impacts, events, dense=dense).run(t0, t1, q, v)
+    return _run(system, flow, options, max_impacts, events, dense, t0, q).run(t0, t1, q, v)
+
+
+def _run(system, flow, options, max_impacts, events, dense, t0, q):
+    """The run that simulates: exact flights, compiled numeric stretches, or the engine."""
+    h = sampling_step(flow, system, options)
+    if math.isfinite(h) and not events:
+        v0 = np.zeros_like(q)  # (any velocity: exact_flight says whether the flow has them)
+        if flow.exact_flight(system, t0, q, v0) is not None:  # hybrid._exact
+            return ExactRun(system, flow, options, max_impacts, h, dense=dense)
+        if _compiled_numeric.eligible(system, flow, events):  # hybrid._compiled_numeric
+            return NumericRun(system, flow, options, max_impacts, h, dense=dense)
+    return Run(system, flow, options, max_impacts, events, dense=dense)
 
 
 def _validated_start(system, t0, q0, v0):

@@ -1,0 +1,277 @@
+"""The compiled numeric flights (hybrid._compiled_numeric, the `fast` extra): scipy's
+Runge–Kutta methods step for step, the engine's impacts and records, exact flights to the
+engine's accuracy, and the hand-back to the engine wherever a flight is not plain. The whole
+file needs numba; without it (the oldest-dependencies job) the engine runs everywhere."""
+
+import math
+
+import numpy as np
+import pytest
+from scipy.integrate import DOP853, RK45
+
+import hybrid
+from hybrid import NumericFlow, Status
+from systems.bouncing_ball import fixed_floor, flight_errors, vibrating_table
+from systems.impact_oscillator import impact_oscillator
+
+pytest.importorskip("numba")
+from hybrid import _compiled_numeric, _rk_tableaus  # noqa: E402 (needs numba)
+
+G, OMEGA = 9.81, 2 * np.pi
+METHODS = ["DOP853", "RK45"]
+
+
+@pytest.fixture
+def compile_at_once(monkeypatch):
+    """Compile at the first plain impact (not after COMPILE_AFTER impacts in the engine)."""
+    monkeypatch.setattr(_compiled_numeric, "COMPILE_AFTER", 0)
+
+
+@pytest.fixture
+def kernel_impacts(monkeypatch):
+    """The impacts each launch of the kernel made."""
+    made = []
+    run = _compiled_numeric.flights
+
+    def counted(*args):
+        out = run(*args)
+        made.append(out[1])
+        return out
+
+    monkeypatch.setattr(_compiled_numeric, "flights", counted)
+    return made
+
+
+def _both(system, q0, v0, span, method="DOP853", **kw):
+    fast = hybrid.simulate(system, q0, v0, span, flow=NumericFlow(method), **kw)
+    slow = hybrid.simulate(system, q0, v0, span, flow=NumericFlow(method, compiled=False), **kw)
+    return fast, slow
+
+
+# -- the method: scipy's ----------------------------------------------------------------------
+
+def test_the_tableaus_are_scipys():
+    for name in ("A", "B", "C", "E3", "E5", "A_EXTRA", "C_EXTRA", "D"):
+        assert np.array_equal(getattr(_rk_tableaus, f"DOP853_{name}"), getattr(DOP853, name))
+    for name in ("A", "B", "C", "E", "P"):
+        assert np.array_equal(getattr(_rk_tableaus, f"RK45_{name}"), getattr(RK45, name))
+
+
+def _pendulum(t, q, v, k):
+    return np.array([-k * np.sin(q[0]) - 0.1 * v[0] + 0.3 * np.cos(t)])
+
+
+@pytest.mark.parametrize("method", METHODS)
+def test_a_step_and_its_dense_output_are_scipys(method):
+    """A forced damped pendulum, from the same state and step size: the kernel's step (its
+    stages, error norm and the controller's accept/reject with the next size) and dense
+    output equal scipy's solver's to round-off, over 30 steps of scipy's own sequence."""
+    k = 4.0
+    force = _compiled_numeric._compiled._jit(_pendulum)
+    tab = _compiled_numeric.tableau(method)
+    mid, TA, TB, TC, TE, TE3, TAX, TCX, TD, exponent = tab
+    Ainv = np.eye(1)
+    solver = (DOP853 if method == "DOP853" else RK45)(
+        lambda t, y: [y[1], -k * np.sin(y[0]) - 0.1 * y[1] + 0.3 * np.cos(t)],
+        0.0, [1.0, 0.0], 50.0, rtol=1e-8, atol=1e-10, first_step=0.3)
+    stages = TB.shape[0] + 1 + (3 if method == "DOP853" else 0)
+    K = np.empty((stages, 2))
+    y_new, work, F = np.empty(2), np.empty(2), np.empty((7, 2))
+    for _ in range(30):
+        t, y, h = solver.t, solver.y.copy(), solver.h_abs
+        f = np.array([y[1], -k * np.sin(y[0]) - 0.1 * y[1] + 0.3 * np.cos(t)])
+        solver.step()
+        h_taken = solver.t - t
+        err = _compiled_numeric._rk_step(force, (k,), Ainv, mid, TA, TB, TC, TE, TE3, t, y, f,
+                                         h_taken, K, y_new, 1e-8, 1e-10, work)
+        assert err < 1.0 and np.allclose(y_new, solver.y, rtol=1e-14, atol=1e-15)
+        if h_taken == h:  # accepted at the first try: the next size is the controller's
+            # (the error estimate is a difference of the stages: rounded to ~ε|K|/err)
+            factor = 10.0 if err == 0 else min(10.0, 0.9 * err**exponent)
+            assert math.isclose(h * factor, solver.h_abs, rel_tol=1e-8)
+        _compiled_numeric._dense(force, (k,), Ainv, mid, TAX, TCX, TD, t, y, y_new,
+                                 K[TB.shape[0]].copy(), h_taken, K, F, work)
+        sol = solver.dense_output()
+        out = np.empty(2)
+        for x in (0.1, 0.37, 0.5, 0.9):
+            _compiled_numeric._dense_eval(mid, x, y, h_taken, F, out, 2)
+            assert np.allclose(out, sol(t + x * h_taken), rtol=1e-13, atol=1e-15)
+
+
+@pytest.mark.parametrize("method", METHODS)
+def test_the_flights_take_the_engines_steps(compile_at_once, kernel_impacts, method):
+    """The impact oscillator (x″ + 2ζx′ + x = cos ωt, a stop at d = 0.3), 300 impacts nearly
+    all made by the kernel: as many steps as the engine on scipy's solver (same method,
+    controller and restart step), their ends within 1e-5 (the error estimates, differences
+    of the stages, round differently and move the steps a little), the impacts to 1e-10."""
+    fast, slow = _both(impact_oscillator(0.3), [0.0], [0.0], (0.0, 2000.0), method,
+                       max_impacts=300)
+    assert sum(kernel_impacts) >= 295
+    assert fast.t.shape == slow.t.shape
+    assert np.max(np.abs(fast.t - slow.t)) <= 1e-5
+    assert np.max(np.abs(fast.impact_times - slow.impact_times)) <= 1e-10
+
+
+def test_on_a_constant_force_the_steps_are_the_error_estimates_noise(compile_at_once,
+                                                                    kernel_impacts):
+    """On the table (constant gravity) DOP853's error estimate is round-off: the step sizes
+    its controller takes from it differ between two summation orders (the kernel takes 802
+    step ends where the engine takes 746 for 200 impacts), while the impacts agree to 1e-9."""
+    fast, slow = _both(vibrating_table(0.8, 1.2), [0.05], [4.905], (0.0, 1e4), "DOP853",
+                       max_impacts=200)
+    assert sum(kernel_impacts) >= 190
+    assert abs(fast.t.size - slow.t.size) <= 0.2 * slow.t.size
+    assert np.max(np.abs(fast.impact_times - slow.impact_times)) <= 1e-9
+
+
+# -- the impacts -------------------------------------------------------------------------------
+
+@pytest.mark.parametrize("method", METHODS)
+def test_every_flight_is_the_exact_parabola_to_the_engines_accuracy(compile_at_once,
+                                                                     kernel_impacts, method):
+    """The period-5 window (r = 0.5, Γ = 3.2), 2000 impacts nearly all made by the kernel:
+    each flight against exact_table_impacts from its recorded post-impact state, to 5e-12 in
+    t and 1e-11 in v (relative to |v| + aω), as the engine (rtol 1e-10: 6.8e-13 / 2.9e-12),
+    and the same impacts as the engine to 1e-9 (the period-5 orbit is stable)."""
+    fast, slow = _both(vibrating_table(0.5, 3.2), [0.05], [3.0], (0.0, 1e4), method,
+                       max_impacts=2000)
+    assert sum(kernel_impacts) >= 1990
+    worst_t, worst_v, checked = flight_errors(fast, 0.5, 3.2)
+    assert checked >= 1990 and worst_t <= 5e-12 and worst_v <= 1e-11
+    assert fast.status is slow.status is Status.MAX_IMPACTS
+    assert np.max(np.abs(fast.impact_times - slow.impact_times)) <= 1e-9
+
+
+def test_the_floor_until_zeno_then_contact_as_the_engine(compile_at_once, kernel_impacts):
+    """A ball dropped on a fixed floor (r = 0.5, h = 1): the closed-form impact times to 1e-9
+    while the kernel makes them, then the engine completes the accumulation and rests: the
+    same contact start as the engine's to 1e-9."""
+    system = fixed_floor(0.5)
+    flow = NumericFlow(max_step=0.05)
+    fast = hybrid.simulate(system, [1.0], [0.0], (0.0, 3.0), flow=flow)
+    slow = hybrid.simulate(system, [1.0], [0.0], (0.0, 3.0),
+                           flow=NumericFlow(max_step=0.05, compiled=False))
+    assert sum(kernel_impacts) >= 5
+    t_drop = math.sqrt(2 / G)
+    times = t_drop + 2 * t_drop * np.cumsum(0.5 ** np.arange(1, 8))
+    assert np.max(np.abs(fast.impact_times[1:8] - times)) <= 1e-9
+    assert len(fast.contacts) == len(slow.contacts) == 1
+    assert abs(fast.contacts[0].t_start - slow.contacts[0].t_start) <= 1e-9
+    assert fast.status is Status.COMPLETED
+
+
+def test_chattering_and_contact_go_to_the_engine(compile_at_once, kernel_impacts):
+    """Strong forcing (r = 0.5, Γ = 6): accumulations, sticking phases and lift-offs are the
+    engine's; every free flight is still the exact parabola to 1e-10, and the contact phases
+    are there as in the engine's run."""
+    fast, slow = _both(vibrating_table(0.5, 6.0), [0.05], [2.0], (0.0, 1e4),
+                       max_impacts=300)
+    assert 0 < sum(kernel_impacts) < 300
+    assert len(fast.contacts) > 0 and len(slow.contacts) > 0
+    worst_t, _, checked = flight_errors(fast, 0.5, 6.0)
+    assert checked > 200 and worst_t <= 1e-10
+
+
+@pytest.mark.parametrize("dense", [True, False])
+def test_records_and_dense_output_are_the_engines(compile_at_once, kernel_impacts, dense):
+    """The impact oscillator: the records (step ends, both sides of each impact; with
+    dense=False the transitions only) and the dense output between them are the engine's:
+    the same rows, values to 1e-5 (the steps' ends move a little, above), the trajectory
+    at 2001 times (but at the impacts) to 1e-9 (either dense output is the solution to the
+    tolerance)."""
+    fast, slow = _both(impact_oscillator(0.3), [0.0], [0.0], (0.0, 2000.0), max_impacts=100,
+                       dense=dense)
+    assert sum(kernel_impacts) >= 95
+    assert fast.t.shape == slow.t.shape and fast.has_dense is slow.has_dense is dense
+    assert np.max(np.abs(fast.t - slow.t)) <= 1e-5
+    if not dense:
+        assert fast.t.size == 2 * 100 + 1  # the start, both sides of each impact
+        assert np.max(np.abs(fast.q - slow.q)) <= 1e-9
+        assert np.max(np.abs(fast.v - slow.v)) <= 1e-9
+        return
+    ts = np.linspace(0.0, min(fast.t[-1], slow.t[-1]), 2001)
+    # (not within 1e-8 of an impact, where one is before it and the other after)
+    ts = ts[np.min(np.abs(ts[:, None] - slow.impact_times[None]), axis=1) > 1e-8]
+    for t in ts:
+        assert np.allclose(np.concatenate(fast(t)), np.concatenate(slow(t)), rtol=0, atol=1e-9)
+
+
+def test_max_impacts_and_the_end_of_the_span(compile_at_once, kernel_impacts):
+    """max_impacts is exact across the kernel's chunks of 1024; a span ending in flight
+    ends where the engine ends it."""
+    system = vibrating_table(0.8, 1.2)
+    traj = hybrid.simulate(system, [0.05], [4.905], (0.0, 1e4), max_impacts=2500)
+    assert len(traj.impacts) == 2500 and traj.status is Status.MAX_IMPACTS
+    assert len(kernel_impacts) >= 3
+    fast, slow = _both(system, [0.05], [4.905], (0.0, 300.5))
+    assert fast.status is slow.status is Status.COMPLETED
+    assert fast.t[-1] == slow.t[-1] == 300.5
+    assert np.allclose(fast.q[-1], slow.q[-1], rtol=0, atol=1e-9)
+    assert len(fast.impacts) == len(slow.impacts)
+
+
+# -- what it takes ------------------------------------------------------------------------------
+
+def test_a_short_run_is_the_engines_record_for_record(kernel_impacts):
+    """Fewer impacts than COMPILE_AFTER and no kernel compiled for these callables: the
+    engine's run itself (bitwise)."""
+    system = vibrating_table(0.8, 0.9)
+    with pytest.MonkeyPatch.context() as mp:
+        mp.setattr(_compiled_numeric, "_WARM", set())
+        fast, slow = _both(system, [0.3], [1.0], (0.0, 20.0))
+    assert not kernel_impacts
+    assert np.array_equal(fast.t, slow.t) and np.array_equal(fast.v, slow.v)
+
+
+@pytest.mark.parametrize("flow, events", [
+    (NumericFlow("Radau"), ()),
+    (NumericFlow(options={"first_step": 1e-3}), ()),
+    (NumericFlow(compiled=False), ()),
+    (NumericFlow(), (hybrid.ImpactEvent(0, 3),)),
+])
+def test_other_methods_options_and_events_run_in_the_engine(compile_at_once, kernel_impacts,
+                                                            flow, events):
+    hybrid.simulate(vibrating_table(0.8, 1.2), [0.05], [4.905], (0.0, 10.0), flow=flow,
+                    events=events)
+    assert not kernel_impacts
+
+
+def _python_only(t):
+    return -G + 0.0 * t
+
+
+def _calls_python(t, q, v):
+    return np.array([_python_only(t)])
+
+
+def test_a_force_that_does_not_compile_runs_in_the_engine(compile_at_once, kernel_impacts):
+    table = vibrating_table(0.8, 1.2)
+    system = hybrid.MechanicalSystem(table.mass, _calls_python, table.constraints,
+                                     period=1.0)
+    traj = hybrid.simulate(system, [0.05], [4.905], (0.0, 1e4), max_impacts=50)
+    assert not kernel_impacts and len(traj.impacts) == 50
+
+
+def _nan_after(t, q, v, t_nan):
+    return np.array([-G + 0.0 * np.log(t_nan - t)])
+
+
+@pytest.mark.filterwarnings("ignore:invalid value encountered in log")
+def test_a_force_that_turns_non_finite_raises_the_engines_error(compile_at_once, kernel_impacts):
+    """The force turns NaN at t = 30: the kernel hands the flight back, the engine raises its
+    SimulationError with the record so far (every impact before t = 30)."""
+    import functools
+
+    table = vibrating_table(0.8, 1.2)
+    system = hybrid.MechanicalSystem(table.mass, functools.partial(_nan_after, t_nan=30.0),
+                                     table.constraints, period=1.0)
+    with pytest.raises(hybrid.SimulationError, match="force") as err:
+        hybrid.simulate(system, [0.05], [4.905], (0.0, 1e4), max_impacts=100)
+    assert sum(kernel_impacts) > 10
+    times = err.value.trajectory.impact_times
+    assert times.size >= 25 and times[-1] < 30.0
+
+
+def test_numeric_flow_compiled_must_be_a_bool():
+    with pytest.raises(ValueError, match="`compiled` must be"):
+        NumericFlow(compiled="yes")

@@ -293,7 +293,7 @@ def floor_table() -> str:
 
 
 def memory_table() -> str:
-    """Peak traced memory and record size of one run, dense and dense=False."""
+    """Peak traced memory and record size of one run on scipy's solver, dense and not."""
     import tracemalloc
 
     rows = ["| r, Γ | method | impacts | dense | records (t rows) | peak traced memory [MB] |",
@@ -303,7 +303,8 @@ def memory_table() -> str:
     system = vibrating_table(r, gamma, OMEGA, G)
     for dense in (True, False):
         tracemalloc.start()
-        traj = hybrid.simulate(system, [z0], [w0], (0.0, 1e4), max_impacts=n, dense=dense)
+        traj = hybrid.simulate(system, [z0], [w0], (0.0, 1e4), max_impacts=n, dense=dense,
+                               flow=hybrid.NumericFlow(compiled=False))
         peak = tracemalloc.get_traced_memory()[1]
         tracemalloc.stop()
         rows.append(f"| {r}, {gamma} | DOP853 | {len(traj.impacts)} | {dense} | {len(traj.t)} "

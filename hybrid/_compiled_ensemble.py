@@ -28,6 +28,8 @@ cannot type a callable on its windows, or a callable raises in it) leaves the en
 later ones with these callables, to numpy: each member's state is written back whole at its
 end, so numpy goes on from where each one is.
 
+Why its answers are the Python path's, case by case: ``docs/compiled-kernels.md``.
+
 The callables are compiled as :mod:`hybrid._compiled` compiles them (plain functions or
 partials of them, in the numpy that numba supports), and must give, on a window of S samples,
 a gap of shape (S,) and a gradient and surface velocity of shape (n, S): that and their

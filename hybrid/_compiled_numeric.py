@@ -34,6 +34,8 @@ The impacts are those of the stepped engine to the tolerance (the same method, s
 tolerance; impacts located on the dense output as the engine locates them); the records are
 the engine's (both sides of each impact, each step's end, one Chebyshev piece of the dense
 output per step, exact for the interpolant's polynomial).
+
+Why its answers are the Python path's, case by case: ``docs/compiled-kernels.md``.
 """
 
 from __future__ import annotations

@@ -139,15 +139,15 @@ def _warm_up_numeric() -> str:
 
     Returns what the compilation cost, as a sentence for the notes of the table.
     """
-    from hybrid import _compiled, _compiled_numeric
+    from hybrid import _compiled, _numeric_run
 
     if not _compiled.available():
         return "numba is not installed: the compiled column is the engine on scipy's solver."
-    n = _compiled_numeric.COMPILE_AFTER + 1000
+    n = _numeric_run.COMPILE_AFTER + 1000
     args = (0.8, 1.2, 0.05, 4.905, n, "DOP853", 1e-10, 1e-12, 1e5)
     t_engine, _ = best_cpu(engine_run, *args)
     t_first, _ = best_cpu(lambda *a: engine_run(*a, compiled=True), *args)
-    return (f"The first run past COMPILE_AFTER = {_compiled_numeric.COMPILE_AFTER} impacts "
+    return (f"The first run past COMPILE_AFTER = {_numeric_run.COMPILE_AFTER} impacts "
             f"compiles the numeric kernel for the table's callables, once per process: {n} "
             f"impacts took {t_first:.1f} s against {t_engine:.1f} s on scipy's solver.")
 

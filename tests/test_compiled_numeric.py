@@ -15,7 +15,7 @@ from systems.bouncing_ball import fixed_floor, flight_errors, vibrating_table
 from systems.impact_oscillator import impact_oscillator
 
 pytest.importorskip("numba")
-from hybrid import _compiled_numeric, _rk_tableaus  # noqa: E402 (needs numba)
+from hybrid import _compiled_numeric, _numeric_run, _rk_tableaus  # noqa: E402 (needs numba)
 
 G, OMEGA = 9.81, 2 * np.pi
 METHODS = ["DOP853", "RK45"]
@@ -24,7 +24,7 @@ METHODS = ["DOP853", "RK45"]
 @pytest.fixture
 def compile_at_once(monkeypatch):
     """Compile at the first plain impact (not after COMPILE_AFTER impacts in the engine)."""
-    monkeypatch.setattr(_compiled_numeric, "COMPILE_AFTER", 0)
+    monkeypatch.setattr(_numeric_run, "COMPILE_AFTER", 0)
 
 
 @pytest.fixture
@@ -217,7 +217,7 @@ def test_a_short_run_is_the_engines_record_for_record(kernel_impacts):
     engine's run itself (bitwise)."""
     system = vibrating_table(0.8, 0.9)
     with pytest.MonkeyPatch.context() as mp:
-        mp.setattr(_compiled_numeric, "_WARM", set())
+        mp.setattr(_numeric_run, "_WARM", set())
         fast, slow = _both(system, [0.3], [1.0], (0.0, 20.0))
     assert not kernel_impacts
     assert np.array_equal(fast.t, slow.t) and np.array_equal(fast.v, slow.v)

@@ -13,11 +13,11 @@ import math
 
 import numpy as np
 
-from .. import _compiled_numeric
-from .._compiled_numeric import NumericRun
+from .. import _numeric_run
 from .._events import Event, ImpactEvent
 from .._exact import ExactRun, sampling_step
 from .._flow import Flow, NumericFlow
+from .._numeric_run import NumericRun
 from .._system import MechanicalSystem
 from .._trajectory import Trajectory
 from .._validate import check_bool, check_span
@@ -118,7 +118,7 @@ def _run(system, flow, options, max_impacts, events, dense, t0, q):
         v0 = np.zeros_like(q)  # (any velocity: exact_flight says whether the flow has them)
         if flow.exact_flight(system, t0, q, v0) is not None:  # hybrid._exact
             return ExactRun(system, flow, options, max_impacts, h, dense=dense)
-        if _compiled_numeric.eligible(system, flow, events):  # hybrid._compiled_numeric
+        if _numeric_run.eligible(system, flow, events):  # hybrid._compiled_numeric
             return NumericRun(system, flow, options, max_impacts, h, dense=dense)
     return Run(system, flow, options, max_impacts, events, dense=dense)
 

@@ -226,7 +226,8 @@ def peak_kb():
 base = peak_kb()
 n, flow, t_end = int(sys.argv[1]), sys.argv[2], float(sys.argv[3])
 flow = {"ParabolicFlow": hybrid.ParabolicFlow(),
-        "ParabolicFlow(compiled=False)": hybrid.ParabolicFlow(compiled=False)}.get(flow)
+        "ParabolicFlow(compiled=False)": hybrid.ParabolicFlow(compiled=False),
+        "NumericFlow(compiled=False)": hybrid.NumericFlow(compiled=False)}.get(flow)
 t0 = time.process_time()
 traj = hybrid.simulate(vibrating_table(0.8, 5.0), [0.05], [2.0], (0.0, t_end), max_impacts=n,
                        flow=flow)
@@ -243,6 +244,7 @@ def _memory_rows() -> list[str]:
             "|---|---|---|---|---|---|---|---|---|"]
     root = Path(__file__).resolve().parent.parent
     runs = [(n, "default", 1e7) for n in MEMORY_RUNS] + [
+        (MEMORY_RUNS[1], "NumericFlow(compiled=False)", 1e7)] + [
         (MEMORY_RUNS[0], flow, 1e5) for flow in ("ParabolicFlow", "ParabolicFlow(compiled=False)")]
     for n, flow, t_end in runs:
         out = subprocess.run([sys.executable, "-c", _MEMORY_RUN, str(n), flow, str(t_end)],
@@ -255,9 +257,10 @@ def _memory_rows() -> list[str]:
     rows.append("Peak resident set (VmHWM of /proc/self/status on Linux) of a fresh Python "
                 "process running one `simulate`; the growth per impact is (peak − RSS after "
                 "the imports) / impacts: the record (both sides of each impact, the dense "
-                "output) and the caches. The ParabolicFlow run compiles its kernel with numba "
-                "after 5000 impacts (the `fast` extra): its peak includes numba and LLVM, "
-                "which `compiled=False` does not load.")
+                "output) and the caches. The default flow compiles its numeric kernel after "
+                "10⁴ impacts, ParabolicFlow its exact-flight kernel after 5000 (the `fast` "
+                "extra): their peaks include numba and LLVM, which `compiled=False` does not "
+                "load.")
     return rows
 
 

@@ -288,12 +288,13 @@ def _restart_step(grad, pgr, vel, pv, t, y, f, sep, h, time_scale, qs):
 
 
 def _corrected_root(force, pf, gap, pg, grad, pgr, vel, pv, Ainv, method, TA, TB, TC, TE,
-                    TE3, ta, ya, fa, T, K, ys, rtol, atol, work, qs):
+                    TE3, ta, ya, fa, T, lo, hi, K, ys, rtol, atol, work, qs):
     """The root T of the gap along the method's step from (ta, ya), the state there in `ys`.
 
     From the root `T` on the dense output, two Newton corrections T − g/ġ with g and ġ on
-    the state that one step of the method from `ta` to T gives (kept while they move T by
-    less than its distance from `ta`, and ġ < 0), then that state at the final T.
+    the state that one step of the method from `ta` to T gives (each kept when ġ < 0 and it
+    stays in the bracket (lo, hi]), then that state at the final T, with the stages of that
+    step in K (its own dense output is the record's last piece).
     """
     n = qs.shape[0]
     for _ in range(2):
@@ -308,11 +309,11 @@ def _corrected_root(force, pf, gap, pg, grad, pgr, vel, pv, Ainv, method, TA, TB
         for i in range(n):
             d += gr[i] * (ys[n + i] - w[i])
         if not (d < 0.0 and math.isfinite(g)) or g == 0.0:
-            return T
-        delta = g / d
-        if not abs(delta) < T - ta:
-            return T
-        T = T - delta
+            break
+        T_new = T - g / d
+        if not lo < T_new <= hi:
+            break
+        T = T_new
     _rk_step(force, pf, Ainv, method, TA, TB, TC, TE, TE3, ta, ya, fa, T - ta, K, ys, rtol,
              atol, work)
     return T
@@ -346,6 +347,9 @@ def _flights(force, pf, gap, pg, grad, pgr, vel, pv,  # noqa: C901 (one numba lo
     code = MAX_IMPACTS
     h_start = h_abs
     while k < max_k:
+        if not sep > 0.0:
+            code = HANDED  # the surface does not separate (a plastic impact's lift-off)
+            break
         first = 1e3 * floor / sep
         if not first < hs:
             code = HANDED  # the surface just hit hardly separates: chattering, contact
@@ -465,7 +469,17 @@ def _flights(force, pf, gap, pg, grad, pgr, vel, pv,  # noqa: C901 (one numba lo
         # the impact: located on the dense output, then corrected on a step of the method
         # from the step's start (whose error is below the interpolant's)
         T = _corrected_root(force, pf, gap, pg, grad, pgr, vel, pv, Ainv, method, TA, TB, TC,
-                            TE, TE3, ta, ya, fa, t + tau_hit, K, ys, rtol, atol, work, qs)
+                            TE, TE3, ta, ya, fa, t + tau_hit, t + tau_p, t + tau, K, ys, rtol,
+                            atol, work, qs)
+        # the step is recorded as the method's step from ta to the impact: its dense output
+        # ends on the recorded pre-impact state
+        h_full = st_h[step]
+        for i in range(m):
+            f_new[i] = K[stages, i]
+        _dense(force, pf, Ainv, method, TAX, TCX, TD, ta, ya, ys, f_new, T - ta, K, st_c[step],
+               work)
+        st_h[step], st_b[step] = T - ta, T
+        st_y1[step] = ys
         Q = ys[:n].copy()
         Vm = ys[n:].copy()
         gr = grad(T, Q, *pgr)
@@ -490,7 +504,7 @@ def _flights(force, pf, gap, pg, grad, pgr, vel, pv,  # noqa: C901 (one numba lo
         t, sep, floor = T, sep_new, floor_new
         y[:n], y[n:] = Q, Vp
         _field(force, pf, Ainv, t, y, f)
-        h_start = st_h[step]  # the engine's restart: the length of the step that held it
+        h_start = h_full  # the engine's restart: the length of the step that held it
     k_out[0], k_out[1] = k, ns
     st_last[0] = h_start
     return code

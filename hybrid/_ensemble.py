@@ -411,10 +411,13 @@ class _Vectorized:
                                                 rec.count),
                                    (self.Ainv, float(law.e), self.h, self.t1, self.K),
                                    (rec.t, rec.q, rec.vm, rec.vp))
-        except Exception:  # numba's typing of the kernel, or an exception raised in it
+        except Exception as err:  # numba's typing of the kernel, or an error raised in it
             # each member's state is written back whole at its end: numpy goes on from there
+            from numba.core.errors import NumbaError
+
             self.broken = True
-            _BROKEN.add(self.key)
+            if isinstance(err, NumbaError):  # not compilable: numpy for these callables
+                _BROKEN.add(self.key)
             return active[rec.count[active] < self.K]
         rec.status[active[ended == kernel.COMPLETED]] = Status.COMPLETED
         rec.status[active[ended == kernel.ZENO]] = Status.ZENO

@@ -593,19 +593,20 @@ class ExactRun:
             self.pieces.append({"dense_a": t0, "dense_b": T.copy(), "dense_end": T.copy(),
                                 "dense_c": samples_to_coefficients(values)})
 
-    def _engine_leg(self, t1, after=0):
+    def _engine_leg(self, t1, after=0, first_step=None):
         """The engine from the last recorded state, until it hands back or the run ends.
 
         The engine (:class:`_EngineLeg`) hands back after a plain impact that follows a
         flight of at least h (the chattering, contact or graze it was given is over), and
-        not before it has made `after` impacts; returns the state after it: (t, q, v,
-        constraint, ḟ₊, the gap's floor).
+        not before it has made `after` impacts; its first step is `first_step` (None: the
+        solver's choice). Returns the state after it: (t, q, v, constraint, ḟ₊, the gap's
+        floor).
         """
         n = self.A.shape[0]
         t, y = self.rec_t[-1], self.rec_y[-1]
         left = None if self.max_impacts is None else self.max_impacts - self.n_impacts
         leg = _EngineLeg(self.system, self.flow, self.opt, left, self.h, self.zeno,
-                         self.store_dense, after)
+                         self.store_dense, after, first_step)
         try:
             tail = leg.run(t, t1, y[:n].copy(), y[n:].copy())
         except SimulationError as err:
@@ -849,17 +850,22 @@ class _EngineLeg(Run):
     inside an accumulating sequence). The run then stops with the message :data:`_BACK`.
     """
 
-    def __init__(self, system, flow, options, max_impacts, h, zeno, dense, after=0):
+    def __init__(self, system, flow, options, max_impacts, h, zeno, dense, after=0,
+                 first_step=None):
         super().__init__(system, flow, options, max_impacts, dense=dense)
         self.zeno = zeno  # the accumulating sequence goes on in the engine
         self.h = h
         #: impacts to make before handing back
         self.after = after
+        #: the first phase's first step (None: the solver's own choice)
+        self.first_step = first_step
         self.t_prev: float | None = None
 
     def _phase(self, t, y, t1, first_step):
         if self.t_prev is None:
             self.t_prev = t
+            if first_step is None:
+                first_step = self.first_step
         before = len(self.impacts)
         out = super()._phase(t, y, t1, first_step)
         new = self.impacts[before:]

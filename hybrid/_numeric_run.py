@@ -40,10 +40,10 @@ def eligible(system, flow, events) -> bool:
     """Whether a run of `simulate` may use the kernel (before its callables are compiled).
 
     numba installed, no events, ``NumericFlow(method="DOP853" or "RK45", compiled=True)``
-    without solver options, a constant mass matrix, and one constraint with Newton's law
-    and no tangent rows.
+    itself (a subclass may step otherwise) without solver options, a constant mass matrix,
+    and one constraint with Newton's law and no tangent rows.
     """
-    return (_NUMBA and not events and isinstance(flow, NumericFlow)
+    return (_NUMBA and not events and type(flow) is NumericFlow
             and flow.compiled and flow.method in ("DOP853", "RK45") and not flow.options
             and system.dim is not None and len(system.constraints) == 1
             and type(system.constraints[0].law) is Newton
@@ -97,19 +97,34 @@ class NumericRun(ExactRun):
         self.h_step = leg.stepper.step_size
         t, q, v, _, sep, floor = self._handed_state()
         self._compile_kernel(t, q, v)
-        after = 1
+        after = 0
         while True:
             made = 0
             if self.kernel is not None:
                 t, q, v, sep, floor, made = self._numeric_flights(t, t1, q, v, sep, floor)
-            after = 0 if made >= 8 else min(2 * after, 1024)
-            t, q, v, _, sep, floor = self._engine_leg(t1, after if self.kernel else None)
+            after = 0 if made >= 8 else min(max(1, 2 * after), 1024)
+            t, q, v, _, sep, floor = self._engine_leg(
+                t1, after if self.kernel else None, self._restart_step(t, q, v, sep))
 
-    def _engine_leg(self, t1, after=0):
+    def _engine_leg(self, t1, after=0, first_step=None):
         """As :meth:`ExactRun._engine_leg`; with `after` None the leg never hands back."""
         if after is None:
             after = np.iinfo(np.int64).max
-        return super()._engine_leg(t1, after)
+        return super()._engine_leg(t1, after, first_step)
+
+    def _restart_step(self, t, q, v, sep):
+        """The engine's first step after the last impact (``Run._first_step``).
+
+        The step that held it, at most an eighth of the predicted flight 2ḟ₊/|f̈|.
+        """
+        if not self.h_step:
+            return None
+        c = self.cons[0]
+        a_n = float(c.gradient_value(t, q) @ self.system.acceleration(t, q, v)) + c.gamma_value(
+            t, q, v, self.time_scale)
+        if sep > 0.0 and a_n < 0.0:
+            return min(self.h_step, 0.25 * sep / -a_n)
+        return self.h_step
 
     def _compile_kernel(self, t, q, v):
         """The compiled force and constraint (None when either does not compile)."""
@@ -147,9 +162,10 @@ class NumericRun(ExactRun):
                 code, k, ns = kernel.flights(force, pf, cc, self.flow.method,
                                       (t, q, v, h_step, sep, floor), settings, zeno,
                                       self.buffers, self.steps)
-            except Exception:  # numba's typing of the kernel, or an exception raised in it
-                _BROKEN.add(_key(self.system))  # the engine from here on (nothing recorded)
-                self.kernel = None
+            except Exception as err:  # numba's typing of the kernel, or an error raised in it
+                if isinstance(err, _numba_error()):  # not compilable: the engine from now on
+                    _BROKEN.add(_key(self.system))
+                self.kernel = None  # this run: the engine (nothing of the stretch recorded)
                 return t, q, v, sep, floor, made
             _WARM.add(_key(self.system))
             if not k:
@@ -223,6 +239,13 @@ class NumericRun(ExactRun):
             Y[:, :, :n] = Q[:, None]
             Y[:, 0, n:], Y[:, 1, n:] = Vm, Vp
             self.rec_y.extend(Y.reshape(2 * k, 2 * n))
+
+
+def _numba_error() -> type:
+    """Numba's base class of its compilation errors."""
+    from numba.core.errors import NumbaError
+
+    return NumbaError
 
 
 def _gap_floor_after(c, t, q) -> float:

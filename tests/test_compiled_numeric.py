@@ -21,6 +21,14 @@ G, OMEGA = 9.81, 2 * np.pi
 METHODS = ["DOP853", "RK45"]
 
 
+@pytest.fixture(autouse=True)
+def kernel_never_breaks():
+    """No test may leave callables marked as not compilable (the engine alone from then on)."""
+    before = set(_numeric_run._BROKEN)
+    yield
+    assert _numeric_run._BROKEN == before
+
+
 @pytest.fixture
 def compile_at_once(monkeypatch):
     """Compile at the first plain impact (not after COMPILE_AFTER impacts in the engine)."""
@@ -64,8 +72,9 @@ def _pendulum(t, q, v, k):
 @pytest.mark.parametrize("method", METHODS)
 def test_a_step_and_its_dense_output_are_scipys(method):
     """A forced damped pendulum, from the same state and step size: the kernel's step (its
-    stages, error norm and the controller's accept/reject with the next size) and dense
-    output equal scipy's solver's to round-off, over 30 steps of scipy's own sequence."""
+    stages and error norm) and dense output equal scipy's solver's to round-off over 30 steps
+    of scipy's own sequence, and scipy's next size is the controller's formula
+    h·min(10, 0.9 err^(−1/(p̂+1))) of that norm (the kernel's controller: the next tests)."""
     k = 4.0
     force = _compiled_numeric._compiled._jit(_pendulum)
     tab = _compiled_numeric.tableau(method)
@@ -115,8 +124,8 @@ def test_the_flights_take_the_engines_steps(compile_at_once, kernel_impacts, met
 def test_on_a_constant_force_the_steps_are_the_error_estimates_noise(compile_at_once,
                                                                     kernel_impacts):
     """On the table (constant gravity) DOP853's error estimate is round-off: the step sizes
-    its controller takes from it differ between two summation orders (the kernel takes 802
-    step ends where the engine takes 746 for 200 impacts), while the impacts agree to 1e-9."""
+    its controller takes from it differ between two summation orders (the step counts by up
+    to 20%), while the impacts agree to 1e-9."""
     fast, slow = _both(vibrating_table(0.8, 1.2), [0.05], [4.905], (0.0, 1e4), "DOP853",
                        max_impacts=200)
     assert sum(kernel_impacts) >= 190
@@ -130,14 +139,15 @@ def test_on_a_constant_force_the_steps_are_the_error_estimates_noise(compile_at_
 def test_every_flight_is_the_exact_parabola_to_the_engines_accuracy(compile_at_once,
                                                                      kernel_impacts, method):
     """The period-5 window (r = 0.5, Γ = 3.2), 2000 impacts nearly all made by the kernel:
-    each flight against exact_table_impacts from its recorded post-impact state, to 5e-12 in
-    t and 1e-11 in v (relative to |v| + aω), as the engine (rtol 1e-10: 6.8e-13 / 2.9e-12),
-    and the same impacts as the engine to 1e-9 (the period-5 orbit is stable)."""
+    each flight against exact_table_impacts from its recorded post-impact state, to 2e-12 in
+    t and 1e-11 in v (relative to |v| + aω), as the engine (rtol 1e-10: 6.8e-13 / 2.9e-12;
+    the root on the dense output alone, without its correction: 4e-12), and the same impacts
+    as the engine to 1e-9 (the period-5 orbit is stable)."""
     fast, slow = _both(vibrating_table(0.5, 3.2), [0.05], [3.0], (0.0, 1e4), method,
                        max_impacts=2000)
     assert sum(kernel_impacts) >= 1990
     worst_t, worst_v, checked = flight_errors(fast, 0.5, 3.2)
-    assert checked >= 1990 and worst_t <= 5e-12 and worst_v <= 1e-11
+    assert checked >= 1990 and worst_t <= 2e-12 and worst_v <= 1e-11
     assert fast.status is slow.status is Status.MAX_IMPACTS
     assert np.max(np.abs(fast.impact_times - slow.impact_times)) <= 1e-9
 
@@ -196,18 +206,165 @@ def test_records_and_dense_output_are_the_engines(compile_at_once, kernel_impact
         assert np.allclose(np.concatenate(fast(t)), np.concatenate(slow(t)), rtol=0, atol=1e-9)
 
 
-def test_max_impacts_and_the_end_of_the_span(compile_at_once, kernel_impacts):
-    """max_impacts is exact across the kernel's chunks of 1024; a span ending in flight
-    ends where the engine ends it."""
-    system = vibrating_table(0.8, 1.2)
-    traj = hybrid.simulate(system, [0.05], [4.905], (0.0, 1e4), max_impacts=2500)
+def test_max_impacts_is_exact_across_the_kernels_chunks(compile_at_once, kernel_impacts):
+    """2500 impacts: three launches of at most 1024, the run stops at exactly 2500."""
+    traj = hybrid.simulate(vibrating_table(0.8, 1.2), [0.05], [4.905], (0.0, 1e4),
+                           max_impacts=2500)
     assert len(traj.impacts) == 2500 and traj.status is Status.MAX_IMPACTS
     assert len(kernel_impacts) >= 3
-    fast, slow = _both(system, [0.05], [4.905], (0.0, 300.5))
+
+
+@pytest.mark.parametrize("t_end", [300.5, 1.4])
+def test_a_span_ending_in_flight_ends_as_the_engine(compile_at_once, kernel_impacts, t_end):
+    """The impact oscillator to t₁ = 300.5 (the kernel's stretch, then the last flight in
+    the engine from the engine's restart step) and 1.4 (no impact after the first leg's):
+    the engine's rows, impacts to 1e-10 and end state to 1e-9, t[-1] = t₁ exactly, no impact
+    after t₁."""
+    fast, slow = _both(impact_oscillator(0.3), [0.0], [0.0], (0.0, t_end))
     assert fast.status is slow.status is Status.COMPLETED
-    assert fast.t[-1] == slow.t[-1] == 300.5
-    assert np.allclose(fast.q[-1], slow.q[-1], rtol=0, atol=1e-9)
+    assert fast.t[-1] == slow.t[-1] == t_end and fast.t.shape == slow.t.shape
     assert len(fast.impacts) == len(slow.impacts)
+    if fast.impacts:
+        assert fast.impact_times.max() <= t_end
+        assert np.max(np.abs(fast.impact_times - slow.impact_times)) <= 1e-10
+    assert np.allclose(fast.q[-1], slow.q[-1], rtol=0, atol=1e-9)
+    assert np.allclose(fast.v[-1], slow.v[-1], rtol=0, atol=1e-9)
+
+
+def test_the_dense_output_ends_on_each_recorded_impact(compile_at_once, kernel_impacts):
+    """Each compiled flight's last piece is the method's step to the impact: the dense output
+    1e-9 before an impact is the recorded pre-impact state carried back, to 1e-12."""
+    traj = hybrid.simulate(impact_oscillator(0.3), [0.0], [0.0], (0.0, 2000.0),
+                           max_impacts=100)
+    assert sum(kernel_impacts) >= 95
+    d = 1e-9
+    for imp in traj.impacts[1:]:
+        q, v = traj(imp.t - d)
+        assert abs(q[0] - (imp.q[0] - d * imp.v_minus[0])) <= 1e-12
+        assert abs(v[0] - imp.v_minus[0]) <= 1e-8  # (|q̈| d)
+
+
+def _coupled(t, q, v, w):
+    return np.array([3.0 * np.cos(w * t) - 2.0 * q[0] + q[1] - 0.1 * v[0],
+                     q[0] - 1.5 * q[1] - 0.1 * v[1]])
+
+
+def _stop_gap(t, q, d):
+    return d - q[0]
+
+
+def _stop_gradient(t, q):
+    return np.array([-1.0, 0.0])
+
+
+def test_a_coupled_system_with_a_full_mass_matrix_is_the_engines(compile_at_once,
+                                                                 kernel_impacts):
+    """Two coupled oscillators, A = [[2, .5], [.5, 1]], forced, one stop (e = 0.7): A⁻¹F in
+    the flights and the reset in the metric of A; the kernel makes 95% of the impacts to t = 600,
+    the engine's to 1e-9 in t and 1e-8 in v⁺."""
+    import functools
+
+    stop = hybrid.Constraint(functools.partial(_stop_gap, d=0.1), _stop_gradient,
+                             law=hybrid.Newton(0.7), name="stop")
+    system = hybrid.MechanicalSystem(np.array([[2.0, 0.5], [0.5, 1.0]]),
+                                     functools.partial(_coupled, w=1.3), [stop],
+                                     period=2 * np.pi / 1.3)
+    fast, slow = _both(system, [0.0, 0.0], [0.0, 0.0], (0.0, 600.0), max_impacts=150)
+    assert len(fast.impacts) == len(slow.impacts) > 120
+    assert sum(kernel_impacts) >= 0.95 * len(fast.impacts)
+    assert np.max(np.abs(fast.impact_times - slow.impact_times)) <= 1e-9
+    vp = np.array([i.v_plus for i in fast.impacts]) - np.array([i.v_plus for i in slow.impacts])
+    assert np.max(np.abs(vp)) <= 1e-8
+
+
+def test_the_restart_step_is_the_engines_with_the_surfaces_gamma():
+    """After impacts on the vibrating table (γ = aω² sin ωt ≠ 0): the kernel's first step,
+    min(h, ḟ₊/(4|∇f·a + γ|)), with γ by differences, is the engine's (its exact γ) to
+    1e-9 relative, where the bound is active."""
+    system = vibrating_table(0.5, 3.2)
+    c = system.constraints[0]
+    traj = hybrid.simulate(system, [0.05], [3.0], (0.0, 1e4), max_impacts=60,
+                           flow=NumericFlow(compiled=False))
+    force = _compiled_numeric.compile_force(system, 0.0, np.array([0.05]), np.array([3.0]))
+    cc = _compiled_numeric._compiled.compile_constraint(c, 0.0, np.array([0.05]))
+    active = 0
+    for imp in traj.impacts:
+        t, q, v = imp.t, imp.q, imp.v_plus
+        sep = c.normal_speed(t, q, v)
+        a_n = float(c.gradient_value(t, q) @ system.acceleration(t, q, v)) + c.gamma_value(
+            t, q, v, 1 / OMEGA)
+        y, f = np.concatenate((q, v)), np.concatenate((v, system.acceleration(t, q, v)))
+        h = _compiled_numeric._restart_step(cc.grad, cc.pgr, cc.vel, cc.pv, t, y, f, sep, 1.0,
+                                            1 / OMEGA, np.empty(1))
+        if sep > 0 and a_n < 0 and 0.25 * sep / -a_n < 1.0:
+            active += 1
+            assert math.isclose(h, 0.25 * sep / -a_n, rel_tol=1e-9)
+    assert active >= 30 and force is not None
+
+
+def _weaker(t, q, v, value):
+    return value * 0.999
+
+
+def test_a_compiled_force_that_differs_from_the_systems_fails_the_run(compile_at_once,
+                                                                     monkeypatch):
+    """A compiled force that is not the system's (as when a global it reads changed after
+    compiling) is caught at the end of the stretch: SimulationError naming it."""
+    real = _compiled_numeric.compile_force
+
+    def wrong(system, t, q, v):
+        fn, params = real(system, t, q, v)
+        return _compiled_numeric._compiled._jit(_weaker), params
+
+    monkeypatch.setattr(_compiled_numeric, "compile_force", wrong)
+    with pytest.raises(hybrid.SimulationError, match="compiled force differs"):
+        hybrid.simulate(vibrating_table(0.8, 1.2), [0.05], [4.905], (0.0, 1e3),
+                        max_impacts=100)
+
+
+def _lifting(t, q, v, value):
+    return value
+
+
+def test_a_plastic_impact_lifting_off_goes_to_the_engine_and_the_kernel_goes_on(
+        compile_at_once, kernel_impacts):
+    """e = 0 on the floor under an upward force: the impact leaves ḟ₊ = 0 and the force lifts
+    the ball off; the kernel hands that flight back (no division by ḟ₊ = 0) and remains
+    usable: a later run with the same callables makes its impacts in it."""
+    import functools
+
+    floor = fixed_floor(0.0)
+    system = hybrid.MechanicalSystem(np.eye(1), functools.partial(_lifting,
+                                                                  value=np.array([9.81])),
+                                     floor.constraints)
+    slow = hybrid.simulate(system, [1.0], [-10.0], (0.0, 3.0),
+                           flow=NumericFlow(max_step=0.05, compiled=False))
+    fast = hybrid.simulate(system, [1.0], [-10.0], (0.0, 3.0), flow=NumericFlow(max_step=0.05))
+    assert len(fast.impacts) == len(slow.impacts) and fast.status is slow.status
+    kernel_impacts.clear()
+    hybrid.simulate(fixed_floor(0.5), [1.0], [0.0], (0.0, 3.0), flow=NumericFlow(max_step=0.05))
+    assert sum(kernel_impacts) >= 5
+
+
+class _Counting(NumericFlow):
+    """A NumericFlow that counts its restarts (a subclass may step as it likes)."""
+
+    restarts = 0
+
+    def restart(self, stepper, system, t0, y0, t_bound, first_step=None):
+        _Counting.restarts += 1
+        return super().restart(stepper, system, t0, y0, t_bound, first_step)
+
+
+def test_a_numeric_flow_subclass_runs_in_the_engine(compile_at_once, kernel_impacts):
+    """Even with the kernel warm for these callables, a subclass of NumericFlow is stepped by
+    the engine through its own methods."""
+    system = vibrating_table(0.8, 1.2)
+    hybrid.simulate(system, [0.05], [4.905], (0.0, 1e3), max_impacts=50)  # warm
+    kernel_impacts.clear()
+    _Counting.restarts = 0
+    hybrid.simulate(system, [0.05], [4.905], (0.0, 1e3), max_impacts=50, flow=_Counting())
+    assert not kernel_impacts and _Counting.restarts >= 40
 
 
 # -- what it takes ------------------------------------------------------------------------------
@@ -256,7 +413,7 @@ def _nan_after(t, q, v, t_nan):
     return np.array([-G + 0.0 * np.log(t_nan - t)])
 
 
-@pytest.mark.filterwarnings("ignore:invalid value encountered in log")
+@pytest.mark.filterwarnings("ignore:invalid value encountered", "ignore:divide by zero")
 def test_a_force_that_turns_non_finite_raises_the_engines_error(compile_at_once, kernel_impacts):
     """The force turns NaN at t = 30: the kernel hands the flight back, the engine raises its
     SimulationError with the record so far (every impact before t = 30)."""

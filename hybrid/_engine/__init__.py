@@ -108,18 +108,18 @@ def simulate(system, q0, v0, t_span, *, max_impacts=None, method="DOP853", rtol=
                              f"{len(system.constraints)} constraints; got {ev.constraint}.")
     dense = check_bool(dense, "dense")
     q, v = _validated_start(system, t0, q0, v0)
-    return _run(system, flow, options, max_impacts, events, dense, t0, q).run(t0, t1, q, v)
+    return _run(system, flow, options, max_impacts, events, dense, t0, q, v).run(t0, t1, q, v)
 
 
-def _run(system, flow, options, max_impacts, events, dense, t0, q):
+def _run(system, flow, options, max_impacts, events, dense, t0, q, v):
     """The run that simulates: exact flights, compiled numeric stretches, or the engine."""
-    h = sampling_step(flow, system, options)
-    if math.isfinite(h) and not events:
-        v0 = np.zeros_like(q)  # (any velocity: exact_flight says whether the flow has them)
-        if flow.exact_flight(system, t0, q, v0) is not None:  # hybrid._exact
-            return ExactRun(system, flow, options, max_impacts, h, dense=dense)
-        if _numeric_run.eligible(system, flow, events):  # hybrid._compiled_numeric
-            return NumericRun(system, flow, options, max_impacts, h, dense=dense)
+    if not events:
+        exact = flow.exact_flight(system, t0, q, v) is not None  # hybrid._exact
+        if exact or _numeric_run.eligible(system, flow, events):  # hybrid._numeric_run
+            h = sampling_step(flow, system, options)
+            if math.isfinite(h):
+                kind = ExactRun if exact else NumericRun
+                return kind(system, flow, options, max_impacts, h, dense=dense)
     return Run(system, flow, options, max_impacts, events, dense=dense)
 
 

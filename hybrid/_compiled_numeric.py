@@ -287,6 +287,20 @@ def _restart_step(grad, pgr, vel, pv, t, y, f, sep, h, time_scale, qs):
     return h
 
 
+def _gap_and_rate(gap, pg, grad, pgr, vel, pv, T, ys, qs):
+    """The gap g and its rate ġ = ∇f·(v − w) at time T and state ys = (q, v) (qs: work)."""
+    n = qs.shape[0]
+    for i in range(n):
+        qs[i] = ys[i]
+    g = gap(T, qs, *pg)
+    gr = grad(T, qs, *pgr)
+    w = vel(T, qs, *pv)
+    d = 0.0
+    for i in range(n):
+        d += gr[i] * (ys[n + i] - w[i])
+    return g, d
+
+
 def _corrected_root(force, pf, gap, pg, grad, pgr, vel, pv, Ainv, method, TA, TB, TC, TE,
                     TE3, ta, ya, fa, T, lo, hi, K, ys, rtol, atol, work, qs):
     """The root T of the gap along the method's step from (ta, ya), the state there in `ys`.
@@ -296,18 +310,10 @@ def _corrected_root(force, pf, gap, pg, grad, pgr, vel, pv, Ainv, method, TA, TB
     stays in the bracket (lo, hi]), then that state at the final T, with the stages of that
     step in K (its own dense output is the record's last piece).
     """
-    n = qs.shape[0]
     for _ in range(2):
         _rk_step(force, pf, Ainv, method, TA, TB, TC, TE, TE3, ta, ya, fa, T - ta, K, ys,
                  rtol, atol, work)
-        for i in range(n):
-            qs[i] = ys[i]
-        g = gap(T, qs, *pg)
-        gr = grad(T, qs, *pgr)
-        w = vel(T, qs, *pv)
-        d = 0.0
-        for i in range(n):
-            d += gr[i] * (ys[n + i] - w[i])
+        g, d = _gap_and_rate(gap, pg, grad, pgr, vel, pv, T, ys, qs)
         if not (d < 0.0 and math.isfinite(g)) or g == 0.0:
             break
         T_new = T - g / d
@@ -421,15 +427,7 @@ def _flights(force, pf, gap, pg, grad, pgr, vel, pv,  # noqa: C901 (one numba lo
                             ys[i] = y_new[i]
                     else:
                         _dense_eval(method, (tau - off) / hh, ya, hh, st_c[step], ys, m)
-                    for i in range(n):
-                        qs[i] = ys[i]
-                    T = t + tau
-                    g = gap(T, qs, *pg)
-                    gr = grad(T, qs, *pgr)
-                    w = vel(T, qs, *pv)
-                    d = 0.0
-                    for i in range(n):
-                        d += gr[i] * (ys[n + i] - w[i])
+                    g, d = _gap_and_rate(gap, pg, grad, pgr, vel, pv, t + tau, ys, qs)
                     if not (math.isfinite(g) and math.isfinite(d)):
                         code = HANDED  # the engine raises the callable's error
                         break
@@ -525,4 +523,5 @@ if _compiled.available():
     _dense_nodes = numba.njit(_dense_nodes)
     _corrected_root = numba.njit(_corrected_root)
     _restart_step = numba.njit(_restart_step)
+    _gap_and_rate = numba.njit(_gap_and_rate)
     _KERNEL.append(numba.njit(_flights))

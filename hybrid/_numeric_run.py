@@ -72,9 +72,11 @@ class NumericRun(ExactRun):
         self.first: Any = None
         self.chunk = 1024 if max_impacts is None else min(1024, max_impacts)
         n = self.A.shape[0]
+        #: the kernel's impacts: t, q, v⁻, v⁺, P_n, ḟ₊, resolution, the flight's last step + 1
         self.buffers = (np.empty(self.chunk), *(np.empty((self.chunk, n)) for _ in range(3)),
-                    *(np.empty(self.chunk) for _ in range(3)),
-                    np.empty(self.chunk, dtype=np.int64))
+                        *(np.empty(self.chunk) for _ in range(3)),
+                        np.empty(self.chunk, dtype=np.int64))
+        #: the kernel's steps: t_old, h, t, y_old, y, dense coefficients, the next step's size
         cap = 4096
         self.steps = (np.empty(cap), np.empty(cap), np.empty(cap), np.empty((cap, 2 * n)),
                       np.empty((cap, 2 * n)), np.empty((cap, 7, 2 * n)), np.empty(1))

@@ -432,3 +432,56 @@ def test_a_force_that_turns_non_finite_raises_the_engines_error(compile_at_once,
 def test_numeric_flow_compiled_must_be_a_bool():
     with pytest.raises(ValueError, match="`compiled` must be"):
         NumericFlow(compiled="yes")
+
+
+def _far_floor(t, q, d):
+    return q[0] + d
+
+
+def _unit(t, q):
+    return np.ones_like(q)
+
+
+def _oscillator(t, q, v, zeta, omega):
+    return np.array([np.cos(omega * t) - q[0] - 2.0 * zeta * v[0]])
+
+
+@pytest.mark.parametrize("method", METHODS)
+@pytest.mark.parametrize("h0", [5.0, 1e-6])
+def test_the_kernels_controller_takes_scipys_steps(method, h0):
+    """The forced oscillator leaving a far floor (f = x + 100, never reached) at ẋ = 20, from
+    a first step of 5 (rejected down by the factor bound 0.2: 10 periods/2π) or 1e-6 (grown by
+    the bound 10): the kernel's step ends are scipy's solver's from the same first step, to
+    1e-7 relative over 15 steps (measured: 7e-9; each error estimate, a difference of the
+    stages, rounds to ~1e-9 of itself), and from 1e-6 over the first 2, where the bound holds
+    (the next sizes come from error estimates at round-off, which differ between orders)."""
+    import functools
+
+    c = hybrid.Constraint(functools.partial(_far_floor, d=100.0), _unit, name="floor")
+    system = hybrid.MechanicalSystem(np.eye(1), functools.partial(_oscillator, zeta=0.05,
+                                                                  omega=2.0), [c],
+                                     period=np.pi)
+    q, v = np.array([0.0]), np.array([20.0])
+    force = _compiled_numeric.compile_force(system, 0.0, q, v)
+    cc = _compiled_numeric._compiled.compile_constraint(c, 0.0, q)
+    n, cap = 1, 4096
+    out = (np.empty(4), *(np.empty((4, n)) for _ in range(3)), *(np.empty(4) for _ in range(3)),
+           np.empty(4, dtype=np.int64))
+    steps = (np.empty(cap), np.empty(cap), np.empty(cap), np.empty((cap, 2)), np.empty((cap, 2)),
+             np.empty((cap, 7, 2)), np.empty(1))
+    settings = (np.eye(1), np.eye(1), 1.0, 1e-10, 1e-12, np.inf, np.pi / 16, 20.0, 4, 0.5,
+                1e-6, 10, 1e-3)
+    zeno = np.array([np.nan, np.nan, 0.0, 0.0])
+    code, k, _ = _compiled_numeric.flights(*force, cc, method, (0.0, q, v, h0, 20.0, 1e-14),
+                                           settings, zeno, out, steps)
+    assert code == _compiled_numeric.END and k == 0  # no impact before t = 20
+    first = min(h0, 0.25 * 20.0 / 1.0)  # the restart step: ∇f·a = 1 − 2ζ·20 = −1
+    solver = (DOP853 if method == "DOP853" else RK45)(
+        lambda t, y: [y[1], np.cos(2.0 * t) - y[0] - 0.1 * y[1]], 0.0, [0.0, 20.0], 20.0,
+        rtol=1e-10, atol=1e-12, first_step=first)
+    m = 15 if h0 > 1 else 2
+    ends = []
+    for _ in range(m):
+        solver.step()
+        ends.append(solver.t)
+    assert np.allclose(steps[2][:m], ends, rtol=1e-7, atol=0)

@@ -204,6 +204,45 @@ def flight_errors(traj, restitution, gamma, leaving=1e-2, omega=2 * np.pi, g=9.8
     return worst_t, worst_v, checked
 
 
+def ensemble_flight_errors(ens, restitution, gamma, leaving=1e-2, omega=2 * np.pi, g=9.81):
+    """The largest error of an ensemble's flights of the table against the exact parabola.
+
+    Each flight from a recorded post-impact state that leaves the table at ≥ `leaving` is
+    compared with :func:`exact_table_impacts` from that state (the ensemble's counterpart of
+    :func:`flight_errors`).
+
+    Parameters
+    ----------
+    ens : hybrid.Ensemble
+        An ensemble of :func:`vibrating_table`.
+    restitution, gamma, omega, g : float
+        As in :func:`vibrating_table`.
+    leaving : float
+        The slowest separation speed of the flights compared.
+
+    Returns
+    -------
+    worst : float
+        max |Δt|, |Δv⁻|, |Δv⁺| of the next impact.
+    checked : int
+        The number of flights compared.
+    """
+    a = gamma * g / omega**2
+    worst, checked = 0.0, 0
+    for i in range(len(ens)):
+        for k in range(ens.count[i] - 1):
+            t, w = ens.t[i, k], ens.v_plus[i, k, 0]
+            if w - a * omega * np.cos(omega * t) < leaving:
+                continue
+            te, wm, wp = exact_table_impacts(restitution, gamma, t, a * np.sin(omega * t), w, 1,
+                                             omega, g)
+            worst = max(worst, abs(te[0] - ens.t[i, k + 1]),
+                        abs(wm[0] - ens.v_minus[i, k + 1, 0]),
+                        abs(wp[0] - ens.v_plus[i, k + 1, 0]))
+            checked += 1
+    return worst, checked
+
+
 def exact_table_impacts(restitution, gamma, t0, z0, w0, count, omega=2 * np.pi, g=9.81):
     """The exact impact sequence on the vibrating table, by root finding on the parabola.
 

@@ -13,7 +13,7 @@ import pytest
 import hybrid
 from hybrid import ParabolicFlow, Status
 from systems.bouncing_ball import (
-    exact_table_impacts,
+    ensemble_flight_errors,
     fixed_floor,
     period_m_orbit,
     vibrating_table,
@@ -57,18 +57,7 @@ def test_the_kernel_makes_the_plain_impacts_and_every_flight_is_exact(kernel_imp
     ens = hybrid.simulate_ensemble(vibrating_table(0.8, 1.2), q0, v0, (0.0, 1e3),
                                    max_impacts=80, flow=ParabolicFlow())
     assert sum(kernel_impacts) >= 0.95 * ens.count.sum()
-    a = 1.2 * G / OMEGA**2
-    worst, checked = 0.0, 0
-    for i in range(len(ens)):
-        for k in range(ens.count[i] - 1):
-            t, w = ens.t[i, k], ens.v_plus[i, k, 0]
-            if w - a * OMEGA * np.cos(OMEGA * t) < 1e-2:
-                continue
-            te, wm, wp = exact_table_impacts(0.8, 1.2, t, a * np.sin(OMEGA * t), w, 1)
-            worst = max(worst, abs(te[0] - ens.t[i, k + 1]),
-                        abs(wm[0] - ens.v_minus[i, k + 1, 0]),
-                        abs(wp[0] - ens.v_plus[i, k + 1, 0]))
-            checked += 1
+    worst, checked = ensemble_flight_errors(ens, 0.8, 1.2)
     assert checked > 10_000 and worst <= 1e-10
 
 

@@ -16,6 +16,7 @@ import hybrid
 from hybrid import ParabolicFlow, Status, _compiled, _ensemble
 from hybrid.relief import Sawtooth
 from systems.bouncing_ball import (
+    ensemble_flight_errors,
     exact_table_impacts,
     fixed_floor,
     floor_impact_times,
@@ -72,17 +73,7 @@ def test_every_flight_is_the_exact_parabola_to_1e10(period5_window):
     ~1e-14 at these times (sin ωt at t ~ 100), which moves the end of a flight by 1e-14/ḟ₊ and
     its velocities by Γg ≈ 31 times that, for any method (the next test bounds the gap)."""
     _, _, ens = period5_window
-    a = 3.2 * G / OMEGA**2
-    worst, checked = 0.0, 0
-    for i in range(len(ens)):
-        for k in range(ens.count[i] - 1):
-            t, w = ens.t[i, k], ens.v_plus[i, k, 0]
-            if w - a * OMEGA * np.cos(OMEGA * t) < 1e-2:
-                continue
-            te, wm, wp = exact_table_impacts(0.5, 3.2, t, a * np.sin(OMEGA * t), w, 1)
-            worst = max(worst, abs(te[0] - ens.t[i, k + 1]), abs(wm[0] - ens.v_minus[i, k + 1, 0]),
-                        abs(wp[0] - ens.v_plus[i, k + 1, 0]))
-            checked += 1
+    worst, checked = ensemble_flight_errors(ens, 0.5, 3.2)
     assert checked > 1000 and worst <= 1e-10
 
 

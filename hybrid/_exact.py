@@ -816,14 +816,13 @@ class ExactRun:
                 raise _Handover  # resting (a plastic impact) or captured: the engine's mode
         floor = gap_floor(0.0, grad, w, t, q)  # f = 0 at the located impact, to round-off
         monitor = self.zeno[i]
-        before = dict(monitor.__dict__)
         hop_below_floor = False
         if slow:  # is the hop below the gap's round-off?
             a_n = acc_n + c.gamma_value(t, q, v_plus, self.time_scale)
             hop_below_floor = a_n < 0.0 and sep * sep <= 2.0 * -a_n * floor
-        if monitor.update(t, sep, floor / -fdot) is not None or hop_below_floor:
-            monitor.__dict__.update(before)  # the engine feeds it this impact again
-            raise _Handover
+        if monitor.peek(t, sep, floor / -fdot) is not None or hop_below_floor:
+            raise _Handover  # the engine decides (and feeds its monitor this impact)
+        monitor.update(t, sep, floor / -fdot)
         impulse, normal, tangent = frame.impulse_components(v_plus - v_minus)
         return (Impact(t, q, v_minus, v_plus, i, c.name, ImpactKind.IMPACT, impulse, normal,
                        tangent, result.regime), sep, floor)

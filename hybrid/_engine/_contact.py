@@ -60,11 +60,22 @@ class ActiveContact:
     direction : ndarray, shape (k,), or None
         Unit slip direction ĉ in tangent coordinates (SLIP): fixed during a planar slip
         phase (k = 1), the current slip direction when k ≥ 2 (this is the phase's start).
+    mu : float or None
+        Friction coefficient in place of the constraint's own (the limit of an accumulating
+        impact sequence under a Coulomb impact law, :attr:`ImpactLaw.zeno_friction`); None:
+        the constraint's ``friction.mu``.
     """
 
     index: int
     state: SlipState | None = None
     direction: np.ndarray | None = None
+    mu: float | None = None
+
+    def friction_mu(self, system) -> float:
+        """μ of this contact: :attr:`mu`, else its constraint's ``friction.mu``."""
+        if self.mu is not None:
+            return self.mu
+        return system.constraints[self.index].friction.mu
 
 
 @dataclass
@@ -170,7 +181,7 @@ class ContactDynamics:
                 col = g.grad
                 if ac.state is SlipState.SLIP:
                     d = self._slip_direction(ac, g, v)
-                    col = g.grad - c.friction.mu * (g.T.T @ d)
+                    col = g.grad - ac.friction_mu(self.system) * (g.T.T @ d)
                 cols.append(col)
                 bias.append(gam)
                 sizes.append(1)
@@ -197,7 +208,7 @@ class ContactDynamics:
         weight = np.full(Lam.shape[0], 1.0 / total)
         for ac, pos, size in zip(self.contacts, normal, sizes):
             if ac.state is SlipState.STICK:
-                mu = self.system.constraints[ac.index].friction.mu
+                mu = ac.friction_mu(self.system)
                 weight[pos + 1: pos + size] = 1.0 / max(mu * Lam[pos], 1e-12 * total)
         D = np.sqrt(weight)
         z = np.linalg.lstsq(D[:, None] * null, -D * Lam, rcond=None)[0]
@@ -274,7 +285,7 @@ class ContactDynamics:
             values.append(lam[k])
             labels.append(("lift", k))
             if ac.state is SlipState.STICK:
-                mu = self.system.constraints[ac.index].friction.mu
+                mu = ac.friction_mu(self.system)
                 values.append(mu * lam[k] - np.sqrt(lam_t[k] @ lam_t[k]))
                 labels.append(("cone", k))
             elif ac.state is SlipState.SLIP:
@@ -358,7 +369,7 @@ def _lcp_nnls(W, b):
 
 
 def select_mode(system, t, q, v, candidates, previous, time_scale, *, vtol, released=(),
-                slipping=(), stopping=()):
+                slipping=(), stopping=(), limit=None):
     """The consistent mode among the touching constraints `candidates` at (t, q, v).
 
     Parameters
@@ -381,6 +392,10 @@ def select_mode(system, t, q, v, candidates, previous, time_scale, *, vtol, rele
         friction they needed).
     stopping : collection of int
         Slipping constraints whose slip velocity was located at zero: they try to stick.
+    limit : dict int -> float or None, optional
+        Constraints whose contact is the limit of an accumulating impact sequence, with the
+        friction coefficient of that limit (None: frictionless) in place of the constraint's
+        own friction (:attr:`ImpactLaw.zeno_friction`).
 
     Returns
     -------
@@ -406,20 +421,23 @@ def select_mode(system, t, q, v, candidates, previous, time_scale, *, vtol, rele
     scale = max(float(np.max(np.abs(b) / np.diag(W))), 1e-300)
     active = [i for i, x in zip(cands, lam) if x > 1e-10 * scale]
     mode = []
+    limit = {} if limit is None else limit
     for i in active:
         c = system.constraints[i]
-        if c.friction is None:
+        mu = limit[i] if i in limit else (None if c.friction is None else c.friction.mu)
+        if mu is None:
             mode.append(ActiveContact(i))
             continue
-        dyn = ContactDynamics(system, [ActiveContact(i, SlipState.STICK)], time_scale)
+        override = mu if i in limit else None
+        dyn = ContactDynamics(system, [ActiveContact(i, SlipState.STICK, mu=mu)], time_scale)
         ct = dyn.slip_velocity(t, q, v, 0)
         speed = float(np.sqrt(ct @ ct))
         if speed > vtol and i not in stopping:
-            mode.append(ActiveContact(i, SlipState.SLIP, ct / speed))
+            mode.append(ActiveContact(i, SlipState.SLIP, ct / speed, mu=override))
         else:
             prev = previous.get(i)
             mode.append(ActiveContact(i, SlipState.STICK,
-                                      None if prev is None else prev.direction))
+                                      None if prev is None else prev.direction, mu=override))
     return _make_consistent(system, t, q, v, mode, time_scale, scale, set(slipping))
 
 
@@ -439,12 +457,12 @@ def _make_consistent(system, t, q, v, mode, time_scale, scale, slipping=frozense
         for j, ac in enumerate(mode):
             if ac.state is not SlipState.STICK:
                 continue
-            mu = system.constraints[ac.index].friction.mu
+            mu = ac.friction_mu(system)
             ft = lam_t[j]
             norm = float(np.sqrt(ft @ ft))
             if norm > mu * lam[j] + tol or (ac.index in slipping and norm > 0.0):
                 # the required friction leaves the cone: slip against it
-                mode[j] = ActiveContact(ac.index, SlipState.SLIP, -ft / norm)
+                mode[j] = ActiveContact(ac.index, SlipState.SLIP, -ft / norm, mu=ac.mu)
                 slipping = slipping - {ac.index}
                 changed = True
                 break

@@ -82,6 +82,10 @@ class Run:
         self.at = Instant(system)
         self.zeno = [ZenoMonitor(options.zeno_impacts, options.zeno_speed_ratio)
                      for _ in self.cons]
+        #: the accumulation time of a completed Zeno sequence while its limit motion (the
+        #: law's :attr:`~hybrid.ImpactLaw.zeno_friction`) holds, before the contact's own
+        #: friction starts; None otherwise
+        self.zeno_until: float | None = None
         self.impacts: list[Impact] = []
         self.n_impacts = 0
         self.rec_t: list[float] = []
@@ -226,17 +230,20 @@ class Run:
     # ------------------------------------------------------------------ phase
     def _phase(self, t, y, t1, first_step):
         """Integrate the current mode from (t, y) until a transition or the end."""
+        if self.zeno_until is not None and self.zeno_until <= t:
+            return self._zeno_limit_end(t, y, first_step)
+        t_stop = t1 if self.zeno_until is None else min(t1, self.zeno_until)
         dyn = ContactDynamics(self.system, self.mode, self.time_scale) if self.mode else None
         field = self.system if dyn is None else dyn
         self.flow = self.free_flow if dyn is None else self.free_flow.contact_flow()
         self.mode_armed = None
         if self.stepper is None or first_step is None:
-            stepper = self.flow.start(field, t, y, t1, first_step)
+            stepper = self.flow.start(field, t, y, t_stop, first_step)
         else:  # the flow may reuse the previous phase's solver (NumericFlow.restart)
-            stepper = self.flow.restart(self.stepper, field, t, y, t1, first_step)
+            stepper = self.flow.restart(self.stepper, field, t, y, t_stop, first_step)
         t_cur, y_cur = t, y
         while True:
-            stepper, message, outcome = self._step(stepper, field, t_cur, y_cur, t1)
+            stepper, message, outcome = self._step(stepper, field, t_cur, y_cur, t_stop)
             self.stepper = stepper
             if outcome is not None:
                 return outcome
@@ -253,10 +260,12 @@ class Run:
             else:
                 self.last = (tb, y_end)
             if stepper.status == "finished":
+                if t_stop < t1:  # the accumulation time of a Zeno limit: friction starts
+                    return self._zeno_limit_end(tb, y_end, tb - ta)
                 raise _Stop(Status.COMPLETED, "reached the end of t_span.")
             if dyn is not None:  # go on with the step size the solver proposes next
                 h_next = getattr(stepper, "h_abs", None) or (tb - ta)
-                stepper = self.flow.restart(stepper, field, tb, y_end, t1, first_step=h_next)
+                stepper = self.flow.restart(stepper, field, tb, y_end, t_stop, first_step=h_next)
             t_cur, y_cur = tb, y_end
 
     def _scan_step(self, stepper, dyn):
@@ -452,6 +461,7 @@ class Run:
     # ------------------------------------------------------------ transitions
     def _transition(self, t, y, what, last_step):
         """Apply a transition at (t, y); return (t, y, first_step) of the next phase."""
+        self.zeno_until = None  # a transition inside [t_k, t∞] ends the Zeno limit's motion
         kind, data = what
         if kind == "impact":
             active = [ac.index for ac in self.mode]
@@ -562,6 +572,9 @@ class Run:
                 landing = abs(self.at.normal_speed(imp.constraint, t, q, imp.v_minus))
                 resolution = self._floor(imp.constraint, t, q) / max(landing, _TINY)
                 t_acc = self.zeno[imp.constraint].update(t, speed, resolution)
+                if t_acc is not None and not self._zeno_holds(imp.constraint, t, q, imp.v_plus,
+                                                              t_acc):
+                    t_acc = None  # a slowing sequence that need not accumulate: go on
                 if t_acc is None and self._hop_below_floor(imp.constraint, t, q, imp.v_plus):
                     t_acc = self.zeno[imp.constraint].accumulation()
                 if t_acc is not None and zeno_at is None:
@@ -577,14 +590,56 @@ class Run:
             v = self._complete_zeno(t, q, v, i)
             self.rec_y[-1] = np.concatenate((q, v))
             self.zeno[i].reset()
+            # over [t_k, t∞] the motion is the impacts' limit (the law's friction, none for
+            # Newton); the contact's own friction starts at t∞ (_zeno_limit_end)
+            mu = c.law.zeno_friction
+            own = None if c.friction is None else c.friction.mu
             self._select(t, self.rec_y[-1], group, entered_by=ContactStart.ZENO,
-                         zeno=(i, t_acc), impulsive=True)
+                         zeno=(i, t_acc), impulsive=True, limit={i: mu})
+            if mu != own and t_acc > t and any(ac.index == i for ac in self.mode):
+                self.zeno_until = t_acc
         else:
             self._select(t, self.rec_y[-1], group, entered_by=ContactStart.IMPACT,
                          ended_by=ContactEnd.IMPACT, impulsive=True)
         if self.max_impacts is not None and self.n_impacts >= self.max_impacts:
             raise _Stop(Status.MAX_IMPACTS,
                         f"stopped after max_impacts={self.max_impacts} impacts.")
+
+    def _zeno_holds(self, i, t, q, v_plus, t_acc) -> bool:
+        """A Zeno candidate on constraint i at t_k = `t` accumulates: the free normal
+        acceleration f̈ = ∇f·A⁻¹F + γ stays negative from t_k to t∞ + Δt_k.
+
+        It is sampled at 9 Lobatto points of [t_k, t∞ + Δt_k] along the completed motion
+        predicted to first order, q(s) = q + (s − t_k) v_c (v_c: `v_plus` with the relative
+        normal velocity set to zero). A surface that stops pressing the motion onto it before
+        then (a vibrating table lifting the ball off) ends the sequence by a flight, not by an
+        accumulation; the margin Δt_k (the last interval) keeps the contact that follows a
+        completion at least that long, so no completion is followed by an immediate lift-off.
+        """
+        v_c = self._complete_zeno(t, q, v_plus, i)
+        c = self.cons[i]
+        end = t_acc + (self.zeno[i].last_dt or 0.0)
+        for s in t + (end - t) * lobatto_nodes(9):
+            qs = q + (s - t) * v_c
+            a_n = (float(c.gradient_value(s, qs) @ self.system.acceleration(s, qs, v_c))
+                   + c.gamma_value(s, qs, v_c, self.time_scale))
+            if not a_n < 0.0:
+                return False
+        return True
+
+    def _zeno_limit_end(self, t, y, last_step):
+        """At the accumulation time t∞ of a completed sequence the contact's friction starts.
+
+        Returns the next phase's (t, y, first_step), as :meth:`_transition`.
+        """
+        self.zeno_until = None
+        if self.rec_t[-1] < t:  # without dense storage the step's end is not yet recorded
+            self._record(t, y)
+        self.last = None
+        held = [ac.index for ac in self.mode]
+        self._select(t, self.rec_y[-1], held + self._touching(t, y[:self.n], set(held)),
+                     entered_by=ContactStart.DIRECT)
+        return self.rec_t[-1], self.rec_y[-1], last_step
 
     def _complete_zeno(self, t, q, v, i):
         """Set the relative normal velocity of constraint i to zero (the sequence's limit)."""
@@ -602,7 +657,8 @@ class Run:
                                 f"impact(s) on constraint {ev.constraint}.")
 
     def _select(self, t, y, candidates, *, entered_by, ended_by=ContactEnd.LIFT_OFF,
-                released=(), zeno=None, slipping=(), stopping=(), impulsive=False):
+                released=(), zeno=None, slipping=(), stopping=(), impulsive=False,
+                limit=None):
         """Choose the mode at (t, y) among `candidates` and update the contact records.
 
         The active contacts stay candidates (held at ḟ = 0 by the mode's projection), except
@@ -620,7 +676,7 @@ class Run:
         try:
             mode = select_mode(self.system, t, q, v, cands, previous, self.time_scale,
                                vtol=1e-7 * (float(np.linalg.norm(v)) + _EPS), released=released,
-                               slipping=slipping, stopping=stopping)
+                               slipping=slipping, stopping=stopping, limit=limit)
         except ModeError as err:
             raise SimulationError(str(err), self._trajectory(Status.FAILED, str(err))) from None
         new = {ac.index: ac for ac in mode}
@@ -657,7 +713,7 @@ class Run:
                 t_start = zeno[1] if zeno is not None and zeno[0] == i else t
                 self.open[i] = {"t_start": t_start, "entered_by": (
                     ContactStart.ZENO if zeno is not None and zeno[0] == i else entered_by),
-                    "slip": [], "state": ac.state, "slip_t0": t}
+                    "slip": [], "state": ac.state, "slip_t0": t_start}
             elif rec["state"] is not ac.state:
                 if t > rec["slip_t0"]:
                     rec["slip"].append(SlipInterval(rec["slip_t0"], t, rec["state"]))

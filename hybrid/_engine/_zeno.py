@@ -2,21 +2,32 @@
 
 from __future__ import annotations
 
-__all__ = ["ZenoMonitor"]
+import copy
+from collections import deque
+
+__all__ = ["RATE_TOLERANCE", "ZenoMonitor"]
+
+#: the ratios Δt_j/Δt_{j−1} of the run's last intervals must agree with their mean ρ̄ to
+#: within this fraction of 1 − ρ̄: the extrapolated remainder Δt ρ̄/(1 − ρ̄) is then known to
+#: about ±30 % (a run whose ratios drift towards 1 is a slowing sequence that need not
+#: accumulate: the relative acceleration of a vibrating table weakening towards lift-off)
+RATE_TOLERANCE = 0.25
 
 
 class ZenoMonitor:
     """Detects an accumulating impact sequence on one constraint and extrapolates its end.
 
     A run of at least `impacts` consecutive shrinking inter-impact intervals whose separation
-    speed has fallen below `speed_ratio` of its value at the start of the run is Zeno. An
-    interval counts as shrinking when it exceeds the previous one by no more than twice the
-    resolution of the impact times (the gap's round-off over the landing speed: slow landings
-    late in a long run are located no more sharply than that, and their intervals would
-    otherwise look randomly growing). The
-    accumulation time is the sum of the geometric series of the remaining intervals,
-    t∞ = t_k + Δt_k r/(1 − r) with r = Δt_k/Δt_{k−1} (exact for a constant normal
-    acceleration and restitution: a ball dropped on a floor).
+    speed has fallen below `speed_ratio` of its value at the start of the run, and whose last
+    `impacts` intervals fit one geometric rate ρ < 1 (each ratio Δt_j/Δt_{j−1} within
+    :data:`RATE_TOLERANCE` · (1 − ρ̄) of their mean ρ̄), is a Zeno candidate. An interval
+    counts as shrinking when it exceeds the previous one by no more than twice the resolution
+    of the impact times (the gap's round-off over the landing speed: slow landings late in a
+    long run are located no more sharply than that, and their intervals would otherwise look
+    randomly growing). The accumulation time is the sum of the geometric series of the
+    remaining intervals, t∞ = t_k + Δt_k ρ/(1 − ρ) with the last ratio ρ (exact for a constant normal acceleration
+    and restitution: a ball dropped on a floor). The engine completes a candidate only when
+    the free normal acceleration also stays negative up to t∞ (``Run._zeno_holds``).
     """
 
     def __init__(self, impacts: int, speed_ratio: float):
@@ -31,6 +42,8 @@ class ZenoMonitor:
         self.run = 0
         self.run_speed = 0.0
         self.ratio = 0.0
+        #: the ratios Δt_j/Δt_{j−1} of the current run of shrinking intervals (the last ones)
+        self.ratios: deque[float] = deque(maxlen=self.impacts)
 
     def update(self, t: float, speed: float, resolution: float = 0.0) -> float | None:
         """Record an impact at `t` with separation speed `speed`.
@@ -40,7 +53,7 @@ class ZenoMonitor:
         Returns
         -------
         float or None
-            The extrapolated accumulation time if Zeno is detected, else None.
+            The extrapolated accumulation time if the sequence is a Zeno candidate, else None.
         """
         if self.last_t is None:
             self.last_t, self.run_speed = t, speed
@@ -50,17 +63,38 @@ class ZenoMonitor:
             self.run += 1
         else:
             self.run, self.run_speed = 0, speed
+            self.ratios.clear()
         prev_dt, self.last_dt, self.last_t = self.last_dt, dt, t
         self.ratio = dt / prev_dt if prev_dt else 0.0
-        if self.run >= self.impacts and speed <= self.speed_ratio * self.run_speed:
+        if self.run:
+            self.ratios.append(self.ratio)
+        if (self.run >= self.impacts and speed <= self.speed_ratio * self.run_speed
+                and self.geometric()):
             return self.accumulation()
         return None
 
-    def accumulation(self) -> float:
-        """The accumulation time extrapolated from the last impact: t_k + Δt_k r/(1 − r).
+    def peek(self, t: float, speed: float, resolution: float = 0.0) -> float | None:
+        """What :meth:`update` would return for this impact, leaving the monitor unchanged."""
+        trial = copy.copy(self)
+        trial.ratios = deque(self.ratios, maxlen=self.impacts)
+        return trial.update(t, speed, resolution)
 
-        The last impact's time when there is no shrinking interval to extrapolate (the
-        remaining flights are then taken as negligible: see :meth:`ZenoRun` users).
+    def geometric(self) -> bool:
+        """The run's last intervals fit one rate ρ̄ < 1 (see :data:`RATE_TOLERANCE`)."""
+        if not self.ratios:
+            return False
+        mean = sum(self.ratios) / len(self.ratios)
+        if not 0.0 < mean < 1.0:
+            return False
+        return max(abs(r - mean) for r in self.ratios) <= RATE_TOLERANCE * (1.0 - mean)
+
+    def accumulation(self) -> float:
+        """The accumulation time extrapolated from the last impact: t_k + Δt_k ρ/(1 − ρ).
+
+        ρ = Δt_k/Δt_{k−1} is the last ratio (under a slowly varying normal acceleration it is
+        the one closest to the remaining ones). The last impact's time when there is no
+        shrinking interval to extrapolate (the remaining flights are then taken as
+        negligible: a hop below the gap's round-off).
         """
         if self.last_t is None:
             raise ValueError("no impact recorded")

@@ -51,6 +51,21 @@ class ImpactLaw(ABC):
     they need a minimum number of degrees of freedom.
     """
 
+    @property
+    def zeno_friction(self) -> float | None:
+        """Coulomb coefficient of the law's limit under accumulating impacts; None: none.
+
+        When impacts accumulate on a constraint (Zeno), the engine completes the sequence and
+        holds the contact from the last impact t_k; over [t_k, t∞] the motion is the limit of
+        the impacts, and friction of the contact (``Constraint.friction``) starts only at the
+        accumulation time t∞. The default, None, is a law whose impacts leave the tangential
+        velocity (in the metric of A) unchanged: Newton's, and any law without tangential
+        impulse in that limit, so the limit is frictionless. A Coulomb impact law returns its
+        μ: each impact's tangential impulse is bounded by μ times its normal impulse, and so
+        is their sum.
+        """
+        return None
+
     def check_dimension(self, n) -> None:
         """Check that the law applies to a system with `n` degrees of freedom.
 

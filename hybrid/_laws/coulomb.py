@@ -351,6 +351,11 @@ class CoulombImpact(ImpactLaw):
         object.__setattr__(self, "e", check_restitution(self.e))
         object.__setattr__(self, "restitution", _restitution(self.restitution))
 
+    @property
+    def zeno_friction(self) -> float:
+        """μ: accumulating Coulomb impacts are, in the limit, Coulomb friction with the same μ."""
+        return self.mu
+
     # -- the impulse map u⁻ ↦ P -------------------------------------------------------------
     def _contact(self, frame: ContactFrame):
         G = frame.contact_rows()

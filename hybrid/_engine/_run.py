@@ -606,10 +606,10 @@ class Run:
                         f"stopped after max_impacts={self.max_impacts} impacts.")
 
     def _zeno_holds(self, i, t, q, v_plus, t_acc) -> bool:
-        """A Zeno candidate on constraint i at t_k = `t` accumulates: the free normal
-        acceleration f̈ = ∇f·A⁻¹F + γ stays negative from t_k to t∞ + Δt_k.
+        """Whether a Zeno candidate on constraint i at t_k = `t` accumulates.
 
-        It is sampled at 9 Lobatto points of [t_k, t∞ + Δt_k] along the completed motion
+        It does when the free normal acceleration f̈ = ∇f·A⁻¹F + γ stays negative from t_k to
+        t∞ + Δt_k, sampled at 9 Lobatto points of [t_k, t∞ + Δt_k] along the completed motion
         predicted to first order, q(s) = q + (s − t_k) v_c (v_c: `v_plus` with the relative
         normal velocity set to zero). A surface that stops pressing the motion onto it before
         then (a vibrating table lifting the ball off) ends the sequence by a flight, not by an

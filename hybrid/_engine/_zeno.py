@@ -25,9 +25,10 @@ class ZenoMonitor:
     of the impact times (the gap's round-off over the landing speed: slow landings late in a
     long run are located no more sharply than that, and their intervals would otherwise look
     randomly growing). The accumulation time is the sum of the geometric series of the
-    remaining intervals, t∞ = t_k + Δt_k ρ/(1 − ρ) with the last ratio ρ (exact for a constant normal acceleration
-    and restitution: a ball dropped on a floor). The engine completes a candidate only when
-    the free normal acceleration also stays negative up to t∞ (``Run._zeno_holds``).
+    remaining intervals, t∞ = t_k + Δt_k ρ/(1 − ρ) with the last ratio ρ (exact for a
+    constant normal acceleration and restitution: a ball dropped on a floor). The engine
+    completes a candidate only when the free normal acceleration also stays negative up to
+    t∞ (``Run._zeno_holds``).
     """
 
     def __init__(self, impacts: int, speed_ratio: float):

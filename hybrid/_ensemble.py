@@ -41,6 +41,7 @@ import numpy as np
 
 from ._bracket import IllinoisBrackets
 from ._engine import ContactHandling, EngineOptions, simulate
+from ._engine._zeno import RATE_TOLERANCE, accumulates
 from ._exact import hermite_root, interval_events
 from ._flow import Flow, NumericFlow, ParabolicFlow, check_constant_acceleration
 from ._laws import Newton
@@ -56,6 +57,7 @@ _WINDOW = 24
 #: samples of the geometric head after an impact
 _HEAD = 8
 _EPS = np.finfo(float).eps
+_TINY = np.finfo(float).tiny
 _MAX_ITER = 200
 #: refinement steps by the quadratic model before every other one is an Illinois step
 _MODEL_STEPS = 8
@@ -132,8 +134,10 @@ def simulate_ensemble(system, q0, v0, t_span, *, max_impacts, flow: Flow | None 
     method, rtol, atol :
         As in :func:`simulate`, for the default flow.
     options : EngineOptions, optional
-        For the member-by-member path (default ``EngineOptions(contact=ContactHandling.STOP)``,
-        so that chattering ends with ``Status.ZENO`` there too).
+        Default ``EngineOptions(contact=ContactHandling.STOP)``: chattering ends a member with
+        ``Status.ZENO`` at the impact where :func:`simulate` with these options stops (the
+        same Zeno test on every path: ``zeno_impacts``, ``zeno_speed_ratio``); on the
+        member-by-member path, every option of :func:`simulate`.
     workers : int
         Processes for the member-by-member path (> 1: through :func:`sweep`, the system must
         pickle); the vectorized path runs in this process.
@@ -164,7 +168,7 @@ def simulate_ensemble(system, q0, v0, t_span, *, max_impacts, flow: Flow | None 
     if options is None:
         options = EngineOptions(contact=ContactHandling.STOP)
     if isinstance(flow, ParabolicFlow) and _vectorizable(system):
-        return _Vectorized(system, flow, t0, t1, K).run(Q0, V0)
+        return _Vectorized(system, flow, t0, t1, K, options).run(Q0, V0)
     return _member_by_member(system, Q0, V0, (t0, t1), K, flow, options, workers)
 
 
@@ -240,8 +244,66 @@ class _Record:
         self.count = np.zeros(M, dtype=int)
         self.status = np.full(M, Status.MAX_IMPACTS, dtype=object)
 
+    def truncate(self, m, k):
+        """Keep the first `k` impacts of member `m`."""
+        self.t[m, k:] = np.nan
+        self.q[m, k:] = self.vm[m, k:] = self.vp[m, k:] = np.nan
+        self.con[m, k:] = -1
+        self.count[m] = min(self.count[m], k)
+
     def result(self) -> Ensemble:
         return Ensemble(self.t, self.q, self.vm, self.vp, self.con, self.count, self.status)
+
+
+class _ZenoMonitors:
+    """:class:`~hybrid._engine._zeno.ZenoMonitor` of M members as arrays (the same rule).
+
+    Each member's last impact time, last interval, run of shrinking intervals, the
+    separation speed at the run's start and the run's last `impacts` ratios (a ring).
+    """
+
+    def __init__(self, M, impacts, speed_ratio):
+        self.impacts, self.speed_ratio = impacts, speed_ratio
+        self.last_t = np.full(M, np.nan)
+        self.last_dt = np.full(M, np.nan)
+        self.run = np.zeros(M, dtype=int)
+        self.run_speed = np.zeros(M)
+        self.ratio = np.zeros(M)
+        self.ratios = np.zeros((M, impacts))
+
+    def update(self, rows, t, speed, resolution):
+        """Record an impact of each member `rows`; the accumulation time of the candidates.
+
+        Returns an array (m,): t∞ = t_k + Δt_k ρ/(1 − ρ) where the member's sequence is a
+        candidate, NaN elsewhere.
+        """
+        first = np.isnan(self.last_t[rows])
+        dt = t - self.last_t[rows]
+        prev = self.last_dt[rows]
+        shrink = ~first & ~np.isnan(prev) & (dt < prev + 2.0 * resolution)
+        run = np.where(shrink, self.run[rows] + 1, 0)
+        self.run_speed[rows] = np.where(shrink, self.run_speed[rows], speed)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            ratio = np.where(~np.isnan(prev) & (prev != 0), dt / prev, 0.0)
+        ring = self.ratios[rows]
+        ring[~shrink] = np.nan
+        pos = np.flatnonzero(shrink)
+        ring[pos, (run[pos] - 1) % self.impacts] = ratio[pos]
+        self.ratios[rows] = ring
+        self.run[rows] = run
+        self.ratio[rows] = np.where(first, self.ratio[rows], ratio)
+        self.last_dt[rows] = np.where(first, prev, dt)
+        self.last_t[rows] = t
+        full = run >= self.impacts
+        with np.errstate(invalid="ignore"):
+            mean = np.where(full, np.mean(ring, axis=1), np.nan)
+            spread = np.max(np.abs(ring - mean[:, None]), axis=1)
+            cand = (full & (speed <= self.speed_ratio * self.run_speed[rows])
+                    & (0.0 < mean) & (mean < 1.0) & (spread <= RATE_TOLERANCE * (1.0 - mean)))
+            r = self.ratio[rows]
+            t_acc = np.where(cand & (0.0 < r) & (r < 1.0),
+                             t + self.last_dt[rows] * r / (1.0 - r), t)
+        return np.where(cand, t_acc, np.nan)
 
 
 # -- the vectorized path -----------------------------------------------------------------------
@@ -306,7 +368,8 @@ class _Brackets(NamedTuple):
 class _Vectorized:
     """The members advancing together on exact parabolas (see the module docstring)."""
 
-    def __init__(self, system: MechanicalSystem, flow: ParabolicFlow, t0, t1, K):
+    def __init__(self, system: MechanicalSystem, flow: ParabolicFlow, t0, t1, K,
+                 options: EngineOptions):
         steps = [flow.max_step] + ([system.period / _PER_PERIOD] if system.period else [])
         self.h = min(steps)
         if not math.isfinite(self.h):
@@ -314,6 +377,7 @@ class _Vectorized:
                              "time grid: give `flow=ParabolicFlow(max_step=...)` (the time "
                              "scale of the constraints) or a system with a `period`.")
         self.system, self.flow, self.t0, self.t1, self.K = system, flow, t0, t1, K
+        self.opt = options  # its Zeno test (zeno_impacts, zeno_speed_ratio)
         self.cons = system.constraints
         self.Ainv = np.linalg.inv(np.asarray(system.mass, dtype=float))  # constant
         #: the callables' key of the compiled kernel's bookkeeping (None: no kernel possible)
@@ -337,14 +401,17 @@ class _Vectorized:
         self.last = np.full(M, -1)
         self.sep = np.full(M, np.inf)  # ḟ₊ of the constraint just hit
         rec = _Record(M, self.K, n)
+        self.monitors = _ZenoMonitors(M, self.opt.zeno_impacts, self.opt.zeno_speed_ratio)
         kernel = None
         active = np.arange(M)
         while active.size:
+            before = rec.count.copy()
             active = self._round(active, rec)
             if kernel is None and active.size:
                 kernel = self._kernel(Q0)
             if kernel and active.size and not self.broken:
                 active = self._compiled_round(kernel, active, rec)
+            active = self._zeno(active, before, rec)
         if kernel:  # the one constraint: every impact the kernel recorded is on it
             rec.con[~np.isnan(rec.t)] = 0
         elif self.key is not None:
@@ -373,6 +440,53 @@ class _Vectorized:
         self.t[rows], self.q[rows], self.v[rows], self.last[rows] = T, Q, Vp, con
         self.sep[rows] = sp
         return rows[rec.count[rows] < self.K]
+
+    def _zeno(self, active, before, rec: _Record):
+        """Feed the members' Zeno monitors the impacts made since `before` (counts, (M,)).
+
+        The engine's test, impact by impact (:class:`~hybrid._engine._zeno.ZenoMonitor` and
+        :func:`~hybrid._engine._zeno.accumulates`): a member whose impacts accumulate ends
+        ``Status.ZENO`` at the impact where :func:`~hybrid.simulate` with
+        ``ContactHandling.STOP`` stops, whichever path (numpy or the kernel) made them; its
+        later records are dropped. Returns the members of `active` that go on.
+        """
+        ended = np.zeros(rec.count.size, dtype=bool)
+        for k in range(int(before.min(initial=0)), int(rec.count.max(initial=0))):
+            rows = np.flatnonzero((before <= k) & (k < rec.count) & ~ended)
+            if not rows.size:
+                continue
+            T, Q, Vm, Vp = rec.t[rows, k], rec.q[rows, k], rec.vm[rows, k], rec.vp[rows, k]
+            con = rec.con[rows, k]
+            con = np.where(con < 0, 0, con)  # the kernel's records name no constraint (one)
+            for c in np.unique(con):
+                sel = con == c
+                r = rows[sel]
+                fm, fp, floor = self._normal_speeds(c, T[sel], Q[sel], Vm[sel], Vp[sel])
+                t_acc = self.monitors.update(r, T[sel], fp, floor / np.maximum(-fm, _TINY))
+                for j in np.flatnonzero(np.isfinite(t_acc)):
+                    m = r[j]
+                    end = t_acc[j] + self.monitors.last_dt[m]
+                    time_scale = (self.system.period / (2 * np.pi) if self.system.period
+                                  else 1.0)
+                    if accumulates(self.system, int(c), float(T[sel][j]), Q[sel][j],
+                                   Vp[sel][j], end, time_scale):
+                        ended[m] = True
+                        rec.status[m] = Status.ZENO
+                        rec.truncate(m, k + 1)
+        return active[~ended[active]]
+
+    def _normal_speeds(self, c, T, Q, Vm, Vp):
+        """ḟ₋, ḟ₊ and the gap's round-off floor of constraint c at impacts, shapes (m,)."""
+        cst = self.cons[c]
+        n = Q.shape[1]
+        G = np.broadcast_to(np.asarray(cst.gradient(T, Q.T), dtype=float), (n, T.size))
+        W = (np.zeros_like(G) if cst.velocity is None
+             else np.broadcast_to(np.asarray(cst.velocity(T, Q.T), dtype=float), (n, T.size)))
+        fm = np.sum(G * (Vm.T - W), axis=0)
+        fp = np.sum(G * (Vp.T - W), axis=0)
+        floor = 64 * _EPS * np.linalg.norm(G, axis=0) * (
+            1.0 + np.linalg.norm(Q, axis=1) + np.abs(T) * np.linalg.norm(W, axis=0))
+        return fm, fp, floor
 
     # -- the compiled kernel (hybrid._compiled_ensemble) -------------------------------------
 
@@ -709,10 +823,11 @@ class _Vectorized:
                 N = self.Ainv @ G
                 fdot = np.sum(G * vrel, axis=0)
                 Vp[sel] = (Vm[sel].T - (1.0 + cst.law.e) * fdot / np.sum(G * N, axis=0) * N).T
-            else:
-                A = self.system.mass_matrix(self.t0, Q[0])
+            else:  # each member's own mass matrix and contact tangent (Coulomb, rough laws)
                 for k, i in enumerate(sel):
-                    Vp[i] = W[:, k] + cst.law(A, G[:, k], vrel[:, k])
+                    A = self.system.mass_matrix(T[i], Q[i])
+                    Vp[i] = W[:, k] + cst.law(A, G[:, k], vrel[:, k],
+                                              cst.tangent_value(T[i], Q[i]))
             sep[sel] = np.sum(G * (Vp[sel].T - W), axis=0)
         return Vp, sep
 

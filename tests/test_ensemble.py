@@ -96,7 +96,8 @@ def test_slow_flights_end_within_the_conditioning_of_their_landing(period5_windo
             bound = 1e-15 * (1 + OMEGA * te[0]) / landing
             worst = max(worst, abs(te[0] - ens.t[i, k + 1]) / bound)
             checked += 1
-    assert checked > 100 and worst <= 1.0
+    # (members end ZENO where simulate(contact=STOP) does, so about 40 such flights remain)
+    assert checked > 30 and worst <= 1.0
 
 
 def test_every_recorded_impact_is_on_the_table_to_round_off(period5_window):
@@ -138,11 +139,13 @@ def test_same_impacts_as_the_numeric_engine(period5_window):
 
 def test_floor_impacts_are_the_closed_form_until_zeno(path):
     """A ball dropped on a fixed floor (r = 0.5): impact times of floor_impact_times to 1e-11;
-    the impacts accumulate and each member ends with Status.ZENO before max_impacts."""
+    the impacts accumulate and each member ends with Status.ZENO before max_impacts, at the
+    impact where simulate(contact=STOP) ends (its 12th: zeno_impacts = 10 shrinking
+    intervals, the speed below 1e-3 of the run's first, one rate 1/2)."""
     h = np.array([0.3, 1.0, 2.0])
     ens = hybrid.simulate_ensemble(fixed_floor(0.5), h[:, None], np.zeros((3, 1)), (0.0, 50.0),
                                    max_impacts=200, flow=ParabolicFlow(max_step=0.05))
-    assert all(s is Status.ZENO for s in ens.status) and np.all(ens.count >= 15)
+    assert all(s is Status.ZENO for s in ens.status) and np.all(ens.count == 12)
     for i in range(3):
         ref = floor_impact_times(h[i], 0.5, ens.count[i])
         assert np.max(np.abs(ref - ens.t[i, :ens.count[i]])) <= 1e-11

@@ -38,7 +38,7 @@ from ._contact import ActiveContact, ContactDynamics, ModeError, select_mode
 from ._guards import scan_guards, sign_crossing
 from ._options import ContactHandling
 from ._resets import Instant, resolve
-from ._zeno import ZenoMonitor
+from ._zeno import ZenoMonitor, accumulates
 
 __all__ = ["Run"]
 
@@ -606,26 +606,9 @@ class Run:
                         f"stopped after max_impacts={self.max_impacts} impacts.")
 
     def _zeno_holds(self, i, t, q, v_plus, t_acc) -> bool:
-        """Whether a Zeno candidate on constraint i at t_k = `t` accumulates.
-
-        It does when the free normal acceleration f̈ = ∇f·A⁻¹F + γ stays negative from t_k to
-        t∞ + Δt_k, sampled at 9 Lobatto points of [t_k, t∞ + Δt_k] along the completed motion
-        predicted to first order, q(s) = q + (s − t_k) v_c (v_c: `v_plus` with the relative
-        normal velocity set to zero). A surface that stops pressing the motion onto it before
-        then (a vibrating table lifting the ball off) ends the sequence by a flight, not by an
-        accumulation; the margin Δt_k (the last interval) keeps the contact that follows a
-        completion at least that long, so no completion is followed by an immediate lift-off.
-        """
-        v_c = self._complete_zeno(t, q, v_plus, i)
-        c = self.cons[i]
+        """Whether the candidate on constraint i at `t` accumulates (:func:`accumulates`)."""
         end = t_acc + (self.zeno[i].last_dt or 0.0)
-        for s in t + (end - t) * lobatto_nodes(9):
-            qs = q + (s - t) * v_c
-            a_n = (float(c.gradient_value(s, qs) @ self.system.acceleration(s, qs, v_c))
-                   + c.gamma_value(s, qs, v_c, self.time_scale))
-            if not a_n < 0.0:
-                return False
-        return True
+        return accumulates(self.system, i, t, q, v_plus, end, self.time_scale)
 
     def _zeno_limit_end(self, t, y, last_step):
         """At the accumulation time t∞ of a completed sequence the contact's friction starts.

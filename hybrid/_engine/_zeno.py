@@ -5,7 +5,9 @@ from __future__ import annotations
 import copy
 from collections import deque
 
-__all__ = ["RATE_TOLERANCE", "ZenoMonitor"]
+import numpy as np
+
+__all__ = ["RATE_TOLERANCE", "ZenoMonitor", "accumulates"]
 
 #: the ratios Δt_j/Δt_{j−1} of the run's last intervals must agree with their mean ρ̄ to
 #: within this fraction of 1 − ρ̄: the extrapolated remainder Δt ρ̄/(1 − ρ̄) is then known to
@@ -28,7 +30,7 @@ class ZenoMonitor:
     remaining intervals, t∞ = t_k + Δt_k ρ/(1 − ρ) with the last ratio ρ (exact for a
     constant normal acceleration and restitution: a ball dropped on a floor). The engine
     completes a candidate only when the free normal acceleration also stays negative up to
-    t∞ (``Run._zeno_holds``).
+    t∞ (:func:`accumulates`).
     """
 
     def __init__(self, impacts: int, speed_ratio: float):
@@ -102,3 +104,45 @@ class ZenoMonitor:
         if self.last_dt is None or not 0.0 < self.ratio < 1.0:
             return self.last_t
         return self.last_t + self.last_dt * self.ratio / (1.0 - self.ratio)
+
+
+def accumulates(system, i: int, t: float, q, v_plus, t_end: float, time_scale: float) -> bool:
+    """Whether a Zeno candidate on constraint `i` at t_k = `t` accumulates.
+
+    It does when the free normal acceleration f̈ = ∇f·A⁻¹F + γ stays negative from t_k to
+    `t_end` (t∞ + Δt_k), sampled at 9 Lobatto points along the completed motion predicted to
+    first order, q(s) = q + (s − t_k) v_c, where v_c is `v_plus` with the relative normal
+    velocity set to zero (in the metric of A). A surface that stops pressing the motion onto
+    it before then (a vibrating table lifting the ball off) ends the sequence by a flight,
+    not by an accumulation; the margin Δt_k (the last interval) keeps the contact that
+    follows a completion at least that long, so no completion is followed by an immediate
+    lift-off. One function for every path (:func:`~hybrid.simulate`, the ensembles).
+
+    Parameters
+    ----------
+    system : MechanicalSystem
+    i : int
+        The constraint.
+    t : float
+        The last impact t_k.
+    q, v_plus : ndarray, shape (n,)
+        The configuration and post-impact velocity at t_k.
+    t_end : float
+        The end of the check, ≥ `t`.
+    time_scale : float
+        Scale of γ's difference steps (``system.period / 2π`` or 1).
+    """
+    from .._dense import lobatto_nodes
+
+    c = system.constraints[i]
+    grad = c.gradient_value(t, q)
+    N = np.linalg.solve(system.mass_matrix(t, q), grad)
+    w = c.surface_velocity(t, q)
+    v_c = v_plus - float(grad @ (v_plus - w)) / float(grad @ N) * N
+    for s in t + (t_end - t) * lobatto_nodes(9):
+        qs = q + (s - t) * v_c
+        a_n = (float(c.gradient_value(s, qs) @ system.acceleration(s, qs, v_c))
+               + c.gamma_value(s, qs, v_c, time_scale))
+        if not a_n < 0.0:
+            return False
+    return True

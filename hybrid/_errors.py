@@ -114,22 +114,29 @@ class ContinuationError(HybridError):
 
     Either not even one step succeeded (``failures`` says why), or the computation raised an
     error that is not a step failure of the continuation (a user's ``make_map`` raising, a
-    :class:`SimulationError` of the model): that error is chained as ``__cause__``.
+    :class:`SimulationError` of the model): that error is chained as ``__cause__``. The
+    message names a parameter inside the continuation's range, and the points computed up to
+    the failure are kept as ``branch``.
 
     Parameters
     ----------
     message : str
     failures : tuple of (float, Exception)
         The step failures met: (parameter of the failed trial point, the exception).
+    branch : Branch, optional
+        The branch computed up to the failure (at least its starting point; its ``message``
+        says why it stopped).
 
     Attributes
     ----------
     failures : tuple of (float, Exception)
+    branch : Branch or None
     """
 
-    def __init__(self, message: str, failures: tuple = ()):
+    def __init__(self, message: str, failures: tuple = (), branch=None):
         super().__init__(message)
         self.failures = tuple(failures)
+        self.branch = branch
 
 
 class SweepError(HybridError):

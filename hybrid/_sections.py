@@ -499,7 +499,10 @@ class PoincareSection(ABC):
             t mod T in [0, T) (T the system's period, or the stroboscopic period), else t.
         """
         T = self._wrap_period(system)
-        return float(t % T) if T is not None else float(t)
+        if T is None:
+            return float(t)
+        r = float(t % T)
+        return r if r < T else 0.0  # t % T rounds to T for t just below a multiple of T
 
     # ------------------------------------------------------------------- hooks
     @abstractmethod

@@ -423,3 +423,15 @@ def test_with_tolerances_refuses_a_user_flow_and_bad_values():
                                 flow=hybrid.ParabolicFlow(max_step=0.1))
     with pytest.raises(ValueError, match="user `flow`"):
         flowed.with_tolerances(1e-12, 1e-14)
+
+
+def test_reported_section_time_lies_in_one_period():
+    """t mod T rounds to T for t just below a multiple of T (the table's orbit at the phase of
+    its fold, 1e-17 before the period): the reported time is then 0, never T."""
+    from systems.bouncing_ball import vibrating_table
+
+    sysm = vibrating_table(0.5, 1.3)  # period 1
+    sec = ImpactSection(0)
+    assert sec.wrap(sysm, -1e-17) == 0.0
+    assert sec.wrap(sysm, 3.0) == 0.0 and sec.wrap(sysm, -0.25) == 0.75
+    assert 0.0 <= sec.wrap(sysm, -7.8e-15) < 1.0

@@ -10,7 +10,9 @@ d = X it grazes the stop. Everything here is closed form (derived in
 * :func:`period_one_orbit` — the impacting period-1 orbit (one impact per forcing period):
   its impact phase, impact velocity, monodromy matrix (flow matrix × saltation at the stop)
   and multipliers;
-* :func:`period_doubling_distance` — the ε = (X − d)/X at which its multiplier reaches −1.
+* :func:`period_doubling_distance` — the ε = (X − d)/X at which its multiplier reaches −1;
+* :func:`flight_grazing_stop` — the d at which its flight touches the stop between impacts
+  (:func:`flight_peak`: the flight's interior maximum of x).
 
 Near grazing the impact velocity is linear in ε (v⁻ ≈ κ ε, κ = −βX/α of the derivation) and the
 saltation matrix carries a 1/v⁻ term, so the leading multiplier diverges like 1/ε as ε → 0.
@@ -22,7 +24,7 @@ from dataclasses import dataclass
 from functools import partial
 
 import numpy as np
-from scipy.optimize import brentq
+from scipy.optimize import brentq, minimize_scalar
 
 from hybrid import (
     Constraint,
@@ -34,8 +36,9 @@ from hybrid import (
     check_restitution,
 )
 
-__all__ = ["FreeResponse", "ImpactingOrbit", "free_response", "grazing_distance",
-           "impact_oscillator", "period_doubling_distance", "period_one_orbit"]
+__all__ = ["FreeResponse", "ImpactingOrbit", "flight_grazing_stop", "flight_peak",
+           "free_response", "grazing_distance", "impact_oscillator", "period_doubling_distance",
+           "period_one_orbit"]
 
 
 # ------------------------------------------------------------------ the system (picklable)
@@ -264,6 +267,17 @@ def period_one_orbit(d, r=0.8, zeta=0.05, omega=2.0) -> ImpactingOrbit:
     """
     d = check_real(d, "d")
     r, zeta, omega = _check(r, zeta, omega)
+    orbit = _period_one_solution(d, r, zeta, omega)
+    ts = orbit.t + np.linspace(0.0, orbit.period, 4001)[1:-1]
+    x, _ = orbit(ts)
+    if np.max(x) > d:
+        raise ValueError(f"`d` = {d!r}: the period-1 solution's flight crosses the stop "
+                         f"(x reaches {np.max(x):.6g} > d): not an admissible orbit.")
+    return orbit
+
+
+def _period_one_solution(d, r, zeta, omega) -> ImpactingOrbit:
+    """:func:`period_one_orbit` without the check that its flight stays at x ≤ d."""
     free = free_response(zeta, omega)
     X = free.amplitude
     alpha, beta, Phi = _coefficients(r, zeta, omega)
@@ -280,13 +294,74 @@ def period_one_orbit(d, r=0.8, zeta=0.05, omega=2.0) -> ImpactingOrbit:
     M = Phi @ S
     mu = np.linalg.eigvals(M).astype(complex)
     mu = mu[np.argsort(-np.abs(mu), kind="stable")]
-    orbit = ImpactingOrbit(t0, float(V), float(-r * V), d, r, zeta, omega, M, mu)
-    ts = t0 + np.linspace(0.0, T, 4001)[1:-1]
+    return ImpactingOrbit(t0, float(V), float(-r * V), d, r, zeta, omega, M, mu)
+
+
+def flight_peak(d, r=0.8, zeta=0.05, omega=2.0) -> float:
+    """The largest interior local maximum of x over the period-1 solution's flight.
+
+    Of the solution of :func:`period_one_orbit` at `d` whether or not its flight stays at
+    x ≤ d (-inf when the flight has no interior maximum): bracketed on 4001 points of the
+    flight and refined by bounded Brent to 1e-14 in time.
+
+    Parameters
+    ----------
+    d : float
+    r, zeta, omega : float
+        As in :func:`impact_oscillator`.
+
+    Returns
+    -------
+    float
+
+    Raises
+    ------
+    ValueError
+        When there is no period-1 solution with ẋ⁻ > 0 at `d`.
+    """
+    d = check_real(d, "d")
+    r, zeta, omega = _check(r, zeta, omega)
+    orbit = _period_one_solution(d, r, zeta, omega)
+    ts = orbit.t + np.linspace(0.0, orbit.period, 4001)[1:-1]
     x, _ = orbit(ts)
-    if np.max(x) > d:
-        raise ValueError(f"`d` = {d!r}: the period-1 solution's flight crosses the stop "
-                         f"(x reaches {np.max(x):.6g} > d): not an admissible orbit.")
-    return orbit
+    peaks = np.flatnonzero((x[1:-1] > x[:-2]) & (x[1:-1] >= x[2:])) + 1
+    best = -np.inf
+    for i in peaks:
+        res = minimize_scalar(lambda s: -float(orbit(s)[0]), bounds=(ts[i - 1], ts[i + 1]),
+                              method="bounded", options={"xatol": 1e-14})
+        best = max(best, -float(res.fun))
+    return best
+
+
+def flight_grazing_stop(r=0.8, zeta=0.05, omega=2.0, *, bracket) -> float:
+    """The stop d at which the period-1 orbit's flight touches the stop between impacts.
+
+    The root of :func:`flight_peak` (d) = d by Brent's method on `bracket`: beyond it the
+    period-1 solution's flight crosses the stop (a grazing in mid-flight, not at the impact).
+
+    Parameters
+    ----------
+    r, zeta, omega : float
+        As in :func:`impact_oscillator`.
+    bracket : (float, float)
+        A d interval with exactly one such grazing.
+
+    Returns
+    -------
+    float
+
+    Raises
+    ------
+    ValueError
+        If the bracket does not contain a sign change of x_peak − d.
+    """
+    def clearance(d):
+        return flight_peak(d, r, zeta, omega) - d
+
+    lo, hi = bracket
+    if not clearance(lo) * clearance(hi) < 0:
+        raise ValueError(f"`bracket` = {bracket!r} does not contain a grazing in mid-flight.")
+    return float(brentq(clearance, lo, hi, xtol=1e-15, rtol=4 * np.finfo(float).eps))
 
 
 def period_doubling_distance(r=0.8, zeta=0.05, omega=2.0, *, bracket=(1e-9, 1e-2)) -> float:

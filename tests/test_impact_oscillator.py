@@ -147,3 +147,29 @@ def test_no_impacting_orbit_beyond_grazing():
 def test_bad_parameters_name_the_argument(kwargs, match):
     with pytest.raises(ValueError, match=match):
         io.impact_oscillator(**kwargs)
+
+
+def test_mid_flight_grazing_is_where_the_flight_starts_to_cross_the_stop():
+    """Undamped, ω = 1.5: the period-1 orbit's flight rises back to the stop between impacts
+    and touches it at d_g (flight_grazing_stop); just above d_g the orbit is admissible, just
+    below its flight crosses the stop (the check of period_one_orbit on 4001 points), and the
+    flight simulated from the orbit's impact state 1e-9 above d_g peaks in mid-flight where
+    flight_peak says, to 1e-11, below the stop."""
+    d_g = io.flight_grazing_stop(0.8, 0.0, 1.5, bracket=(-0.26, -0.27))
+    assert io.flight_peak(d_g, 0.8, 0.0, 1.5) == pytest.approx(d_g, abs=1e-13)
+    io.period_one_orbit(d_g + 1e-6, 0.8, 0.0, 1.5)
+    with pytest.raises(ValueError, match="the period-1 solution's flight crosses the stop"):
+        io.period_one_orbit(d_g - 1e-6, 0.8, 0.0, 1.5)
+    orb = io.period_one_orbit(d_g + 1e-9, 0.8, 0.0, 1.5)
+    traj = hybrid.simulate(io.impact_oscillator(d_g + 1e-9, zeta=0.0, omega=1.5),
+                           [d_g + 1e-9], [orb.v_plus], (orb.t, orb.t + 0.9 * orb.period),
+                           rtol=1e-12, atol=1e-14)
+    from scipy.optimize import minimize_scalar
+    ts = orb.t + np.linspace(0.2, 0.8, 2001) * orb.period  # the interior of the flight
+    k = int(np.argmax(traj(ts)[0][:, 0]))
+    peak = minimize_scalar(lambda s: -traj(s)[0][0], bounds=(ts[k - 1], ts[k + 1]),
+                           method="bounded", options={"xatol": 1e-12})
+    assert -peak.fun == pytest.approx(io.flight_peak(d_g + 1e-9, 0.8, 0.0, 1.5), abs=1e-11)
+    assert -peak.fun < d_g + 1e-9  # clear of the stop, by about 3e-9
+    with pytest.raises(ValueError, match="does not contain a grazing in mid-flight"):
+        io.flight_grazing_stop(0.8, 0.0, 1.5, bracket=(-0.2, -0.25))

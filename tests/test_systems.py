@@ -52,7 +52,7 @@ NOT_FACTORIES = {
     "critical_curvature", "impact_parameters", "law_parameters", "stability_bound",
     "transverse_matrix", "vertical_band", "vertical_matrix", "check_dim", "check_m",
     "FreeResponse", "ImpactingOrbit", "free_response", "grazing_distance", "period_one_orbit",
-    "period_doubling_distance",
+    "period_doubling_distance", "flight_peak", "flight_grazing_stop",
 }
 
 

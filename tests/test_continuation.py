@@ -5,6 +5,8 @@ from the hand-derived trace 1 + r² − (1 + r)² Γ sin φ (multiplier −1: tr
 multiplier +1: sin φ = 0); grazing of a forced linear oscillator at F = d |k − ω² + icω|.
 """
 
+import re
+
 import numpy as np
 import pytest
 
@@ -110,8 +112,10 @@ def test_grazing_of_a_forced_oscillator():
     branch = continue_orbit(forced_oscillator, (F0, 1.2 * F_graz), orb,
                             detect=[BifurcationKind.GRAZING])
     assert [b.kind for b in branch.bifurcations] == [BifurcationKind.GRAZING]
-    assert branch.bifurcations[0].parameter == pytest.approx(F_graz, abs=1e-6)
-    assert "grazing" in branch.message
+    # located by the quadratic in the flight's gap minimum (measured 4e-11; before, by
+    # bisection to a relative gap of 1e-6, this asserted 1e-6)
+    assert branch.bifurcations[0].parameter == pytest.approx(F_graz, abs=1e-9)
+    assert "grazing" in branch.message and "the flight touches 'wall'" in branch.message
 
 
 def test_bad_arguments():
@@ -262,8 +266,13 @@ def test_no_step_at_all_is_a_continuation_error():
     with pytest.raises(ContinuationError, match=r"no continuation step succeeded from "
                                                 r"p=1\.3: the step fell below min_step"):
         continue_orbit(make, (1.3, 1.7), table_orbit(r, 1.3), step=0.01, min_step=0.005)
-def test_a_users_error_in_make_map_reaches_the_user_chained():
-    """Only the corrector's own failures are retried: a bug in `make_map` stops the run."""
+
+
+def test_a_users_error_in_make_map_reaches_the_user_chained_with_the_branch_so_far():
+    """Only the corrector's own failures are retried: a bug in `make_map` stops the run. The
+    error names the parameter where it surfaced (in the range, past Γ = 1.32) and keeps the
+    period-1 orbits computed before it as `.branch` (before: only `.failures`; the test matched
+    "p=1.32", the parameter of the old default steps of 1 % of the range)."""
     import hybrid
 
     bug = ValueError("user bug")
@@ -273,9 +282,41 @@ def test_a_users_error_in_make_map_reaches_the_user_chained():
             raise bug
         return PoincareMap(vibrating_table(0.5, g), ImpactSection(0))
 
-    with pytest.raises(hybrid.ContinuationError, match=r"p=1\.32.*ValueError: user bug") as info:
+    with pytest.raises(hybrid.ContinuationError, match=r"stopped at p=1\.3\d*: ValueError: "
+                                                       r"user bug \(the branch so far, ") as info:
         continue_orbit(make, (1.3, 1.4), table_orbit(0.5, 1.3))
     assert info.value.__cause__ is bug
+    named = float(re.search(r"stopped at p=([0-9.]+)", str(info.value)).group(1))
+    assert 1.32 < named <= 1.4
+    branch = info.value.branch
+    assert isinstance(branch, hybrid.Branch) and len(branch) >= 2
+    assert branch.parameters[0] == 1.3 and branch.parameters.max() <= 1.32
+    assert "ValueError: user bug" in branch.message
+    # the points kept are the table's period-1 orbits: cos φ = Γ_m / Γ
+    gm = np.pi * (1 - 0.5) / (1 + 0.5)
+    np.testing.assert_allclose(OMEGA * branch.points[:, 0], np.arccos(gm / branch.parameters),
+                               atol=1e-8)
+
+
+def test_a_model_defined_only_on_the_range_is_never_called_outside_it():
+    """A table whose model refuses Γ > 1.4 (as a restitution refuses r > 1), continued to
+    Γ = 1.4: every call of `make_map` lies in [1.3, 1.4] (one-sided differences in p at the
+    end, a corrector leaving the range lands on its end), and the last point is exactly at 1.4
+    (before: the branch left the range, and make_map(p > 1.4) raised a ContinuationError)."""
+    calls = []
+
+    def make(g):
+        calls.append(g)
+        if not 1.3 <= g <= 1.4:
+            raise ValueError(f"Γ = {g!r} outside the model's range")
+        return PoincareMap(vibrating_table(0.5, g), ImpactSection(0))
+
+    branch = continue_orbit(make, (1.3, 1.4), table_orbit(0.5, 1.3))
+    assert min(calls) >= 1.3 and max(calls) <= 1.4
+    assert branch.parameters[-1] == 1.4 and branch.message.startswith("reached the end")
+    orb = branch.orbits[-1]
+    gm = np.pi * (1 - 0.5) / (1 + 0.5)
+    assert OMEGA * orb.t == pytest.approx(np.arccos(gm / 1.4), abs=1e-9)
 
 
 def test_no_return_beyond_a_parameter_is_recorded_on_the_branch():
@@ -342,10 +383,11 @@ def test_period_doubling_near_grazing_at_the_closed_form_distance(grazing_branch
 
 @pytest.mark.slow
 def test_branch_points_are_the_closed_form_orbits(grazing_branch):
-    """Every point of the branch, down to ε ≈ 1e-8, is the closed-form orbit at its d to 1e-9
-    in the chart's scales (phase over T, v₊ over its scale), and its multipliers the closed
-    form's to 1e-5 of the spectral radius for ε ≥ 1e-7, to 1e-2 below (|μ₁| ~ 5e3 there: the
-    saltation's 1/v⁻ takes v⁻ from the run, which carries the map's error)."""
+    """Every point of the branch, down to ε ≈ 5e-7 (where the grazing is located; before, the
+    points went on to ε ≈ 1e-8), is the closed-form orbit at its d to 1e-9 in the chart's
+    scales (phase over T, v₊ over its scale), and its multipliers the closed form's to 1e-5 of
+    the spectral radius for ε ≥ 1e-7, to 1e-2 below (the saltation's 1/v⁻ takes v⁻ from the
+    run, which carries the map's error)."""
     branch, X, io = grazing_branch
     w = branch.chart.scales()
     for p, z, mu in zip(branch.parameters, branch.points, branch.multipliers):
@@ -354,3 +396,93 @@ def test_branch_points_are_the_closed_form_orbits(grazing_branch):
         err = np.max(np.abs(np.sort_complex(mu) - np.sort_complex(ref.multipliers)))
         bound = 1e-5 if (X - p) / X >= 1e-7 else 1e-2
         assert err <= bound * abs(ref.multipliers[0])
+
+
+# ------------------------------------------------------------------ up to grazing, by default
+# The same family with every setting of continue_orbit at its default, to ε = −1e-3. Before:
+# first steps of 1 % of the range (2e-5 in scaled arclength, 3e-8 in ε as the tangent lies along
+# v₊), and GRAZING reported at d = X(1 + 4.1e-4) after 3 points, where two linear
+# extrapolations of v⁻(d) in the square-root regime (v⁻ ∝ √ε) agreed to locate_tol; no period
+# doubling.
+
+@pytest.fixture(scope="module")
+def default_grazing_branch():
+    from systems import impact_oscillator as io
+    X = io.free_response().amplitude
+    d0 = X * (1 - 1e-3)
+    ref = io.period_one_orbit(d0)
+
+    def make(d):
+        return PoincareMap(io.impact_oscillator(d), ImpactSection(0))
+
+    orb = find_periodic_orbit(make(d0), ref.t, [d0], [ref.v_plus])
+    return continue_orbit(make, (d0, X * (1 + 1e-3)), orb), X, io
+
+
+@pytest.mark.slow
+def test_default_continuation_ends_at_grazing_at_the_free_amplitude(default_grazing_branch):
+    """GRAZING (the impact velocity vanishing) at d = X to 1e-8 relative, bracketed by the last
+    impacting orbit before X and a trial beyond X where the orbit does not continue."""
+    branch, X, _ = default_grazing_branch
+    kinds = [b.kind for b in branch.bifurcations]
+    assert kinds == [BifurcationKind.PERIOD_DOUBLING, BifurcationKind.GRAZING]
+    graze = branch.bifurcations[-1]
+    assert abs(graze.parameter - X) / X < 1e-8  # measured 2e-14
+    assert branch.message.startswith(f"stopped at a grazing at p={graze.parameter:.12g}: the "
+                                     "normal velocity of the impact on 'stop' vanishes")
+    assert graze.bracket[0] == branch.parameters[-1] < X < graze.bracket[1]
+    assert np.all(branch.parameters < X)
+
+
+@pytest.mark.slow
+def test_default_continuation_locates_the_period_doubling_near_grazing(default_grazing_branch):
+    """The period doubling at the closed-form ε_pd = 1.5291e-5 to 1e-3 of its distance from
+    grazing (measured 2e-8), bracketed by a sign change of det(J + I) between the branch
+    points around it and located to the default locate_tol = 1e-9 of the parameter's scale."""
+    branch, X, io = default_grazing_branch
+    pd = branch.bifurcations[0]
+    eps = (X - pd.parameter) / X
+    assert abs(eps - io.period_doubling_distance()) <= 1e-3 * io.period_doubling_distance()
+    psi = np.real(np.prod(branch.multipliers + 1.0, axis=1))
+    assert psi[pd.index] * psi[pd.index + 1] < 0
+    lo, hi = sorted(pd.bracket)
+    assert lo <= pd.parameter <= hi and hi - lo <= 1e-9 * X * (1 + 1e-3)
+    assert np.min(np.abs(pd.orbit.multipliers + 1)) < 1e-6
+
+
+@pytest.mark.slow
+def test_default_continuation_follows_the_closed_form_orbits(default_grazing_branch):
+    """Every point down to the last (ε ≈ 4e-7) is the closed-form orbit at its d to 1e-9 in the
+    chart's scales; the orbits' times lie in [0, T) and the phases are continuous."""
+    branch, X, io = default_grazing_branch
+    w = branch.chart.scales()
+    T = 2 * np.pi / 2.0
+    for p, z, orb in zip(branch.parameters, branch.points, branch.orbits):
+        ref = io.period_one_orbit(p)
+        assert abs(z[0] - ref.t) / w[0] <= 1e-9 and abs(z[1] - ref.v_plus) / w[1] <= 1e-9
+        assert 0.0 <= orb.t < T
+    assert (X - branch.parameters[-1]) / X < 1e-6
+    assert 10 <= len(branch) <= 40
+
+
+def test_period_doubling_is_bracketed_by_a_sign_change(pd_branch):
+    """The table's period doubling lies between branch points where det(J + I) changes sign,
+    and its bracket in Γ is within locate_tol (1e-9 × 1.7 by default)."""
+    _, branch = pd_branch
+    pd = branch.bifurcations[0]
+    psi = np.real(np.prod(branch.multipliers + 1.0, axis=1))
+    assert psi[pd.index] * psi[pd.index + 1] < 0
+    lo, hi = sorted(pd.bracket)
+    assert branch.parameters[pd.index] < lo <= pd.parameter <= hi < branch.parameters[pd.index + 1]
+    assert hi - lo <= 1.7e-9
+
+
+def test_a_branch_turned_back_by_the_fold_ends_exactly_on_the_start_of_the_range():
+    """From Γ = 1.2 towards 1.0 the branch folds at Γ₁ = 1.047 and comes back along the unstable
+    orbits; it ends exactly on Γ = 1.2 (before: beyond it, where a step left the range)."""
+    r = 0.5
+    branch = continue_orbit(_table_maps(r), (1.2, 1.0), table_orbit(r, 1.2),
+                            detect=[BifurcationKind.FOLD])
+    assert branch.parameters[-1] == 1.2 and not branch.stable[-1]
+    assert np.all((branch.parameters >= 1.0) & (branch.parameters <= 1.2))
+    assert "reached the end of the parameter range, p=1.2." == branch.message

@@ -391,3 +391,82 @@ def test_a_system_from_its_lagrangian_pickles_and_simulates_identically(make, q0
     assert np.array_equal(a.q, b.q) and np.array_equal(a.v, b.v)
     y = np.concatenate((q0, v0))
     assert np.array_equal(system.field_jacobian(0.4, y), copy.field_jacobian(0.4, y))
+
+
+# ------------------------------------------------------------------- continuation to grazing
+# x'' + x = cos 1.5t with a stop at x = d (Newton(0.8)), from its Lagrangian, continued in d
+# from d = 0 with every setting at its default. The 1:1 impacting orbit's flight rises back
+# towards the stop in mid-flight and touches it at d_g = −0.26328430735 (the closed form of
+# systems.impact_oscillator with ζ = 0). Before: a ContinuationError "stopped at p=17.4…"
+# (93.2, 52.2, 0.00125, 375.2, 1538.7 for the ends below) wrapping a ValueError about a start
+# point entering the surface, the branch lost, no GRAZING; to d = 1 the last point at 1.0157.
+
+FORCING = 1.5
+
+
+def _stop(d):
+    x = dynamicsymbols("x")
+    stop = sp.Symbol("d")
+    return lagrangian_system(x.diff(t) ** 2 / 2 - x**2 / 2, [x], t,
+                             constraints=[Gap(stop - x, hybrid.Newton(0.8), "stop")],
+                             forces=[sp.cos(FORCING * t)], params={stop: d},
+                             period=2 * np.pi / FORCING)
+
+
+def _stop_map(d):
+    return hybrid.PoincareMap(_stop(d), hybrid.ImpactSection(0))
+
+
+@pytest.fixture(scope="module")
+def stop_orbit():
+    from systems import impact_oscillator as io
+    ref = io.period_one_orbit(0.0, 0.8, 0.0, FORCING)
+    return hybrid.find_periodic_orbit(_stop_map(0.0), ref.t, [0.0], [ref.v_plus])
+
+
+def _closed_form_points(branch):
+    """Each branch point against the closed-form orbit at its d (1e-9 of the chart's scales);
+    the orbits' times in [0, T)."""
+    from systems import impact_oscillator as io
+    w = branch.chart.scales()
+    for d, z, orb in zip(branch.parameters, branch.points, branch.orbits):
+        ref = io.period_one_orbit(d, 0.8, 0.0, FORCING)
+        assert abs(z[0] - ref.t) / w[0] <= 1e-9 and abs(z[1] - ref.v_plus) / w[1] <= 1e-9
+        assert 0.0 <= orb.t < 2 * np.pi / FORCING
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("end", [-0.25, -0.263, -0.265, -0.27, -0.3, -0.6])
+def test_continuation_of_a_stop_from_its_lagrangian_meets_the_mid_flight_grazing(stop_orbit,
+                                                                                   end):
+    """Towards ends past d_g the branch ends with GRAZING at d_g to the default locate_tol
+    (1e-9 of the parameter's scale; measured 2e-11), the orbit's flight touching the stop; to
+    ends before it, exactly on the end. The same whatever the end."""
+    from systems import impact_oscillator as io
+    d_g = io.flight_grazing_stop(0.8, 0.0, FORCING, bracket=(-0.26, -0.27))
+    branch = hybrid.continue_orbit(_stop_map, (0.0, end), stop_orbit)
+    assert np.all((branch.parameters <= 0.0) & (branch.parameters >= max(end, d_g)))
+    _closed_form_points(branch)
+    if end > d_g:
+        assert branch.bifurcations == [] and branch.parameters[-1] == end
+        assert branch.message == f"reached the end of the parameter range, p={end:.12g}."
+        return
+    assert [b.kind for b in branch.bifurcations] == [hybrid.BifurcationKind.GRAZING]
+    graze = branch.bifurcations[0]
+    assert abs(graze.parameter - d_g) <= 1e-9 * abs(end)
+    assert branch.message.startswith(f"stopped at a grazing at p={graze.parameter:.12g}: the "
+                                     "flight touches 'stop' (an interior minimum of its gap "
+                                     "vanishes)")
+    assert graze.bracket[1] < d_g < graze.bracket[0] == branch.parameters[-1]
+
+
+@pytest.mark.slow
+def test_continuation_of_a_stop_from_its_lagrangian_ends_exactly_on_the_range_end(stop_orbit):
+    """To d = 1 (past the free amplitude 0.8: without damping the impacting orbit goes on) the
+    last point is at d = 1 exactly and a fixed point of the map there."""
+    branch = hybrid.continue_orbit(_stop_map, (0.0, 1.0), stop_orbit)
+    assert branch.parameters[-1] == 1.0 and branch.bifurcations == []
+    orb = branch.orbits[-1]
+    back = _stop_map(1.0)(orb.t, orb.q, orb.v)
+    assert back.t == pytest.approx(orb.t, abs=1e-9) and back.v == pytest.approx(orb.v, abs=1e-9)
+    assert all(0.0 <= o.t < 2 * np.pi / FORCING for o in branch.orbits)

@@ -209,7 +209,10 @@ def test_long_chaotic_table_runs_have_no_false_completion_and_miss_no_impact(r, 
     assert false_completions(traj, r, gamma) == []
     dt, _, checked = flight_errors(traj, r, gamma)
     assert checked > 50_000
-    assert dt < 1e-8
+    # a missed impact moves the next one by a whole flight (≥ 2e-3 s for the flights compared,
+    # leaving at ≥ 1e-2 m/s); late in a 10⁵-impact run (t ~ 10⁵–10⁶ s) the gap's round-off
+    # ε|t||ṡ| bounds the impact times to a few 1e-8 s (measured: 2.5e-8 at r, Γ = 0.8, 6)
+    assert dt < 1e-6
 
 
 def test_a_true_accumulation_on_the_table_is_still_completed():

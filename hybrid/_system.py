@@ -18,7 +18,13 @@ import numpy.typing as npt
 from ._friction import Coulomb
 from ._laws import ImpactLaw, Newton
 from ._metric import check_mass_matrix
-from ._validate import check_bool, check_positive, check_vector
+from ._validate import (
+    _FLOAT,
+    check_bool,
+    check_positive,
+    check_vector,
+    real_values,
+)
 
 __all__ = ["Constraint", "MechanicalSystem"]
 
@@ -104,6 +110,10 @@ class Constraint:
     def _label(self) -> str:
         return f" of constraint {self.name!r}" if self.name else ""
 
+    def _vectorized_call(self, what: str, t: np.ndarray, Q: np.ndarray) -> np.ndarray:
+        """`what`(t, Qᵀ) of a vectorized constraint as a float array (shape not checked)."""
+        return real_values(getattr(self, what)(t, Q.T), f"`{what}`", t, self._label)
+
     def _bad(self, what: str, expected: str, got, t) -> ValueError:
         return ValueError(f"`{what}`{self._label()} must return {expected}; got {got} at "
                           f"t={np.min(t):.17g}.")
@@ -128,7 +138,7 @@ class Constraint:
         ValueError
             If `gap` does not return a scalar, or returns a non-finite value.
         """
-        f = np.asarray(self.gap(t, q), dtype=float)
+        f = real_values(self.gap(t, q), "`gap`", t, self._label)
         if f.size != 1:
             raise self._bad("gap", "a scalar", f"shape {f.shape}", t)
         value = float(f.reshape(()))
@@ -158,7 +168,7 @@ class Constraint:
         """
         if self.velocity is None:
             return np.zeros_like(q)
-        w = np.asarray(self.velocity(t, q), dtype=float)
+        w = real_values(self.velocity(t, q), "`velocity`", t, self._label)
         if w.shape != q.shape:
             raise self._bad("velocity", f"shape {q.shape}", f"shape {w.shape}", t)
         return w
@@ -183,7 +193,7 @@ class Constraint:
         ValueError
             If `gradient` returns an array whose shape differs from that of `q`.
         """
-        grad = np.asarray(self.gradient(t, q), dtype=float)
+        grad = real_values(self.gradient(t, q), "`gradient`", t, self._label)
         if grad.shape != q.shape:
             raise self._bad("gradient", f"shape {q.shape}", f"shape {grad.shape}", t)
         return grad
@@ -237,7 +247,7 @@ class Constraint:
         """
         if self.tangent is None:
             return None
-        T = np.asarray(self.tangent(t, q), dtype=float)
+        T = real_values(self.tangent(t, q), "`tangent`", t, self._label)
         if T.ndim == 1:
             T = T[None, :]
         n = q.shape[0]
@@ -272,7 +282,7 @@ class Constraint:
             If `gamma` (or a callable it is derived from) returns a non-finite value.
         """
         if self.gamma is not None:
-            value = np.asarray(self.gamma(t, q, v), dtype=float)
+            value = real_values(self.gamma(t, q, v), "`gamma`", t, self._label)
             if value.size != 1 or not math.isfinite(float(value.reshape(()))):
                 raise self._bad("gamma", "a finite scalar", value, t)
             return float(value.reshape(()))
@@ -381,14 +391,14 @@ class Constraint:
             if V is None:
                 return f
             return f, np.array([self.normal_speed(tj, qj, vj) for tj, qj, vj in zip(t, Q, V)])
-        f = np.asarray(self.gap(t, Q.T), dtype=float)
+        f = self._vectorized_call("gap", t, Q)
         if f.shape != t.shape or not math.isfinite(np.add.reduce(f)):
             raise self._bad("gap", f"finite values of shape {t.shape} (vectorized)",
                             f"{f!r}", t)
         if V is None:
             return f
-        G = np.asarray(self.gradient(t, Q.T), dtype=float)
-        W = 0.0 if self.velocity is None else np.asarray(self.velocity(t, Q.T), dtype=float)
+        G = self._vectorized_call("gradient", t, Q)
+        W = 0.0 if self.velocity is None else self._vectorized_call("velocity", t, Q)
         for what, arr in (("gradient", G), ("velocity", W)):
             if np.ndim(arr) and np.shape(arr) != Q.T.shape:
                 raise self._bad(what, f"shape {Q.T.shape} (vectorized)",
@@ -457,8 +467,9 @@ class MechanicalSystem:
             object.__setattr__(self, "_L", None)
             object.__setattr__(self, "_Ainv", None)
         else:
-            L = check_mass_matrix(self.mass)
-            A = np.asarray(self.mass, dtype=float)
+            A = real_values(self.mass, "`mass`", returned=False)
+            L = check_mass_matrix(A)
+            A = np.asarray(A, dtype=float)
             object.__setattr__(self, "mass", A)
             object.__setattr__(self, "_L", L)
             object.__setattr__(self, "_Ainv", np.linalg.inv(A))
@@ -540,10 +551,11 @@ class MechanicalSystem:
         """(A, L) of a callable `mass` at (t, q), validated."""
         mass = cast(Callable[[float, np.ndarray], npt.ArrayLike], self.mass)  # _L is None
         try:
-            A = np.asarray(mass(t, q), dtype=float)
+            raw = mass(t, q)
         except (TypeError, ValueError) as err:
             raise ValueError(f"`mass` must return a matrix of real numbers; got {err} at "
                              f"t={t:.17g}.") from err
+        A = real_values(raw, "`mass`", t)
         return A, check_mass_matrix(A, q.shape[0], where=lambda: f" at t={t:.17g}, q={_fmt(q)}")
 
     def generalized_force(self, t: float, q: np.ndarray, v: np.ndarray) -> np.ndarray:
@@ -566,10 +578,14 @@ class MechanicalSystem:
         Raises
         ------
         ValueError
-            If `force` returns an array whose shape differs from that of `q`, or a
-            non-finite value.
+            If `force` returns an array whose shape differs from that of `q`, complex or
+            non-finite values.
         """
-        F = np.asarray(self.force(t, q, v), dtype=float)
+        return self._checked_force(self.force(t, q, v), t, q, v)
+
+    def _checked_force(self, raw, t, q, v) -> np.ndarray:
+        """What `force` returned at (t, q, v), validated: a finite float array of shape (n,)."""
+        F = real_values(raw, "`force`", t)
         if F.shape != q.shape:
             raise ValueError(f"`force` must return shape {q.shape}; got shape {F.shape} "
                              f"at t={t:.17g}.")
@@ -601,10 +617,10 @@ class MechanicalSystem:
             If the force (or a callable mass matrix) fails validation, see
             :meth:`generalized_force` and :meth:`cholesky`.
         """
-        F = np.asarray(self.force(t, q, v), dtype=float)
+        F = np.asarray(self.force(t, q, v))
         # F·F is finite exactly when F is (or overflows, which the full check then passes)
-        if F.shape != q.shape or not math.isfinite(F @ F):
-            F = self.generalized_force(t, q, v)  # raises the detailed error
+        if F.dtype is not _FLOAT or F.shape != q.shape or not math.isfinite(F @ F):
+            F = self._checked_force(F, t, q, v)  # converts, or raises the detailed error
         if self._Ainv is not None:
             return self._Ainv @ F
         L = self.cholesky(t, q)
@@ -635,9 +651,9 @@ class MechanicalSystem:
         if self._Ainv is None:
             return np.concatenate((v, self.acceleration(t, q, v)))
         # constant mass (the fast path of every solver stage): acceleration() inlined
-        F = np.asarray(self.force(t, q, v), dtype=float)
-        if F.shape != q.shape or not math.isfinite(F @ F):
-            F = self.generalized_force(t, q, v)  # raises the detailed error
+        F = np.asarray(self.force(t, q, v))
+        if F.dtype is not _FLOAT or F.shape != q.shape or not math.isfinite(F @ F):
+            F = self._checked_force(F, t, q, v)  # converts, or raises the detailed error
         return np.concatenate((v, self._Ainv @ F))
 
     def field_jacobian_value(self, t: float, y: np.ndarray) -> np.ndarray | None:
@@ -662,7 +678,7 @@ class MechanicalSystem:
         """
         if self.field_jacobian is None:
             return None
-        D = np.asarray(self.field_jacobian(t, y), dtype=float)
+        D = real_values(self.field_jacobian(t, y), "`field_jacobian`", t)
         m = y.shape[0]
         if D.shape != (m, m):
             raise ValueError(f"`field_jacobian` must return shape ({m}, {m}); got shape "

@@ -17,7 +17,7 @@ import numpy as np
 __all__ = ["check_bool", "check_callable", "check_enum", "check_index", "check_int",
            "check_interval", "check_nonnegative", "check_optional_positive", "check_positive",
            "check_real",
-           "check_scalar_output", "check_span", "check_str", "check_vector"]
+           "check_scalar_output", "check_span", "check_str", "check_vector", "real_values"]
 
 #: a time span must hold at least this many representable floats (see :func:`check_span`)
 SPAN_RESOLUTION = 2 ** 20
@@ -161,6 +161,62 @@ def check_callable(x, name: str, signature: str) -> Callable:
     return x
 
 
+def _where(where) -> str:
+    return where() if callable(where) else where
+
+
+_FLOAT = np.dtype(float)
+
+
+def real_values(raw, name: str, t=None, where="", *, returned: bool = True) -> np.ndarray:
+    """What a user's callable returned (or a constant), as a float array, not copied if float.
+
+    numpy would drop the imaginary part of complex values silently (with a ComplexWarning
+    at most): complex values are an error here.
+
+    Parameters
+    ----------
+    raw : object
+        What the callable `name` returned, or the constant `name`.
+    name : str
+        How to name it in the message, e.g. ``"`force`"``.
+    t : float or ndarray, optional
+        The time (or times) of the call, for the message.
+    where : str or callable returning str
+        Context after the name, e.g. ``" of constraint 'floor'"`` (a callable is only called
+        when there is an error to report).
+    returned : bool
+        Whether `raw` is a callable's output (False: the constant `name`), for the message.
+
+    Returns
+    -------
+    ndarray of float
+
+    Raises
+    ------
+    ValueError
+        If `raw` holds complex values, or values that are not real numbers.
+    """
+    try:
+        arr = np.asarray(raw)
+        if arr.dtype is _FLOAT:
+            return arr
+        if arr.dtype.kind != "c":
+            return np.asarray(arr, dtype=float)
+    except (TypeError, ValueError) as err:
+        what = "return real floats" if returned else "be real numbers"
+        at = "" if t is None else f" at t={float(np.min(t)):.17g}"
+        raise ValueError(f"{name}{_where(where)} must {what}; got {_show(raw)}{at}.") from err
+    flat = arr.ravel()
+    example = _show(flat[int(np.argmax(flat.imag != 0))] if flat.size else arr)
+    at = "" if t is None else f" at t={float(np.min(t)):.17g}"
+    fix = "take the real part (numpy.real) if the imaginary part is round-off."
+    if not returned:
+        raise ValueError(f"{name} must be real; got complex values (e.g. {example}): {fix}")
+    raise ValueError(f"{name}{_where(where)} returned complex values{at} (e.g. {example}); "
+                     f"it must return real floats: {fix}")
+
+
 def check_scalar_output(raw, name: str, t: float) -> float:
     """The value a user's callback returned at time `t`, as a finite float.
 
@@ -176,14 +232,12 @@ def check_scalar_output(raw, name: str, t: float) -> float:
     Raises
     ------
     ValueError
-        If `raw` is not a real scalar (a vector, a string, None) or is NaN or ±inf.
+        If `raw` is not a real scalar (a vector, a string, None, complex values) or is NaN or
+        ±inf.
     """
     arr = None
     if raw is not None and not isinstance(raw, (str, bytes)) and not _is_bool(raw):
-        try:
-            arr = np.asarray(raw, dtype=float)
-        except (TypeError, ValueError):
-            arr = None
+        arr = real_values(raw, name, t)
     if arr is None or arr.size != 1:
         got = f"shape {arr.shape}" if arr is not None and arr.size != 1 else _show(raw)
         raise ValueError(f"{name} must return a real scalar; got {got} at t={float(t):.17g}.")

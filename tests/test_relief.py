@@ -43,6 +43,14 @@ def test_bad_parameters_get_clear_errors():
         ConstantSlope(1.0).moments(1)
 
 
+@pytest.mark.parametrize("kwargs, match", [
+    ({"height": lambda x: np.sin(x) + 0j}, r"^`height` returned complex values .*real floats"),
+], ids=["complex"])
+def test_profile_callables_are_checked(kwargs, match):
+    with pytest.raises(ValueError, match=match):
+        Profile(period=2 * math.pi, **kwargs)
+
+
 def test_model_accepts_enum_and_string():
     assert SlopeDistribution("GGX", 0.2).model is SlopeModel.GGX
     assert SlopeDistribution.beckmann(0.2) == SlopeDistribution(SlopeModel.BECKMANN, 0.2)

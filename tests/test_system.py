@@ -188,3 +188,58 @@ def test_consistent_constraints_are_accepted(make, t0):
     system, q0 = make()
     q, v = system.validate_state(t0, q0, np.zeros(len(q0)))
     np.testing.assert_array_equal(q, q0)
+
+
+# ------------------------------------------------------------ complex outputs (issue 20 item 6)
+_G = 9.81
+
+
+def _drop(force=lambda t, q, v: np.array([-_G]), mass=None, **callables):
+    """A ball 1 above the floor f = q ≥ 0; any of its callables replaced by `callables`."""
+    floor = Constraint(callables.get("gap", lambda t, q: q[0]),
+                       callables.get("gradient", lambda t, q: np.ones(1)),
+                       velocity=callables.get("velocity"), name="floor",
+                       law=hybrid.Newton(0.5))
+    return MechanicalSystem(np.eye(1) if mass is None else mass, force, [floor])
+
+
+@pytest.mark.parametrize("make, match", [
+    (lambda: _drop(force=lambda t, q, v: np.array([-_G + 1e-3j])),
+     r"`force` returned complex values at t=0 \(e.g. .*-9.81\+0.001j.*\); it must return real "
+     r"floats: take the real part \(numpy.real\)"),
+    (lambda: _drop(gap=lambda t, q: q[0] + 0j),
+     r"`gap` of constraint 'floor' returned complex values at t=0 .*real floats"),
+    (lambda: _drop(gradient=lambda t, q: np.ones(1) * (1 + 1e-9j)),
+     r"`gradient` of constraint 'floor' returned complex values at t=0 .*real floats"),
+    (lambda: _drop(velocity=lambda t, q: np.zeros(1, dtype=complex)),
+     r"`velocity` of constraint 'floor' returned complex values at t=0 .*real floats"),
+    (lambda: _drop(mass=lambda t, q: np.eye(1) + 0.5j),
+     r"`mass` returned complex values at t=0 .*real floats"),
+], ids=["force", "gap", "gradient", "velocity", "mass"])
+def test_complex_outputs_are_refused_not_truncated(make, match):
+    """numpy drops the imaginary part when it casts to float (a ComplexWarning at most): the
+    run used to complete on the real parts."""
+    with pytest.raises(ValueError, match=match):
+        hybrid.simulate(make(), [1.0], [0.0], (0.0, 1.0))
+
+
+def test_complex_force_in_mid_run_stops_the_run_with_the_message():
+    """Complex from t = 0.1 on: the fast path of the field checks the dtype, not only the
+    shape and finiteness."""
+    system = _drop(force=lambda t, q, v: np.array([-_G + (1e-12j if t > 0.1 else 0.0)]))
+    with pytest.raises(hybrid.SimulationError, match=r"`force` returned complex values at "
+                                                     r"t=0\.1.*real floats"):
+        hybrid.simulate(system, [1.0], [0.0], (0.0, 1.0))
+
+
+def test_constant_complex_mass_is_refused():
+    with pytest.raises(ValueError, match=r"`mass` must be real; got complex values \(e.g. "
+                                         r".*2j.*\): take the real part"):
+        MechanicalSystem(np.array([[1.0, 2j], [-2j, 5.0]]), lambda t, q, v: q)
+
+
+def test_integer_force_is_still_converted():
+    """The dtype check of the fast path only routes other dtypes through the full check."""
+    system = _drop(force=lambda t, q, v: np.array([-10]))
+    traj = hybrid.simulate(system, [1.0], [0.0], (0.0, 1.0), max_impacts=1)
+    assert abs(traj.impacts[0].t - np.sqrt(2 / 10)) <= 1e-9

@@ -15,6 +15,7 @@ from hybrid._validate import (
     check_real,
     check_scalar_output,
     check_span,
+    real_values,
 )
 
 
@@ -116,3 +117,35 @@ def test_check_enum_takes_members_and_values_and_names_the_argument():
         check_enum("routh", Restitution, "restitution")
     with pytest.raises(ValueError, match=r"`method` must be 'variational' or 'fd' .*got \[1\]"):
         check_enum([1], JacobianMethod, "method")
+
+
+@pytest.mark.parametrize("raw", [np.complex128(2.5), 2.5 + 0j, np.array([2.5 + 1j])],
+                         ids=["numpy", "python", "array"])
+def test_callback_output_must_not_be_complex(raw):
+    """numpy's float conversion drops the imaginary part (a Python complex raised instead)."""
+    with pytest.raises(ValueError, match=r"^`s` returned complex values at t=0.5 \(e.g. .*2.5"
+                                         r".*\); it must return real floats"):
+        check_scalar_output(raw, "`s`", 0.5)
+
+
+@pytest.mark.parametrize("raw", [[1.0, 2.0], np.array([1, 2]), np.float32([1.0, 2.0])])
+def test_real_values_converts_real_numbers(raw):
+    out = real_values(raw, "`f`", 0.0)
+    assert out.dtype == np.float64
+    np.testing.assert_array_equal(out, [1.0, 2.0])
+
+
+def test_real_values_does_not_copy_a_float_array():
+    raw = np.array([1.0, 2.0])
+    assert real_values(raw, "`f`", 0.0) is raw
+
+
+@pytest.mark.parametrize("raw, match", [
+    (np.array([1.0, 2.0 + 3j]), r"^`f` of x returned complex values at t=0.25 \(e.g. .*2\+3j.*\)"),
+    ([[1.0], [2.0, 3.0]], r"^`f` of x must return real floats; got \[\[1.0\], \[2.0, 3.0\]\] "
+                          r"at t=0.25\.$"),
+    ([object()], r"^`f` of x must return real floats; got \[<object"),
+], ids=["complex", "ragged", "object"])
+def test_real_values_names_what_is_not_real(raw, match):
+    with pytest.raises(ValueError, match=match):
+        real_values(raw, "`f`", 0.25, lambda: " of x")

@@ -10,7 +10,12 @@ from typing import ClassVar, cast
 import numpy as np
 from scipy.optimize import brentq
 
-from .._validate import check_int, check_nonnegative, check_positive
+from .._validate import (
+    check_int,
+    check_nonnegative,
+    check_positive,
+    real_values,
+)
 from ._base import Facets, Relief, TiltMoments, check_tan_beta
 from ._quadrature import gl
 
@@ -88,8 +93,8 @@ class Profile(Relief):
         object.__setattr__(self, "resolution", check_int(self.resolution, "resolution", 16))
         object.__setattr__(self, "nodes", check_int(self.nodes, "nodes", 2))
         x = np.linspace(0.0, L, int(self.resolution), endpoint=False)
-        g = np.asarray(self.height(x), dtype=float)
-        gp = self.slope_at(x)
+        g = self._on_grid("height", x)
+        gp = self._on_grid("slope", x)
         if g.shape != x.shape or gp.shape != x.shape:
             raise ValueError("`height` and `slope` must be vectorized: an array of shape "
                              f"{x.shape} in must give the same shape out; got {g.shape}, "
@@ -97,6 +102,10 @@ class Profile(Relief):
         if not (np.all(np.isfinite(g)) and np.all(np.isfinite(gp))):
             raise ValueError("`height` and `slope` must be finite on the period.")
         object.__setattr__(self, "_grid", x)
+
+    def _on_grid(self, what: str, x: np.ndarray) -> np.ndarray:
+        """The user's `what` (height or slope) on the grid `x`, a float array."""
+        return real_values(getattr(self, what)(x), f"`{what}`")
 
     # -- constructors ----------------------------------------------------------------------------
 

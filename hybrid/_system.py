@@ -10,7 +10,7 @@ from __future__ import annotations
 import math
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
-from typing import Any, cast
+from typing import Any, NoReturn, cast
 
 import numpy as np
 import numpy.typing as npt
@@ -21,9 +21,11 @@ from ._metric import check_mass_matrix
 from ._validate import (
     _FLOAT,
     check_bool,
+    check_callable,
     check_positive,
     check_vector,
     real_values,
+    reraise_call_error,
 )
 
 __all__ = ["Constraint", "MechanicalSystem"]
@@ -31,6 +33,11 @@ __all__ = ["Constraint", "MechanicalSystem"]
 
 def _fmt(x) -> str:
     return np.array2string(np.asarray(x), precision=6, separator=", ")
+
+
+#: how the library calls each callable of a Constraint (the optional ones may be None)
+_SIGNATURES = {"gap": "gap(t, q)", "gradient": "gradient(t, q)", "velocity": "velocity(t, q)",
+               "tangent": "tangent(t, q)", "gamma": "gamma(t, q, v)"}
 
 
 @dataclass(frozen=True)
@@ -86,13 +93,8 @@ class Constraint:
     gamma: Callable[..., Any] | None = None
 
     def __post_init__(self):
-        for arg in ("gap", "gradient"):
-            if not callable(getattr(self, arg)):
-                raise ValueError(f"`{arg}` must be callable as {arg}(t, q); "
-                                 f"got {type(getattr(self, arg)).__name__}.")
-        if self.velocity is not None and not callable(self.velocity):
-            raise ValueError("`velocity` must be None or callable as velocity(t, q); "
-                             f"got {type(self.velocity).__name__}.")
+        for arg in ("gap", "gradient", "velocity"):
+            check_callable(getattr(self, arg), arg, _SIGNATURES[arg], optional=arg == "velocity")
         if not isinstance(self.law, ImpactLaw):
             raise ValueError("`law` must be an ImpactLaw (e.g. hybrid.Newton(0.8)); "
                              f"got {type(self.law).__name__}.")
@@ -102,13 +104,15 @@ class Constraint:
         if self.friction is not None and not isinstance(self.friction, Coulomb):
             raise ValueError("`friction` must be None or a hybrid.Coulomb (e.g. "
                              f"hybrid.Coulomb(0.3)); got {type(self.friction).__name__}.")
-        for arg, sig in (("tangent", "tangent(t, q)"), ("gamma", "gamma(t, q, v)")):
-            if getattr(self, arg) is not None and not callable(getattr(self, arg)):
-                raise ValueError(f"`{arg}` must be None or callable as {sig}; "
-                                 f"got {type(getattr(self, arg)).__name__}.")
+        for arg in ("tangent", "gamma"):
+            check_callable(getattr(self, arg), arg, _SIGNATURES[arg], optional=True)
 
     def _label(self) -> str:
         return f" of constraint {self.name!r}" if self.name else ""
+
+    def _reraise(self, err: TypeError, what: str, t) -> NoReturn:
+        """:func:`reraise_call_error` of the callable `what`."""
+        reraise_call_error(err, getattr(self, what), what, _SIGNATURES[what], t, self._label)
 
     def _vectorized_call(self, what: str, t: np.ndarray, Q: np.ndarray) -> np.ndarray:
         """`what`(t, Qᵀ) of a vectorized constraint as a float array (shape not checked)."""
@@ -138,7 +142,11 @@ class Constraint:
         ValueError
             If `gap` does not return a scalar, or returns a non-finite value.
         """
-        f = real_values(self.gap(t, q), "`gap`", t, self._label)
+        try:
+            raw = self.gap(t, q)
+        except TypeError as err:
+            self._reraise(err, "gap", t)
+        f = real_values(raw, "`gap`", t, self._label)
         if f.size != 1:
             raise self._bad("gap", "a scalar", f"shape {f.shape}", t)
         value = float(f.reshape(()))
@@ -168,7 +176,11 @@ class Constraint:
         """
         if self.velocity is None:
             return np.zeros_like(q)
-        w = real_values(self.velocity(t, q), "`velocity`", t, self._label)
+        try:
+            raw = self.velocity(t, q)
+        except TypeError as err:
+            self._reraise(err, "velocity", t)
+        w = real_values(raw, "`velocity`", t, self._label)
         if w.shape != q.shape:
             raise self._bad("velocity", f"shape {q.shape}", f"shape {w.shape}", t)
         return w
@@ -193,7 +205,11 @@ class Constraint:
         ValueError
             If `gradient` returns an array whose shape differs from that of `q`.
         """
-        grad = real_values(self.gradient(t, q), "`gradient`", t, self._label)
+        try:
+            raw = self.gradient(t, q)
+        except TypeError as err:
+            self._reraise(err, "gradient", t)
+        grad = real_values(raw, "`gradient`", t, self._label)
         if grad.shape != q.shape:
             raise self._bad("gradient", f"shape {q.shape}", f"shape {grad.shape}", t)
         return grad
@@ -247,7 +263,11 @@ class Constraint:
         """
         if self.tangent is None:
             return None
-        T = real_values(self.tangent(t, q), "`tangent`", t, self._label)
+        try:
+            raw = self.tangent(t, q)
+        except TypeError as err:
+            self._reraise(err, "tangent", t)
+        T = real_values(raw, "`tangent`", t, self._label)
         if T.ndim == 1:
             T = T[None, :]
         n = q.shape[0]
@@ -282,7 +302,11 @@ class Constraint:
             If `gamma` (or a callable it is derived from) returns a non-finite value.
         """
         if self.gamma is not None:
-            value = real_values(self.gamma(t, q, v), "`gamma`", t, self._label)
+            try:
+                raw = self.gamma(t, q, v)
+            except TypeError as err:
+                self._reraise(err, "gamma", t)
+            value = real_values(raw, "`gamma`", t, self._label)
             if value.size != 1 or not math.isfinite(float(value.reshape(()))):
                 raise self._bad("gamma", "a finite scalar", value, t)
             return float(value.reshape(()))
@@ -464,6 +488,7 @@ class MechanicalSystem:
 
     def __post_init__(self):
         if callable(self.mass):
+            check_callable(self.mass, "mass", "mass(t, q)")
             object.__setattr__(self, "_L", None)
             object.__setattr__(self, "_Ainv", None)
         else:
@@ -473,9 +498,7 @@ class MechanicalSystem:
             object.__setattr__(self, "mass", A)
             object.__setattr__(self, "_L", L)
             object.__setattr__(self, "_Ainv", np.linalg.inv(A))
-        if not callable(self.force):
-            raise ValueError("`force` must be callable as force(t, q, v); "
-                             f"got {type(self.force).__name__}.")
+        check_callable(self.force, "force", "force(t, q, v)")
         if isinstance(self.constraints, Constraint):
             object.__setattr__(self, "constraints", (self.constraints,))
         try:
@@ -490,9 +513,8 @@ class MechanicalSystem:
         object.__setattr__(self, "constraints", cons)
         if self.period is not None:
             object.__setattr__(self, "period", check_positive(self.period, "period"))
-        if self.field_jacobian is not None and not callable(self.field_jacobian):
-            raise ValueError("`field_jacobian` must be None or callable as field_jacobian(t, y); "
-                             f"got {type(self.field_jacobian).__name__}.")
+        check_callable(self.field_jacobian, "field_jacobian", "field_jacobian(t, y)",
+                       optional=True)
 
     @property
     def dim(self) -> int | None:
@@ -553,8 +575,9 @@ class MechanicalSystem:
         try:
             raw = mass(t, q)
         except (TypeError, ValueError) as err:
-            raise ValueError(f"`mass` must return a matrix of real numbers; got {err} at "
-                             f"t={t:.17g}.") from err
+            # a signature that cannot be inspected is checked here too: the message says how
+            raise ValueError(f"`mass` raised {type(err).__name__} when called as mass(t, q) at "
+                             f"t={t:.17g}: {err}") from err
         A = real_values(raw, "`mass`", t)
         return A, check_mass_matrix(A, q.shape[0], where=lambda: f" at t={t:.17g}, q={_fmt(q)}")
 
@@ -581,7 +604,11 @@ class MechanicalSystem:
             If `force` returns an array whose shape differs from that of `q`, complex or
             non-finite values.
         """
-        return self._checked_force(self.force(t, q, v), t, q, v)
+        try:
+            raw = self.force(t, q, v)
+        except TypeError as err:
+            reraise_call_error(err, self.force, "force", "force(t, q, v)", t)
+        return self._checked_force(raw, t, q, v)
 
     def _checked_force(self, raw, t, q, v) -> np.ndarray:
         """What `force` returned at (t, q, v), validated: a finite float array of shape (n,)."""
@@ -678,7 +705,12 @@ class MechanicalSystem:
         """
         if self.field_jacobian is None:
             return None
-        D = real_values(self.field_jacobian(t, y), "`field_jacobian`", t)
+        try:
+            raw = self.field_jacobian(t, y)
+        except TypeError as err:
+            reraise_call_error(err, self.field_jacobian, "field_jacobian",
+                               "field_jacobian(t, y)", t)
+        D = real_values(raw, "`field_jacobian`", t)
         m = y.shape[0]
         if D.shape != (m, m):
             raise ValueError(f"`field_jacobian` must return shape ({m}, {m}); got shape "

@@ -8,16 +8,19 @@ never parsed, and NaN is never a valid value.
 
 from __future__ import annotations
 
+import inspect
 import math
 import numbers
 from collections.abc import Callable
+from typing import NoReturn
 
 import numpy as np
 
 __all__ = ["check_bool", "check_callable", "check_enum", "check_index", "check_int",
            "check_interval", "check_nonnegative", "check_optional_positive", "check_positive",
            "check_real",
-           "check_scalar_output", "check_span", "check_str", "check_vector", "real_values"]
+           "check_scalar_output", "check_span", "check_str", "check_vector",
+           "real_values", "reraise_call_error"]
 
 #: a time span must hold at least this many representable floats (see :func:`check_span`)
 SPAN_RESOLUTION = 2 ** 20
@@ -154,15 +157,116 @@ def check_str(x, name: str) -> str:
     return x
 
 
-def check_callable(x, name: str, signature: str) -> Callable:
-    """`x` itself, which must be callable (`signature` shows how, e.g. ``"gap(t, q)"``)."""
+def _signature(fn) -> inspect.Signature | None:
+    """The signature of `fn`, or None when it cannot be inspected (some builtins, extensions)."""
+    try:
+        return inspect.signature(fn)
+    except (TypeError, ValueError):
+        return None
+
+
+def _arguments(signature: str) -> list[str]:
+    """The argument names of a signature text: ``"gap(t, q)"`` -> ``["t", "q"]``."""
+    inner = signature[signature.index("(") + 1:signature.rindex(")")]
+    return [arg.strip() for arg in inner.split(",") if arg.strip()]
+
+
+def _taking(sig: inspect.Signature) -> str:
+    """How many positional arguments a callable of signature `sig` takes, and which."""
+    positional = [p for p in sig.parameters.values()
+                  if p.kind in (p.POSITIONAL_ONLY, p.POSITIONAL_OR_KEYWORD)]
+    required = sum(p.default is p.empty for p in positional)
+    count = str(required) if required == len(positional) else f"{required} to {len(positional)}"
+    shown = sig.replace(parameters=[p.replace(annotation=p.empty) for p in sig.parameters.values()],
+                        return_annotation=sig.empty)
+    return f"a callable taking {count} argument{'' if count == '1' else 's'} {shown}"
+
+
+def check_callable(x, name: str, signature: str, *, optional: bool = False) -> Callable | None:
+    """`x` itself, which must be callable as `signature` (e.g. ``"gap(t, q)"``).
+
+    When the signature of `x` can be inspected (Python functions, lambdas, partials, methods,
+    numba functions), it must accept the arguments of `signature` by position; when it
+    cannot (some builtins and extension types), its first call is checked instead: see
+    :func:`reraise_call_error`.
+
+    Parameters
+    ----------
+    x : object
+        The user's callable.
+    name : str
+        The argument's name, used in the message.
+    signature : str
+        How the library calls it, e.g. ``"force(t, q, v)"``.
+    optional : bool
+        Accept None too (then returned as is).
+
+    Returns
+    -------
+    callable or None
+
+    Raises
+    ------
+    ValueError
+        If `x` is not callable (nor None when `optional`), or if its inspected signature
+        cannot take the arguments of `signature`.
+    """
+    if x is None and optional:
+        return None
     if not callable(x):
-        raise ValueError(f"`{name}` must be callable as {signature}; got {type(x).__name__}.")
+        either = "None or " if optional else ""
+        raise ValueError(f"`{name}` must be {either}callable as {signature}; "
+                         f"got {type(x).__name__}.")
+    sig = _signature(x)
+    if sig is not None:
+        try:
+            sig.bind(*_arguments(signature))
+        except TypeError:
+            raise ValueError(f"`{name}` must have the signature {signature}; got "
+                             f"{_taking(sig)}.") from None
     return x
 
 
 def _where(where) -> str:
     return where() if callable(where) else where
+
+
+def reraise_call_error(err: TypeError, fn, name: str, signature: str, t,
+                       where="") -> NoReturn:
+    """Re-raise `err`, a TypeError raised by calling the user's `fn` as `signature`.
+
+    :func:`check_callable` checks the signatures it can inspect up front: a TypeError from
+    such a callable was raised inside it, and is re-raised as it is. A callable whose
+    signature cannot be inspected is checked here, at its first call: a TypeError there
+    most likely says that it takes other arguments, and becomes a ValueError naming it.
+
+    Parameters
+    ----------
+    err : TypeError
+        What the call raised.
+    fn : callable
+        The user's callable.
+    name : str
+        Its argument name, e.g. ``"gap"``.
+    signature : str
+        How it was called, e.g. ``"gap(t, q)"``.
+    t : float or ndarray
+        The time (or times) of the call, for the message.
+    where : str or callable returning str
+        Context after the name, e.g. ``" of constraint 'floor'"`` (a callable is only called
+        when there is an error to report).
+
+    Raises
+    ------
+    TypeError
+        `err` itself, when the signature of `fn` was checked up front.
+    ValueError
+        Naming `fn` and `signature`, from `err`, when it could not be.
+    """
+    if _signature(fn) is not None:
+        raise err
+    raise ValueError(f"`{name}`{_where(where)} must have the signature {signature}; calling "
+                     f"it so at t={float(np.min(t)):.17g} raised TypeError: {err}") from err
 
 
 _FLOAT = np.dtype(float)

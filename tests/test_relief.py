@@ -45,7 +45,11 @@ def test_bad_parameters_get_clear_errors():
 
 @pytest.mark.parametrize("kwargs, match", [
     ({"height": lambda x: np.sin(x) + 0j}, r"^`height` returned complex values .*real floats"),
-], ids=["complex"])
+    ({"height": lambda: 0.0}, r"^`height` must have the signature height\(x\); got a callable "
+                              r"taking 0 arguments \(\)\.$"),
+    ({"height": np.sin, "slope": lambda x, y: x},
+     r"^`slope` must have the signature slope\(x\); got a callable taking 2 arguments"),
+], ids=["complex", "no-argument", "two-argument-slope"])
 def test_profile_callables_are_checked(kwargs, match):
     with pytest.raises(ValueError, match=match):
         Profile(period=2 * math.pi, **kwargs)

@@ -1,6 +1,8 @@
 """MechanicalSystem and Constraint: validation at every evaluation, vectorized sampling, the
 consistency of `gradient` and `velocity` with `gap` checked at the start."""
 
+import functools
+
 import numpy as np
 import pytest
 
@@ -243,3 +245,75 @@ def test_integer_force_is_still_converted():
     system = _drop(force=lambda t, q, v: np.array([-10]))
     traj = hybrid.simulate(system, [1.0], [0.0], (0.0, 1.0), max_impacts=1)
     assert abs(traj.impacts[0].t - np.sqrt(2 / 10)) <= 1e-9
+
+
+# ------------------------------------------------------------ signatures (issue 20 item 6)
+@pytest.mark.parametrize("make, match", [
+    (lambda: _drop(force=lambda t, q: np.array([-_G])),
+     r"`force` must have the signature force\(t, q, v\); got a callable taking 2 arguments "
+     r"\(t, q\)\.$"),
+    (lambda: _drop(gap=lambda q: q[0]),
+     r"`gap` must have the signature gap\(t, q\); got a callable taking 1 argument \(q\)\.$"),
+    (lambda: _drop(gradient=lambda t, q, v: np.ones(1)),
+     r"`gradient` must have the signature gradient\(t, q\); got a callable taking 3 "
+     r"arguments \(t, q, v\)\.$"),
+    (lambda: _drop(velocity=lambda t: np.zeros(1)),
+     r"`velocity` must have the signature velocity\(t, q\); got a callable taking 1 argument "
+     r"\(t\)\.$"),
+    (lambda: _drop(mass=lambda q: np.eye(1)),
+     r"`mass` must have the signature mass\(t, q\); got a callable taking 1 argument \(q\)\.$"),
+    (lambda: MechanicalSystem(np.eye(1), lambda t, q, v: q, field_jacobian=lambda y: y),
+     r"`field_jacobian` must have the signature field_jacobian\(t, y\); got a callable taking "
+     r"1 argument \(y\)\.$"),
+    (lambda: Constraint(lambda t, q: q[0], lambda t, q: q, gamma=lambda t, q: 0.0),
+     r"`gamma` must have the signature gamma\(t, q, v\); got a callable taking 2 arguments"),
+    (lambda: Constraint(lambda t, q: q[0], lambda t, q: q, tangent=lambda t, q, v, w: q),
+     r"`tangent` must have the signature tangent\(t, q\); got a callable taking 4 arguments"),
+    (lambda: _drop(gap=lambda t, q, scale=1.0, *, unit: q[0]),
+     r"`gap` must have the signature gap\(t, q\); got a callable taking 2 to 3 arguments "
+     r"\(t, q, scale=1.0, \*, unit\)"),
+    (lambda: hybrid.Event(lambda t, q: q[0]),
+     r"`function` must have the signature function\(t, q, v\); got a callable taking 2"),
+], ids=["force", "gap", "gradient", "velocity", "mass", "field-jacobian", "gamma", "tangent",
+        "keyword-only", "event"])
+def test_callable_with_the_wrong_signature_is_named_up_front(make, match):
+    """Checked when the model is built (a raw "<lambda>() takes 2 positional arguments but 3
+    were given" from inside the engine before)."""
+    with pytest.raises(ValueError, match=match):
+        make()
+
+
+@pytest.mark.parametrize("fn", [
+    lambda t, q, v, extra=0.0: np.array([-_G]),
+    lambda *args: np.array([-_G]),
+    functools.partial(lambda g, t, q, v: np.array([-g]), _G),
+], ids=["default", "varargs", "partial"])
+def test_callables_that_can_take_the_arguments_are_accepted(fn):
+    traj = hybrid.simulate(_drop(force=fn), [1.0], [0.0], (0.0, 1.0), max_impacts=1)
+    assert abs(traj.impacts[0].t - np.sqrt(2 / _G)) <= 1e-9
+
+
+class _Opaque:
+    """A callable whose signature cannot be inspected (as some builtins and extension
+    functions): its `__signature__` is not a Signature."""
+
+    __signature__ = "opaque"
+
+    def __call__(self, t, q):  # called as force(t, q, v): a TypeError at the first call
+        return np.array([-_G])
+
+
+def test_wrong_signature_that_cannot_be_inspected_is_named_at_the_first_call():
+    system = _drop(force=_Opaque())
+    with pytest.raises(ValueError, match=r"`force` must have the signature force\(t, q, v\); "
+                                         r"calling it so at t=0 raised TypeError: .*takes 3 "
+                                         r"positional arguments but 4 were given") as info:
+        hybrid.simulate(system, [1.0], [0.0], (0.0, 1.0))
+    assert isinstance(info.value.__cause__, TypeError)
+
+
+def test_type_error_inside_an_inspected_callable_is_not_a_signature_error():
+    """A bug inside the user's gap stays the user's TypeError (its signature was checked)."""
+    system = _drop(gap=lambda t, q: float(q[0]) + "1")
+    with pytest.raises(TypeError, match="unsupported operand"):
+        hybrid.simulate(system, [1.0], [0.0], (0.0, 1.0))

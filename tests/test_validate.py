@@ -8,6 +8,7 @@ import pytest
 
 from hybrid._validate import (
     check_bool,
+    check_callable,
     check_index,
     check_int,
     check_interval,
@@ -16,6 +17,7 @@ from hybrid._validate import (
     check_scalar_output,
     check_span,
     real_values,
+    reraise_call_error,
 )
 
 
@@ -149,3 +151,26 @@ def test_real_values_does_not_copy_a_float_array():
 def test_real_values_names_what_is_not_real(raw, match):
     with pytest.raises(ValueError, match=match):
         real_values(raw, "`f`", 0.25, lambda: " of x")
+
+
+def test_check_callable_checks_the_signature_it_can_inspect():
+    assert check_callable(max, "f", "f(t, q)") is max  # a builtin without a signature
+    with pytest.raises(ValueError, match=r"^`f` must have the signature f\(t, q\); got a "
+                                         r"callable taking 3 arguments \(a, b, c\)\.$"):
+        check_callable(lambda a, b, c: 0, "f", "f(t, q)")
+    assert check_callable(None, "f", "f(t, q)", optional=True) is None
+    with pytest.raises(ValueError, match=r"^`f` must be None or callable as f\(t, q\); got "
+                                         r"float\.$"):
+        check_callable(1.0, "f", "f(t, q)", optional=True)
+
+
+def test_call_errors_are_renamed_only_for_callables_that_cannot_be_inspected():
+    err = TypeError("max expected at least 1 argument, got 0")
+    with pytest.raises(ValueError, match=r"^`f` must have the signature f\(t, q\); calling it "
+                                         r"so at t=0.5 raised TypeError: max expected at least 1 "
+                                         r"argument, got 0$") as info:
+        reraise_call_error(err, max, "f", "f(t, q)", 0.5)
+    assert info.value.__cause__ is err
+    with pytest.raises(TypeError) as info:
+        reraise_call_error(err, lambda t, q: 0, "f", "f(t, q)", 0.5)
+    assert info.value is err

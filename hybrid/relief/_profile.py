@@ -11,6 +11,7 @@ import numpy as np
 from scipy.optimize import brentq
 
 from .._validate import (
+    check_callable,
     check_int,
     check_nonnegative,
     check_positive,
@@ -78,16 +79,11 @@ class Profile(Relief):
     _grid: np.ndarray = field(init=False, repr=False, compare=False)
 
     def __post_init__(self):
-        if not callable(self.height):
-            raise ValueError("`height` must be callable as height(x); "
-                             f"got {type(self.height).__name__}.")
+        check_callable(self.height, "height", "height(x)")
         L = check_positive(self.period, "period")
         object.__setattr__(self, "period", L)
-        if self.slope is None:
+        if check_callable(self.slope, "slope", "slope(x)", optional=True) is None:
             object.__setattr__(self, "slope", _numeric_derivative(self.height, 1e-4 * L))
-        elif not callable(self.slope):
-            raise ValueError("`slope` must be None or callable as slope(x); "
-                             f"got {type(self.slope).__name__}.")
         bps = tuple(sorted({float(b) % L for b in self.breakpoints}))
         object.__setattr__(self, "breakpoints", bps)
         object.__setattr__(self, "resolution", check_int(self.resolution, "resolution", 16))

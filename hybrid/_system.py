@@ -24,6 +24,7 @@ from ._validate import (
     check_callable,
     check_positive,
     check_vector,
+    not_vectorized,
     real_values,
     reraise_call_error,
 )
@@ -116,7 +117,15 @@ class Constraint:
 
     def _vectorized_call(self, what: str, t: np.ndarray, Q: np.ndarray) -> np.ndarray:
         """`what`(t, Qᵀ) of a vectorized constraint as a float array (shape not checked)."""
-        return real_values(getattr(self, what)(t, Q.T), f"`{what}`", t, self._label)
+        try:
+            raw = getattr(self, what)(t, Q.T)
+        except (TypeError, ValueError) as err:
+            shape = "(m,)" if what == "gap" else "(n, m)"
+            raise not_vectorized(
+                f"`{what}`{self._label()}", err, "accept arrays (t of shape (m,), q of shape "
+                f"(n, m)) and return an array of shape {shape}, as vectorized=True says",
+                "pass vectorized=False") from err
+        return real_values(raw, f"`{what}`", t, self._label)
 
     def _bad(self, what: str, expected: str, got, t) -> ValueError:
         return ValueError(f"`{what}`{self._label()} must return {expected}; got {got} at "

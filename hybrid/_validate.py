@@ -19,7 +19,7 @@ import numpy as np
 __all__ = ["check_bool", "check_callable", "check_enum", "check_index", "check_int",
            "check_interval", "check_nonnegative", "check_optional_positive", "check_positive",
            "check_real",
-           "check_scalar_output", "check_span", "check_str", "check_vector",
+           "check_scalar_output", "check_span", "check_str", "check_vector", "not_vectorized",
            "real_values", "reraise_call_error"]
 
 #: a time span must hold at least this many representable floats (see :func:`check_span`)
@@ -319,6 +319,32 @@ def real_values(raw, name: str, t=None, where="", *, returned: bool = True) -> n
         raise ValueError(f"{name} must be real; got complex values (e.g. {example}): {fix}")
     raise ValueError(f"{name}{_where(where)} returned complex values{at} (e.g. {example}); "
                      f"it must return real floats: {fix}")
+
+
+def not_vectorized(name: str, err: BaseException, contract: str, fix: str) -> ValueError:
+    """The error for a callable declared vectorized that failed on arrays (`err`).
+
+    Parameters
+    ----------
+    name : str
+        How to name the callable, e.g. ``"`gap` of constraint 'floor'"``.
+    err : BaseException
+        What calling it on arrays raised (e.g. math.sin's "only 0-dimensional arrays can be
+        converted to Python scalars").
+    contract : str
+        What a vectorized one does, e.g. ``"accept an array x and return an array of the
+        same shape"``.
+    fix : str
+        What to do instead, e.g. ``"pass vectorized=False"``.
+
+    Returns
+    -------
+    ValueError
+        To raise from `err`.
+    """
+    return ValueError(f"{name} is not vectorized: calling it on arrays raised "
+                      f"{type(err).__name__}: {err}. It must {contract}: use numpy's functions "
+                      f"(numpy.sin, not math.sin), or {fix}.")
 
 
 def check_scalar_output(raw, name: str, t: float) -> float:

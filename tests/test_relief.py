@@ -44,6 +44,29 @@ def test_bad_parameters_get_clear_errors():
 
 
 @pytest.mark.parametrize("kwargs, match", [
+    ({"height": math.sin}, r"^`height` is not vectorized: calling it on arrays raised TypeError: "
+                           r"only .* can be converted to Python scalars\. It must accept an array "
+                           r"x and return an array of the same shape: use numpy's functions "
+                           r"\(numpy.sin, not math.sin\), or wrap it with numpy.vectorize\.$"),
+    ({"height": np.sin, "slope": math.cos}, r"^`slope` is not vectorized: calling it on arrays"),
+    ({"height": lambda x: 1.0 if x > 0.5 else 0.0},
+     r"^`height` is not vectorized: calling it on arrays raised ValueError: The truth value"),
+], ids=["math-sin", "math-cos-slope", "if-on-arrays"])
+def test_profile_of_a_scalar_function_says_it_is_not_vectorized(kwargs, match):
+    """A raw "only 0-dimensional arrays can be converted to Python scalars" before."""
+    with pytest.raises(ValueError, match=match) as info:
+        Profile(period=2 * math.pi, **kwargs)
+    assert isinstance(info.value.__cause__, (TypeError, ValueError))
+
+
+def test_profile_of_a_vectorized_scalar_function_is_the_numpy_one():
+    wrapped = Profile(np.vectorize(math.sin), 2 * math.pi)
+    numpy = Profile(np.sin, 2 * math.pi)
+    x = np.linspace(0.0, 2 * math.pi, 7)
+    np.testing.assert_allclose(wrapped.slope_at(x), numpy.slope_at(x), rtol=0, atol=1e-12)
+
+
+@pytest.mark.parametrize("kwargs, match", [
     ({"height": lambda x: np.sin(x) + 0j}, r"^`height` returned complex values .*real floats"),
     ({"height": lambda: 0.0}, r"^`height` must have the signature height\(x\); got a callable "
                               r"taking 0 arguments \(\)\.$"),

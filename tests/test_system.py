@@ -2,6 +2,7 @@
 consistency of `gradient` and `velocity` with `gap` checked at the start."""
 
 import functools
+import math
 
 import numpy as np
 import pytest
@@ -317,3 +318,38 @@ def test_type_error_inside_an_inspected_callable_is_not_a_signature_error():
     system = _drop(gap=lambda t, q: float(q[0]) + "1")
     with pytest.raises(TypeError, match="unsupported operand"):
         hybrid.simulate(system, [1.0], [0.0], (0.0, 1.0))
+
+
+# ------------------------------------------------------------ vectorized (issue 20 item 6)
+def _scalar_only_floor():
+    """The floor f = sin q ≥ 0 near q = 1 written with math.sin: scalars only."""
+    return Constraint(lambda t, q: math.sin(q[0]), lambda t, q: np.cos(q), vectorized=True,
+                      name="floor")
+
+
+_NOT_VECTORIZED = (r"`gap` of constraint 'floor' is not vectorized: calling it on arrays raised "
+                   r"TypeError: only .* can be converted to Python scalars\. It must accept "
+                   r"arrays \(t of shape \(m,\), q of shape \(n, m\)\) and return an array of "
+                   r"shape \(m,\), as vectorized=True says: use numpy's functions \(numpy.sin, "
+                   r"not math.sin\), or pass vectorized=False\.")
+
+
+def test_scalar_only_gap_declared_vectorized_is_named():
+    system = MechanicalSystem(np.eye(1), lambda t, q, v: np.array([-_G]), [_scalar_only_floor()])
+    with pytest.raises(hybrid.SimulationError, match=_NOT_VECTORIZED) as info:
+        hybrid.simulate(system, [1.0], [0.0], (0.0, 1.0))
+    assert isinstance(info.value.__cause__.__cause__, TypeError)
+
+
+def test_scalar_only_gap_declared_vectorized_is_named_by_the_ensemble():
+    system = MechanicalSystem(np.eye(1), lambda t, q, v: np.array([-_G]), [_scalar_only_floor()])
+    with pytest.raises(ValueError, match=_NOT_VECTORIZED):
+        hybrid.simulate_ensemble(system, [[1.0], [1.2]], [[0.0], [0.0]], (0.0, 1.0),
+                                 max_impacts=2, flow=hybrid.ParabolicFlow(max_step=0.1))
+
+
+def test_scalar_only_gap_runs_when_not_declared_vectorized():
+    floor = Constraint(lambda t, q: math.sin(q[0]), lambda t, q: np.cos(q))
+    system = MechanicalSystem(np.eye(1), lambda t, q, v: np.array([-_G]), [floor])
+    traj = hybrid.simulate(system, [1.0], [0.0], (0.0, 1.0), max_impacts=1)
+    assert abs(traj.impacts[0].t - np.sqrt(2 / _G)) <= 1e-9

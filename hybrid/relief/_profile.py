@@ -15,6 +15,7 @@ from .._validate import (
     check_int,
     check_nonnegative,
     check_positive,
+    not_vectorized,
     real_values,
 )
 from ._base import Facets, Relief, TiltMoments, check_tan_beta
@@ -101,7 +102,12 @@ class Profile(Relief):
 
     def _on_grid(self, what: str, x: np.ndarray) -> np.ndarray:
         """The user's `what` (height or slope) on the grid `x`, a float array."""
-        return real_values(getattr(self, what)(x), f"`{what}`")
+        try:
+            raw = getattr(self, what)(x)
+        except (TypeError, ValueError) as err:
+            raise not_vectorized(f"`{what}`", err, "accept an array x and return an array of "
+                                 "the same shape", "wrap it with numpy.vectorize") from err
+        return real_values(raw, f"`{what}`")
 
     # -- constructors ----------------------------------------------------------------------------
 

@@ -470,7 +470,8 @@ class MechanicalSystem:
     ----------
     mass : array_like, shape (n, n), or callable ``mass(t, q) -> ndarray, shape (n, n)``
         Mass matrix A (symmetric positive definite). A callable is validated every time it
-        is evaluated.
+        is evaluated. With one degree of freedom (n = 1) a positive scalar, or a callable
+        returning one, stands for the 1×1 matrix.
     force : callable ``force(t, q, v) -> ndarray, shape (n,)``
         Generalized force F, gyroscopic (Christoffel) terms included by the user.
     constraints : sequence of Constraint
@@ -501,7 +502,10 @@ class MechanicalSystem:
             object.__setattr__(self, "_L", None)
             object.__setattr__(self, "_Ainv", None)
         else:
-            A = real_values(self.mass, "`mass`", returned=False)
+            mass = self.mass
+            if np.ndim(mass) == 0:  # one degree of freedom: the 1×1 matrix
+                mass = [[check_positive(mass, "mass")]]
+            A = real_values(mass, "`mass`", returned=False)
             L = check_mass_matrix(A)
             A = np.asarray(A, dtype=float)
             object.__setattr__(self, "mass", A)
@@ -579,7 +583,7 @@ class MechanicalSystem:
         return self._L if self._L is not None else self._evaluate_mass(t, q)[1]
 
     def _evaluate_mass(self, t: float, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """(A, L) of a callable `mass` at (t, q), validated."""
+        """(A, L) of a callable `mass` at (t, q), validated (a scalar is 1×1 when n = 1)."""
         mass = cast(Callable[[float, np.ndarray], npt.ArrayLike], self.mass)  # _L is None
         try:
             raw = mass(t, q)
@@ -588,6 +592,8 @@ class MechanicalSystem:
             raise ValueError(f"`mass` raised {type(err).__name__} when called as mass(t, q) at "
                              f"t={t:.17g}: {err}") from err
         A = real_values(raw, "`mass`", t)
+        if A.ndim == 0 and q.shape == (1,):  # one degree of freedom: the 1×1 matrix
+            A = A.reshape(1, 1)
         return A, check_mass_matrix(A, q.shape[0], where=lambda: f" at t={t:.17g}, q={_fmt(q)}")
 
     def generalized_force(self, t: float, q: np.ndarray, v: np.ndarray) -> np.ndarray:

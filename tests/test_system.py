@@ -353,3 +353,40 @@ def test_scalar_only_gap_runs_when_not_declared_vectorized():
     system = MechanicalSystem(np.eye(1), lambda t, q, v: np.array([-_G]), [floor])
     traj = hybrid.simulate(system, [1.0], [0.0], (0.0, 1.0), max_impacts=1)
     assert abs(traj.impacts[0].t - np.sqrt(2 / _G)) <= 1e-9
+
+
+# ------------------------------------------------------------ one degree of freedom, scalar mass
+@pytest.mark.parametrize("mass", [2.0, 2, np.float64(2.0), np.array(2.0), [[2.0]],
+                                  lambda t, q: 2.0, lambda t, q: np.array([[2.0]])],
+                         ids=["float", "int", "numpy-scalar", "0-d", "1x1", "callable-scalar",
+                              "callable-1x1"])
+def test_scalar_mass_of_one_degree_of_freedom_is_the_1x1_matrix(mass):
+    """m ẍ = −m g: a ball dropped from h lands at √(2h/g) whatever m, and leaves at e·√(2gh)."""
+    h, e, m = 1.5, 0.5, 2.0
+    floor = Constraint(lambda t, q: q[0], lambda t, q: np.ones(1), law=hybrid.Newton(e))
+    system = MechanicalSystem(mass, lambda t, q, v: np.array([-m * _G]), [floor])
+    assert system.dim in (1, None)
+    np.testing.assert_array_equal(system.mass_matrix(0.0, np.ones(1)), [[m]])
+    traj = hybrid.simulate(system, [h], [0.0], (0.0, 1.0), max_impacts=1)
+    first = traj.impacts[0]
+    assert abs(first.t - math.sqrt(2 * h / _G)) <= 1e-9
+    assert abs(first.v_minus[0] + math.sqrt(2 * _G * h)) <= 1e-8
+    assert abs(first.v_plus[0] - e * math.sqrt(2 * _G * h)) <= 1e-8
+
+
+@pytest.mark.parametrize("mass, match", [
+    (0.0, r"`mass` must be positive; got 0\.0\."),
+    (-2.0, r"`mass` must be positive; got -2\.0\."),
+    (True, r"`mass` must be a positive real number; got True\."),
+    (math.nan, r"`mass` must be positive; got nan\."),
+])
+def test_bad_scalar_mass_is_named(mass, match):
+    with pytest.raises(ValueError, match=match):
+        MechanicalSystem(mass, lambda t, q, v: q)
+
+
+def test_scalar_mass_is_one_degree_of_freedom():
+    system = MechanicalSystem(2.0, lambda t, q, v: np.zeros_like(q))
+    assert system.dim == 1
+    with pytest.raises(ValueError, match=r"`q0` must have shape \(1,\); got shape \(2,\)"):
+        hybrid.simulate(system, [1.0, 2.0], [0.0, 0.0], (0.0, 1.0))

@@ -27,11 +27,15 @@ Format versions
     the loaded trajectory has no dense output either). Older files load as dense.
 
 :func:`load_trajectory` reads every version up to :data:`FORMAT_VERSION` and validates what it
-reads: anything it cannot use raises one :class:`ValueError` that names the file.
+reads: anything it cannot use raises one :class:`ValueError` that names the file (a missing
+file: :class:`FileNotFoundError`, as :func:`numpy.load`). It takes the name
+:func:`save_trajectory` was given: ``.npz`` is appended to a name without it, as the writer
+does, when no file has the name itself.
 """
 
 from __future__ import annotations
 
+import errno
 import os
 from dataclasses import replace
 from pathlib import Path
@@ -191,6 +195,9 @@ def load_trajectory(path) -> Trajectory:
     Parameters
     ----------
     path : str or path-like
+        The file, or the name it was saved under: ``.npz`` is appended when `path` does not
+        end with it and is not a file, but the name with ``.npz`` is (as :func:`numpy.savez`
+        and :func:`save_trajectory` append it).
 
     Returns
     -------
@@ -198,10 +205,12 @@ def load_trajectory(path) -> Trajectory:
 
     Raises
     ------
+    FileNotFoundError
+        If there is no such file (nor one with ``.npz`` appended).
     ValueError
         Naming the file, for anything that cannot be used (see :meth:`Trajectory.load`).
     """
-    name = _fspath(path, "load from")
+    name = _resolved(os.fsdecode(_fspath(path, "load from")))
     try:
         data = _read(name)
         return _build(data)
@@ -209,12 +218,24 @@ def load_trajectory(path) -> Trajectory:
         raise ValueError(f"cannot load a trajectory from {name!r}: {err}") from err.__cause__
 
 
+def _resolved(name: str) -> str:
+    """`name`, or the file :func:`save_trajectory` wrote for it: `name` + ``.npz``.
+
+    Raises FileNotFoundError when neither exists (a directory is left to :func:`_read`).
+    """
+    if not os.path.isfile(name) and not name.endswith(".npz") and os.path.isfile(name + ".npz"):
+        return name + ".npz"
+    if not os.path.exists(name):
+        tried = "" if name.endswith(".npz") else f" (nor {name + '.npz'!r})"
+        raise FileNotFoundError(errno.ENOENT, f"cannot load a trajectory: no such file{tried}",
+                                name)
+    return name
+
+
 def _read(name: str) -> dict[str, np.ndarray]:
     """Every member of the archive, read eagerly (so that corrupt members fail here)."""
     if os.path.isdir(name):
         raise _Unusable("it is a directory, not a .npz file written by Trajectory.save.")
-    if not os.path.exists(name):
-        raise _Unusable("no such file.")
     try:
         loaded = np.load(name, allow_pickle=False)
     except Exception as err:  # any failure to parse the bytes: the file is unusable
@@ -232,6 +253,11 @@ def _read(name: str) -> dict[str, np.ndarray]:
         where = f" (member {key!r})" if key is not None else ""
         raise _Unusable(f"the archive is corrupt, truncated or holds pickled data{where}: "
                         f"{type(err).__name__}: {err}") from err
+    for key, value in out.items():
+        if not isinstance(value, np.ndarray):  # numpy gives a member not named *.npy as bytes
+            raise _Unusable(f"its member {key!r} is not a .npy array ({len(value)} bytes of "
+                            "other data), so it is not a trajectory file written by "
+                            "Trajectory.save.")
     return out
 
 

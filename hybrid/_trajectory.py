@@ -422,7 +422,7 @@ class Trajectory:
 
     # --- persistence (hybrid/_io.py) ---------------------------------------------------
     def save(self, path) -> Path:
-        """Save to a ``.npz`` file (no pickling, format version 2); returns the path.
+        """Save to a ``.npz`` file (no pickling, format version 4); returns the path.
 
         Stores everything :meth:`load` needs to restore an equivalent trajectory (the
         samples, impacts, events, contacts with their slip intervals, status, message, the
@@ -445,12 +445,14 @@ class Trajectory:
 
     @classmethod
     def load(cls, path) -> Trajectory:
-        """Load a trajectory written by :meth:`save` (format version 1 or 2), validated.
+        """Load a trajectory written by :meth:`save` (format version 1 to 4), validated.
 
         Parameters
         ----------
         path : str or path-like
-            A ``.npz`` file written by :meth:`save` (read without pickling).
+            A ``.npz`` file written by :meth:`save` (read without pickling), or the name
+            :meth:`save` was given: ``.npz`` is appended when `path` does not end with it and
+            is not a file itself, but the name with ``.npz`` is.
 
         Returns
         -------
@@ -461,11 +463,14 @@ class Trajectory:
 
         Raises
         ------
+        FileNotFoundError
+            If there is no such file (nor one with ``.npz`` appended), as :func:`numpy.load`.
         ValueError
-            Naming the file, for anything it cannot use: not a path, a directory, a missing,
-            empty, truncated or corrupt file, a foreign ``.npz``, missing keys, wrong dtypes
-            or shapes, non-finite values, unknown enum values, an inconsistent dense output,
-            or a format version newer than this library reads.
+            Naming the file, for anything it cannot use: not a path, a directory, an empty,
+            truncated or corrupt file, a foreign ``.npz`` (or one with a member that is not a
+            ``.npy`` array), missing keys, wrong dtypes or shapes, non-finite values, unknown
+            enum values, an inconsistent dense output, or a format version newer than this
+            library reads.
         """
         from ._io import load_trajectory
 

@@ -133,6 +133,27 @@ def test_save_appends_the_npz_suffix(tmp_path, table_run):
     assert table_run.save(tmp_path / "run").name == "run.npz"
 
 
+@pytest.mark.parametrize("name", ["run", "run.v1"])
+@pytest.mark.parametrize("kind", [str, Path])
+def test_load_takes_the_name_save_was_given(tmp_path, table_run, name, kind, monkeypatch):
+    """save("run") writes run.npz (as numpy.savez); load("run") reads it (it said "no such
+    file"), from a relative name too."""
+    monkeypatch.chdir(tmp_path)
+    written = table_run.save(kind(name))
+    assert written.name == f"{name}.npz"
+    back = Trajectory.load(kind(name))
+    np.testing.assert_array_equal(back.t, table_run.t)
+    np.testing.assert_array_equal(back.impact_times, table_run.impact_times)
+
+
+def test_a_file_of_the_name_itself_is_read_first(tmp_path, table_run):
+    """`run` exists (not a trajectory): it is the file read, not run.npz beside it."""
+    table_run.save(tmp_path / "run")
+    (tmp_path / "run").write_text("notes")
+    with pytest.raises(ValueError, match=re.escape(repr(str(tmp_path / "run"))) + ": not a .npz"):
+        Trajectory.load(tmp_path / "run")
+
+
 def test_file_records_its_format_version(saved):
     with np.load(saved[1]) as data:
         assert int(data["format_version"]) == 4
@@ -193,6 +214,16 @@ def _zip_with_text(src, dst):
         z.writestr("readme.txt", "not a trajectory")
 
 
+def _zip_with_a_raw_member(src, dst):
+    """The members of `src`, with `format_version` stored as text, not as a .npy array."""
+    with zipfile.ZipFile(src) as old, zipfile.ZipFile(dst, "w") as new:
+        for item in old.infolist():
+            if item.filename == "format_version.npy":
+                new.writestr("format_version", "4")
+            else:
+                new.writestr(item, old.read(item))
+
+
 def _mutate(**replace):
     return lambda src, dst: _rewrite(src, dst, **replace)
 
@@ -212,7 +243,11 @@ UNUSABLE = [
                  id="foreign-npz"),
     pytest.param(lambda s, d: np.save(d, np.arange(3)) or d.with_suffix(".npz.npy").rename(d),
                  "a single .npy array", id="npy-file"),
-    pytest.param(_zip_with_text, "not a file written by Trajectory", id="zip-of-text"),
+    pytest.param(_zip_with_text, "its member 'readme.txt' is not a .npy array .*, so it is "
+                 "not a trajectory file written by Trajectory.save", id="zip-of-text"),
+    pytest.param(_zip_with_a_raw_member, r"its member 'format_version' is not a \.npy array "
+                 r"\(1 bytes of other data\), so it is not a trajectory file written by "
+                 r"Trajectory\.save\.$", id="member-not-npy"),
     pytest.param(_mutate(q=np.array([None, 1], dtype=object)),
                  r"holds pickled data \(member 'q'\)", id="pickled-member"),
     pytest.param(_drop("dense_c"), r"missing key\(s\) \['dense_c'\]", id="missing-key"),
@@ -265,14 +300,20 @@ def test_dense_pieces_with_a_gap_are_rejected(saved, tmp_path):
         Trajectory.load(dst)
 
 
-@pytest.mark.parametrize("make", [
-    pytest.param(lambda tmp: tmp, id="directory"),
-    pytest.param(lambda tmp: tmp / "missing.npz", id="missing-file"),
-])
-def test_path_that_is_not_a_file_is_named(tmp_path, make):
-    path = make(tmp_path)
-    with pytest.raises(ValueError, match=re.escape(str(path))):
+def test_directory_is_named(tmp_path):
+    with pytest.raises(ValueError, match=re.escape(repr(str(tmp_path))) + ": it is a directory"):
+        Trajectory.load(tmp_path)
+
+
+@pytest.mark.parametrize("name, tried", [("missing.npz", ""),
+                                         ("missing", r" \(nor '.*missing\.npz'\)")])
+def test_missing_file_is_file_not_found(tmp_path, name, tried):
+    """As numpy.load: a FileNotFoundError with the file name (a ValueError before)."""
+    path = tmp_path / name
+    with pytest.raises(FileNotFoundError, match=f"cannot load a trajectory: no such file{tried}"
+                                                f": '{re.escape(str(path))}'$") as info:
         Trajectory.load(path)
+    assert info.value.filename == str(path)
 
 
 @pytest.mark.parametrize("path", [None, 3, ["run.npz"]])

@@ -23,6 +23,7 @@ from ._validate import (
     check_bool,
     check_callable,
     check_positive,
+    check_real,
     check_vector,
     not_vectorized,
     real_values,
@@ -504,6 +505,8 @@ class MechanicalSystem:
         else:
             mass = self.mass
             if np.ndim(mass) == 0:  # one degree of freedom: the 1×1 matrix
+                check_real(mass, "mass", "a matrix of real numbers (or, for one degree of "
+                           "freedom, a positive number)")
                 mass = [[check_positive(mass, "mass")]]
             A = real_values(mass, "`mass`", returned=False)
             L = check_mass_matrix(A)

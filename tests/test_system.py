@@ -377,8 +377,11 @@ def test_scalar_mass_of_one_degree_of_freedom_is_the_1x1_matrix(mass):
 @pytest.mark.parametrize("mass, match", [
     (0.0, r"`mass` must be positive; got 0\.0\."),
     (-2.0, r"`mass` must be positive; got -2\.0\."),
-    (True, r"`mass` must be a positive real number; got True\."),
-    (math.nan, r"`mass` must be positive; got nan\."),
+    (True, r"`mass` must be a matrix of real numbers \(or, for one degree of freedom, a "
+           r"positive number\); got True\."),
+    ("heavy", r"`mass` must be a matrix of real numbers \(or, for one degree of freedom, a "
+              r"positive number\); got 'heavy'\."),
+    (math.nan, r"`mass` must be finite; got nan\."),
 ])
 def test_bad_scalar_mass_is_named(mass, match):
     with pytest.raises(ValueError, match=match):

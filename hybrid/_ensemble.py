@@ -133,7 +133,9 @@ def simulate_ensemble(system, q0, v0, t_span, *, max_impacts, flow: Flow | None 
         As in :func:`simulate`, for the default flow.
     options : EngineOptions, optional
         For the member-by-member path (default ``EngineOptions(contact=ContactHandling.STOP)``,
-        so that chattering ends with ``Status.ZENO`` there too).
+        so that chattering ends with ``Status.ZENO`` there too); the vectorized path takes
+        its `contact_vtol` and `grazing_rtol` for a start on a surface, which is not an
+        impact unless the member approaches it faster (as in :func:`simulate`).
     workers : int
         Processes for the member-by-member path (> 1: through :func:`sweep`, the system must
         pickle); the vectorized path runs in this process.
@@ -164,7 +166,7 @@ def simulate_ensemble(system, q0, v0, t_span, *, max_impacts, flow: Flow | None 
     if options is None:
         options = EngineOptions(contact=ContactHandling.STOP)
     if isinstance(flow, ParabolicFlow) and _vectorizable(system):
-        return _Vectorized(system, flow, t0, t1, K).run(Q0, V0)
+        return _Vectorized(system, flow, t0, t1, K, options).run(Q0, V0)
     return _member_by_member(system, Q0, V0, (t0, t1), K, flow, options, workers)
 
 
@@ -306,7 +308,8 @@ class _Brackets(NamedTuple):
 class _Vectorized:
     """The members advancing together on exact parabolas (see the module docstring)."""
 
-    def __init__(self, system: MechanicalSystem, flow: ParabolicFlow, t0, t1, K):
+    def __init__(self, system: MechanicalSystem, flow: ParabolicFlow, t0, t1, K,
+                 options: EngineOptions):
         steps = [flow.max_step] + ([system.period / _PER_PERIOD] if system.period else [])
         self.h = min(steps)
         if not math.isfinite(self.h):
@@ -314,8 +317,10 @@ class _Vectorized:
                              "time grid: give `flow=ParabolicFlow(max_step=...)` (the time "
                              "scale of the constraints) or a system with a `period`.")
         self.system, self.flow, self.t0, self.t1, self.K = system, flow, t0, t1, K
+        self.options = options
         self.cons = system.constraints
-        self.Ainv = np.linalg.inv(np.asarray(system.mass, dtype=float))  # constant
+        self.A = np.asarray(system.mass, dtype=float)  # constant
+        self.Ainv = np.linalg.inv(self.A)
         #: the callables' key of the compiled kernel's bookkeeping (None: no kernel possible)
         self.key: tuple | None = None
         #: the kernel raised (e.g. a callable that numba does not type for its windows)
@@ -513,7 +518,8 @@ class _Vectorized:
     def _immediate(self, fl: _Flights, last, tau, con):
         """Impacts at τ = 0: on a surface (f ≈ 0) approaching it, other than the one just hit.
 
-        Simultaneous impacts are so resolved one after the other, in constraint order.
+        Simultaneous impacts are so resolved one after the other, in constraint order. At the
+        start (`last` < 0) only an approach faster than :meth:`_start_tolerance` is one.
         """
         for c in range(len(self.cons) - 1, -1, -1):
             sel = np.flatnonzero(last != c)
@@ -523,7 +529,31 @@ class _Vectorized:
             f, fdot = self.cons[c].sample(fl.t[sel], q, v)
             scale = 1.0 + np.abs(q).max(axis=1) + np.abs(v).max(axis=1)
             now = (f <= self._noise(q)) & (fdot < -64 * _EPS * scale)
+            start = np.flatnonzero(now & (last[sel] < 0))
+            if start.size:
+                now[start] = fdot[start] < -self._start_tolerance(c, fl.take(sel[start]))
             tau[sel[now]], con[sel[now]] = 0.0, c
+
+    def _start_tolerance(self, c, fl: _Flights) -> np.ndarray:
+        """The normal speeds (m,) below which a start on surface `c` is not an impact.
+
+        As the engine's start (``Run._start_transition``): resting, |ḟ| ≤ contact_vtol ·
+        (|N| (|v − w| + |w|) + |∇f·a| T), or grazing, |ḟ| ≤ grazing_rtol · |N| |v − w|
+        (norms in the metric of A, N = A⁻¹∇f, T = period/2π or 1).
+        """
+        cst, n = self.cons[c], fl.q.shape[1]
+        G = np.broadcast_to(cst._vectorized_call("gradient", fl.t, fl.q), (n, fl.t.size))
+        W = (np.zeros_like(G) if cst.velocity is None
+             else np.broadcast_to(cst._vectorized_call("velocity", fl.t, fl.q), (n, fl.t.size)))
+        vrel = fl.v.T - W
+        norm = np.sqrt(np.sum(G * (self.Ainv @ G), axis=0))
+        speed = np.sqrt(np.sum(vrel * (self.A @ vrel), axis=0))
+        surface = np.sqrt(np.sum(W * (self.A @ W), axis=0))
+        period = self.system.period
+        T = period / (2 * np.pi) if period is not None else 1.0
+        pull = np.abs(np.sum(G * fl.a.T, axis=0)) * T
+        return np.maximum(self.options.contact_vtol * (norm * (speed + surface) + pull),
+                          self.options.grazing_rtol * norm * speed)
 
     def _scan(self, c, fl: _Flights, taus, noise=None):
         """Brackets of the first roots of the gap of `c` on the windows `taus` (m, S).

@@ -43,7 +43,8 @@ class ImpactKind(enum.Enum):
     #: an impact: f reached 0 with ḟ < 0 and the law was applied
     IMPACT = "impact"
     #: tangential contact (ḟ ≈ 0 at f = 0): recorded, no impulse; v_plus differs from
-    #: v_minus only by the removal of a remaining normal approach, |Δv| ≤ grazing_rtol |v|
+    #: v_minus only by the removal of a remaining normal approach, |Δv| ≤ grazing_rtol |v|.
+    #: Never at the start of a run: a start on a surface is not an impact
     GRAZING = "grazing"
     #: one of several constraints hit at the same instant (resolved sequentially by index)
     SIMULTANEOUS = "simultaneous"

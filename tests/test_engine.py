@@ -161,6 +161,79 @@ def test_start_on_surface_moving_out_is_no_impact():
     assert traj.impacts == []
 
 
+# A start on a surface is not an impact (issue 20 item 6): every path of simulate starts on
+# the engine's start transition (the exact and compiled runs through their engine legs).
+_START_FLOWS = [pytest.param(None, id="default"), pytest.param(ParabolicFlow(), id="parabolic"),
+                pytest.param(NumericFlow("RK45"), id="RK45")]
+_START_OPTIONS = [pytest.param(None, id="follow"), pytest.param(_STOP, id="stop")]
+
+
+def _plane():
+    """A point mass in the plane above the floor y ≥ 0 (e = 0.5), gravity −y."""
+    floor = Constraint(lambda t, q: q[1], lambda t, q: np.array([0.0, 1.0]), law=Newton(0.5),
+                       name="floor")
+    return MechanicalSystem(np.eye(2), lambda t, q, v: np.array([0.0, -G]), [floor])
+
+
+def _pushed_up():
+    """A ball on the floor q ≥ 0 under an upward force 1 (it leaves the floor by itself)."""
+    floor = Constraint(lambda t, q: q[0], lambda t, q: np.ones(1), law=Newton(0.5),
+                       name="floor")
+    return MechanicalSystem(np.eye(1), lambda t, q, v: np.array([1.0]), [floor])
+
+
+@pytest.mark.parametrize("options", _START_OPTIONS)
+@pytest.mark.parametrize("flow", _START_FLOWS)
+@pytest.mark.parametrize("make, q0, v0", [
+    pytest.param(_plane, [0.0, 0.0], [1.0, -1e-12], id="sliding-with-a-round-off-approach"),
+    pytest.param(lambda: bb.fixed_floor(0.5), [0.0], [-1e-14], id="resting-round-off-approach"),
+    pytest.param(lambda: bb.fixed_floor(0.5), [0.0], [0.0], id="resting"),
+])
+def test_a_start_resting_on_a_surface_is_not_an_impact(make, q0, v0, flow, options):
+    """On the floor with |ḟ| at round-off: no impact record at t = 0 (a GRAZING record, or an
+    IMPACT of −1e-14 m/s in one dimension, before); the contact begins DIRECT and holds the
+    motion on the floor (frictionless: x = x₀ + vₓt)."""
+    traj = simulate(make(), q0, v0, (0.0, 1.0), flow=flow, options=options)
+    assert traj.impacts == []
+    if options is _STOP:  # where a contact would begin
+        assert traj.status is Status.CONTACT
+        return
+    assert traj.status is Status.COMPLETED
+    assert [(c.t_start, c.entered_by) for c in traj.contacts] == [(0.0, ContactStart.DIRECT)]
+    q, v = traj(1.0)
+    np.testing.assert_allclose(q, np.array(q0) + [v0[0], 0.0][:len(q0)], rtol=0, atol=1e-9)
+    assert abs(v[-1]) <= 1e-9
+
+
+@pytest.mark.parametrize("flow", _START_FLOWS)
+def test_a_start_on_a_surface_grazing_away_is_not_an_impact(flow):
+    """Pushed up off the floor, started on it with ḟ = −1e-7: the free motion turns back by
+    itself (a graze, recorded as GRAZING at t = 0 before); it stays the free parabola
+    q = v₀t + t²/2."""
+    v0 = -1e-7
+    traj = simulate(_pushed_up(), [0.0], [v0], (0.0, 1.0), flow=flow)
+    assert traj.impacts == [] and not traj.contacts
+    q, v = traj(1.0)
+    assert abs(q[0] - (v0 + 0.5)) <= 1e-9 and abs(v[0] - (v0 + 1.0)) <= 1e-9
+
+
+@pytest.mark.parametrize("flow", _START_FLOWS)
+def test_a_start_on_a_surface_moving_out_lands_at_the_closed_form_time(flow):
+    """Thrown up from the floor at 2 m/s: no record at t = 0, the first impact at 2v₀/g."""
+    traj = simulate(bb.fixed_floor(0.5), [0.0], [2.0], (0.0, 1.0), flow=flow, max_impacts=1)
+    assert len(traj.impacts) == 1 and traj.impacts[0].kind is ImpactKind.IMPACT
+    assert abs(traj.impacts[0].t - 2 * 2.0 / G) <= 1e-9
+
+
+@pytest.mark.parametrize("flow", _START_FLOWS)
+def test_a_start_on_a_surface_moving_in_is_still_an_impact_at_t0(flow):
+    """Thrown down onto the floor at 2 m/s (and sliding in the plane): the law at t = 0."""
+    traj = simulate(_plane(), [0.0, 0.0], [1.0, -2.0], (0.0, 0.1), flow=flow)
+    first = traj.impacts[0]
+    assert (first.t, first.kind) == (0.0, ImpactKind.IMPACT)
+    np.testing.assert_allclose(first.v_plus, [1.0, 1.0], rtol=1e-12)
+
+
 # ---------------------------------------------------------------------- geometry
 def _particle_cartesian(e, theta):
     """Point mass in the plane, gravity −y, floor y ≥ −1 and a wall c·x ≤ 1 tilted by θ."""

@@ -174,6 +174,44 @@ def test_members_that_reach_the_end_of_t_span_complete(path):
     assert np.nanmax(ens.t) <= 3.0 and np.all(ens.count < 500)
 
 
+def _sliding_on_the_floor():
+    """A point mass in the plane above the floor y ≥ 0 (e = 0.5, vectorized), gravity −y."""
+    floor = hybrid.Constraint(_second, _up, vectorized=True, law=hybrid.Newton(0.5),
+                              name="floor")
+    return hybrid.MechanicalSystem(np.eye(2), _down, [floor])
+
+
+def _second(t, q):
+    return q[1]
+
+
+def _up(t, q):
+    return np.stack([np.zeros_like(q[1]), np.ones_like(q[1])])
+
+
+def _down(t, q, v):
+    return np.array([0.0, -G])
+
+
+@pytest.mark.parametrize("member", [False, True], ids=["vectorized", "member-by-member"])
+def test_a_start_on_the_surface_is_not_an_impact(path, member):
+    """Members on the floor with a round-off approach (ḟ = −1e-12, −1e-14 on the table at
+    rest): no impact at t = 0 (the law applied to it before: v⁺ = 5e-13), as simulate; the
+    member thrown down at 2 m/s still has its impact there (v⁺ = 1)."""
+    flow = None if member else ParabolicFlow(max_step=0.05)
+    ens = hybrid.simulate_ensemble(_sliding_on_the_floor(), np.zeros((3, 2)),
+                                   [[1.0, -1e-12], [0.0, -1e-14], [1.0, -2.0]], (0.0, 1.0),
+                                   max_impacts=2, flow=flow)
+    assert list(ens.count[:2]) == [0, 0]
+    assert all(s in (Status.ZENO, Status.CONTACT) for s in ens.status[:2])
+    assert ens.t[2, 0] == 0.0 and np.allclose(ens.v_plus[2, 0], [1.0, 1.0], rtol=1e-12)
+    table = vibrating_table(0.5, 0.5)
+    w = table.constraints[0].surface_velocity(0.0, np.zeros(1))
+    rest = hybrid.simulate_ensemble(table, [[0.0]], [w - 1e-14], (0.0, 0.5), max_impacts=2,
+                                    flow=None if member else ParabolicFlow())
+    assert rest.count[0] == 0
+
+
 def _unit_until(t, q):
     return np.ones_like(q) * (t < 0.9)  # ∇f = 0 from t = 0.9 on
 

@@ -210,15 +210,23 @@ class Run:
         return out
 
     def _start_transition(self, t0, y):
-        """A start on surfaces: approaching ones are impacts, resting ones may be contacts."""
+        """A start on surfaces: approaching ones are impacts, resting ones may be contacts.
+
+        A start on a surface is not an impact: a normal speed within the contact tolerance
+        is resting (:meth:`_resting`, not a round-off impact), and an approach that is a
+        graze (no impulse) leaves no record (:meth:`_impact` with `start`). Every path of
+        :func:`~hybrid.simulate` starts here (the exact and compiled runs through their
+        engine legs).
+        """
         n = self.n
         q, v = y[:n], y[n:]
         touching = self._touching(t0, q)
         if not touching:
             return y
-        approaching = [i for i in touching if self.cons[i].normal_speed(t0, q, v) < 0.0]
+        approaching = [i for i in touching if self.cons[i].normal_speed(t0, q, v) < 0.0
+                       and not self._resting(i, t0, q, v)]
         if approaching:
-            self._impact(t0, y.copy(), approaching, touching)
+            self._impact(t0, y.copy(), approaching, touching, start=True)
         else:
             self._select(t0, y, touching, entered_by=ContactStart.DIRECT)
         return self.rec_y[-1]
@@ -540,13 +548,19 @@ class Run:
             return False
         return not self._resting(i, t, q, v)  # a plastic impact: a plain contact entry
 
-    def _impact(self, t, y, hit, touching, capture=False):
-        """Resolve an impact at (t, y₋); record both sides; then select the next mode."""
+    def _impact(self, t, y, hit, touching, capture=False, start=False):
+        """Resolve an impact at (t, y₋); record both sides; then select the next mode.
+
+        At the `start` of a run the grazes are not recorded (no impulse: the motion starts on
+        the surface); when nothing else is, a contact that follows begins DIRECT.
+        """
         n = self.n
         q, v_minus = y[:n], y[n:].copy()
         depth = {i: self._depth(i, t, q) for i in hit if self._slow(i, t, q, v_minus)}
         q, v, new = resolve(self.system, self.opt, t, q, v_minus, hit, touching, capture, depth,
                             self.at)
+        if start:
+            new = [imp for imp in new if imp.kind is not ImpactKind.GRAZING]
         self._record(t, np.concatenate((q, v_minus)))
         self._record(t, np.concatenate((q, v)))
         self.pending = None  # both sides are recorded: a later failure must not re-add y₋
@@ -580,7 +594,8 @@ class Run:
             self._select(t, self.rec_y[-1], group, entered_by=ContactStart.ZENO,
                          zeno=(i, t_acc), impulsive=True)
         else:
-            self._select(t, self.rec_y[-1], group, entered_by=ContactStart.IMPACT,
+            self._select(t, self.rec_y[-1], group,
+                         entered_by=ContactStart.IMPACT if new else ContactStart.DIRECT,
                          ended_by=ContactEnd.IMPACT, impulsive=True)
         if self.max_impacts is not None and self.n_impacts >= self.max_impacts:
             raise _Stop(Status.MAX_IMPACTS,

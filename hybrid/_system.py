@@ -156,7 +156,9 @@ class Constraint:
             raw = self.gap(t, q)
         except TypeError as err:
             self._reraise(err, "gap", t)
-        f = real_values(raw, "`gap`", t, self._label)
+        f = np.asarray(raw)
+        if f.dtype is not _FLOAT:  # the hot path checks the dtype only
+            f = real_values(raw, "`gap`", t, self._label)
         if f.size != 1:
             raise self._bad("gap", "a scalar", f"shape {f.shape}", t)
         value = float(f.reshape(()))
@@ -190,7 +192,9 @@ class Constraint:
             raw = self.velocity(t, q)
         except TypeError as err:
             self._reraise(err, "velocity", t)
-        w = real_values(raw, "`velocity`", t, self._label)
+        w = np.asarray(raw)
+        if w.dtype is not _FLOAT:  # the hot path checks the dtype only
+            w = real_values(raw, "`velocity`", t, self._label)
         if w.shape != q.shape:
             raise self._bad("velocity", f"shape {q.shape}", f"shape {w.shape}", t)
         return w
@@ -219,7 +223,9 @@ class Constraint:
             raw = self.gradient(t, q)
         except TypeError as err:
             self._reraise(err, "gradient", t)
-        grad = real_values(raw, "`gradient`", t, self._label)
+        grad = np.asarray(raw)
+        if grad.dtype is not _FLOAT:  # the hot path checks the dtype only
+            grad = real_values(raw, "`gradient`", t, self._label)
         if grad.shape != q.shape:
             raise self._bad("gradient", f"shape {q.shape}", f"shape {grad.shape}", t)
         return grad
@@ -277,7 +283,9 @@ class Constraint:
             raw = self.tangent(t, q)
         except TypeError as err:
             self._reraise(err, "tangent", t)
-        T = real_values(raw, "`tangent`", t, self._label)
+        T = np.asarray(raw)
+        if T.dtype is not _FLOAT:  # the hot path checks the dtype only
+            T = real_values(raw, "`tangent`", t, self._label)
         if T.ndim == 1:
             T = T[None, :]
         n = q.shape[0]
@@ -316,7 +324,9 @@ class Constraint:
                 raw = self.gamma(t, q, v)
             except TypeError as err:
                 self._reraise(err, "gamma", t)
-            value = real_values(raw, "`gamma`", t, self._label)
+            value = np.asarray(raw)
+            if value.dtype is not _FLOAT:  # the hot path checks the dtype only
+                value = real_values(raw, "`gamma`", t, self._label)
             if value.size != 1 or not math.isfinite(float(value.reshape(()))):
                 raise self._bad("gamma", "a finite scalar", value, t)
             return float(value.reshape(()))

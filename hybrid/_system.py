@@ -10,7 +10,7 @@ from __future__ import annotations
 import math
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
-from typing import Any, cast
+from typing import Any, NoReturn, cast
 
 import numpy as np
 import numpy.typing as npt
@@ -18,13 +18,28 @@ import numpy.typing as npt
 from ._friction import Coulomb
 from ._laws import ImpactLaw, Newton
 from ._metric import check_mass_matrix
-from ._validate import check_bool, check_positive, check_vector
+from ._validate import (
+    _FLOAT,
+    check_bool,
+    check_callable,
+    check_positive,
+    check_real,
+    check_vector,
+    not_vectorized,
+    real_values,
+    reraise_call_error,
+)
 
 __all__ = ["Constraint", "MechanicalSystem"]
 
 
 def _fmt(x) -> str:
     return np.array2string(np.asarray(x), precision=6, separator=", ")
+
+
+#: how the library calls each callable of a Constraint (the optional ones may be None)
+_SIGNATURES = {"gap": "gap(t, q)", "gradient": "gradient(t, q)", "velocity": "velocity(t, q)",
+               "tangent": "tangent(t, q)", "gamma": "gamma(t, q, v)"}
 
 
 @dataclass(frozen=True)
@@ -80,13 +95,8 @@ class Constraint:
     gamma: Callable[..., Any] | None = None
 
     def __post_init__(self):
-        for arg in ("gap", "gradient"):
-            if not callable(getattr(self, arg)):
-                raise ValueError(f"`{arg}` must be callable as {arg}(t, q); "
-                                 f"got {type(getattr(self, arg)).__name__}.")
-        if self.velocity is not None and not callable(self.velocity):
-            raise ValueError("`velocity` must be None or callable as velocity(t, q); "
-                             f"got {type(self.velocity).__name__}.")
+        for arg in ("gap", "gradient", "velocity"):
+            check_callable(getattr(self, arg), arg, _SIGNATURES[arg], optional=arg == "velocity")
         if not isinstance(self.law, ImpactLaw):
             raise ValueError("`law` must be an ImpactLaw (e.g. hybrid.Newton(0.8)); "
                              f"got {type(self.law).__name__}.")
@@ -96,13 +106,27 @@ class Constraint:
         if self.friction is not None and not isinstance(self.friction, Coulomb):
             raise ValueError("`friction` must be None or a hybrid.Coulomb (e.g. "
                              f"hybrid.Coulomb(0.3)); got {type(self.friction).__name__}.")
-        for arg, sig in (("tangent", "tangent(t, q)"), ("gamma", "gamma(t, q, v)")):
-            if getattr(self, arg) is not None and not callable(getattr(self, arg)):
-                raise ValueError(f"`{arg}` must be None or callable as {sig}; "
-                                 f"got {type(getattr(self, arg)).__name__}.")
+        for arg in ("tangent", "gamma"):
+            check_callable(getattr(self, arg), arg, _SIGNATURES[arg], optional=True)
 
     def _label(self) -> str:
         return f" of constraint {self.name!r}" if self.name else ""
+
+    def _reraise(self, err: TypeError, what: str, t) -> NoReturn:
+        """:func:`reraise_call_error` of the callable `what`."""
+        reraise_call_error(err, getattr(self, what), what, _SIGNATURES[what], t, self._label)
+
+    def _vectorized_call(self, what: str, t: np.ndarray, Q: np.ndarray) -> np.ndarray:
+        """`what`(t, Qᵀ) of a vectorized constraint as a float array (shape not checked)."""
+        try:
+            raw = getattr(self, what)(t, Q.T)
+        except (TypeError, ValueError) as err:
+            shape = "(m,)" if what == "gap" else "(n, m)"
+            raise not_vectorized(
+                f"`{what}`{self._label()}", err, "accept arrays (t of shape (m,), q of shape "
+                f"(n, m)) and return an array of shape {shape}, as vectorized=True says",
+                "pass vectorized=False") from err
+        return real_values(raw, f"`{what}`", t, self._label)
 
     def _bad(self, what: str, expected: str, got, t) -> ValueError:
         return ValueError(f"`{what}`{self._label()} must return {expected}; got {got} at "
@@ -128,7 +152,13 @@ class Constraint:
         ValueError
             If `gap` does not return a scalar, or returns a non-finite value.
         """
-        f = np.asarray(self.gap(t, q), dtype=float)
+        try:
+            raw = self.gap(t, q)
+        except TypeError as err:
+            self._reraise(err, "gap", t)
+        f = np.asarray(raw)
+        if f.dtype is not _FLOAT:  # the hot path checks the dtype only
+            f = real_values(raw, "`gap`", t, self._label)
         if f.size != 1:
             raise self._bad("gap", "a scalar", f"shape {f.shape}", t)
         value = float(f.reshape(()))
@@ -158,7 +188,13 @@ class Constraint:
         """
         if self.velocity is None:
             return np.zeros_like(q)
-        w = np.asarray(self.velocity(t, q), dtype=float)
+        try:
+            raw = self.velocity(t, q)
+        except TypeError as err:
+            self._reraise(err, "velocity", t)
+        w = np.asarray(raw)
+        if w.dtype is not _FLOAT:  # the hot path checks the dtype only
+            w = real_values(raw, "`velocity`", t, self._label)
         if w.shape != q.shape:
             raise self._bad("velocity", f"shape {q.shape}", f"shape {w.shape}", t)
         return w
@@ -183,7 +219,13 @@ class Constraint:
         ValueError
             If `gradient` returns an array whose shape differs from that of `q`.
         """
-        grad = np.asarray(self.gradient(t, q), dtype=float)
+        try:
+            raw = self.gradient(t, q)
+        except TypeError as err:
+            self._reraise(err, "gradient", t)
+        grad = np.asarray(raw)
+        if grad.dtype is not _FLOAT:  # the hot path checks the dtype only
+            grad = real_values(raw, "`gradient`", t, self._label)
         if grad.shape != q.shape:
             raise self._bad("gradient", f"shape {q.shape}", f"shape {grad.shape}", t)
         return grad
@@ -237,7 +279,13 @@ class Constraint:
         """
         if self.tangent is None:
             return None
-        T = np.asarray(self.tangent(t, q), dtype=float)
+        try:
+            raw = self.tangent(t, q)
+        except TypeError as err:
+            self._reraise(err, "tangent", t)
+        T = np.asarray(raw)
+        if T.dtype is not _FLOAT:  # the hot path checks the dtype only
+            T = real_values(raw, "`tangent`", t, self._label)
         if T.ndim == 1:
             T = T[None, :]
         n = q.shape[0]
@@ -272,7 +320,13 @@ class Constraint:
             If `gamma` (or a callable it is derived from) returns a non-finite value.
         """
         if self.gamma is not None:
-            value = np.asarray(self.gamma(t, q, v), dtype=float)
+            try:
+                raw = self.gamma(t, q, v)
+            except TypeError as err:
+                self._reraise(err, "gamma", t)
+            value = np.asarray(raw)
+            if value.dtype is not _FLOAT:  # the hot path checks the dtype only
+                value = real_values(raw, "`gamma`", t, self._label)
             if value.size != 1 or not math.isfinite(float(value.reshape(()))):
                 raise self._bad("gamma", "a finite scalar", value, t)
             return float(value.reshape(()))
@@ -381,14 +435,14 @@ class Constraint:
             if V is None:
                 return f
             return f, np.array([self.normal_speed(tj, qj, vj) for tj, qj, vj in zip(t, Q, V)])
-        f = np.asarray(self.gap(t, Q.T), dtype=float)
+        f = self._vectorized_call("gap", t, Q)
         if f.shape != t.shape or not math.isfinite(np.add.reduce(f)):
             raise self._bad("gap", f"finite values of shape {t.shape} (vectorized)",
                             f"{f!r}", t)
         if V is None:
             return f
-        G = np.asarray(self.gradient(t, Q.T), dtype=float)
-        W = 0.0 if self.velocity is None else np.asarray(self.velocity(t, Q.T), dtype=float)
+        G = self._vectorized_call("gradient", t, Q)
+        W = 0.0 if self.velocity is None else self._vectorized_call("velocity", t, Q)
         for what, arr in (("gradient", G), ("velocity", W)):
             if np.ndim(arr) and np.shape(arr) != Q.T.shape:
                 raise self._bad(what, f"shape {Q.T.shape} (vectorized)",
@@ -427,7 +481,8 @@ class MechanicalSystem:
     ----------
     mass : array_like, shape (n, n), or callable ``mass(t, q) -> ndarray, shape (n, n)``
         Mass matrix A (symmetric positive definite). A callable is validated every time it
-        is evaluated.
+        is evaluated. With one degree of freedom (n = 1) a positive scalar, or a callable
+        returning one, stands for the 1×1 matrix.
     force : callable ``force(t, q, v) -> ndarray, shape (n,)``
         Generalized force F, gyroscopic (Christoffel) terms included by the user.
     constraints : sequence of Constraint
@@ -454,17 +509,22 @@ class MechanicalSystem:
 
     def __post_init__(self):
         if callable(self.mass):
+            check_callable(self.mass, "mass", "mass(t, q)")
             object.__setattr__(self, "_L", None)
             object.__setattr__(self, "_Ainv", None)
         else:
-            L = check_mass_matrix(self.mass)
-            A = np.asarray(self.mass, dtype=float)
+            mass = self.mass
+            if np.ndim(mass) == 0:  # one degree of freedom: the 1×1 matrix
+                check_real(mass, "mass", "a matrix of real numbers (or, for one degree of "
+                           "freedom, a positive number)")
+                mass = [[check_positive(mass, "mass")]]
+            A = real_values(mass, "`mass`", returned=False)
+            L = check_mass_matrix(A)
+            A = np.asarray(A, dtype=float)
             object.__setattr__(self, "mass", A)
             object.__setattr__(self, "_L", L)
             object.__setattr__(self, "_Ainv", np.linalg.inv(A))
-        if not callable(self.force):
-            raise ValueError("`force` must be callable as force(t, q, v); "
-                             f"got {type(self.force).__name__}.")
+        check_callable(self.force, "force", "force(t, q, v)")
         if isinstance(self.constraints, Constraint):
             object.__setattr__(self, "constraints", (self.constraints,))
         try:
@@ -479,9 +539,8 @@ class MechanicalSystem:
         object.__setattr__(self, "constraints", cons)
         if self.period is not None:
             object.__setattr__(self, "period", check_positive(self.period, "period"))
-        if self.field_jacobian is not None and not callable(self.field_jacobian):
-            raise ValueError("`field_jacobian` must be None or callable as field_jacobian(t, y); "
-                             f"got {type(self.field_jacobian).__name__}.")
+        check_callable(self.field_jacobian, "field_jacobian", "field_jacobian(t, y)",
+                       optional=True)
 
     @property
     def dim(self) -> int | None:
@@ -537,13 +596,17 @@ class MechanicalSystem:
         return self._L if self._L is not None else self._evaluate_mass(t, q)[1]
 
     def _evaluate_mass(self, t: float, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """(A, L) of a callable `mass` at (t, q), validated."""
+        """(A, L) of a callable `mass` at (t, q), validated (a scalar is 1×1 when n = 1)."""
         mass = cast(Callable[[float, np.ndarray], npt.ArrayLike], self.mass)  # _L is None
         try:
-            A = np.asarray(mass(t, q), dtype=float)
+            raw = mass(t, q)
         except (TypeError, ValueError) as err:
-            raise ValueError(f"`mass` must return a matrix of real numbers; got {err} at "
-                             f"t={t:.17g}.") from err
+            # a signature that cannot be inspected is checked here too: the message says how
+            raise ValueError(f"`mass` raised {type(err).__name__} when called as mass(t, q) at "
+                             f"t={t:.17g}: {err}") from err
+        A = real_values(raw, "`mass`", t)
+        if A.ndim == 0 and q.shape == (1,):  # one degree of freedom: the 1×1 matrix
+            A = A.reshape(1, 1)
         return A, check_mass_matrix(A, q.shape[0], where=lambda: f" at t={t:.17g}, q={_fmt(q)}")
 
     def generalized_force(self, t: float, q: np.ndarray, v: np.ndarray) -> np.ndarray:
@@ -566,10 +629,18 @@ class MechanicalSystem:
         Raises
         ------
         ValueError
-            If `force` returns an array whose shape differs from that of `q`, or a
-            non-finite value.
+            If `force` returns an array whose shape differs from that of `q`, complex or
+            non-finite values.
         """
-        F = np.asarray(self.force(t, q, v), dtype=float)
+        try:
+            raw = self.force(t, q, v)
+        except TypeError as err:
+            reraise_call_error(err, self.force, "force", "force(t, q, v)", t)
+        return self._checked_force(raw, t, q, v)
+
+    def _checked_force(self, raw, t, q, v) -> np.ndarray:
+        """What `force` returned at (t, q, v), validated: a finite float array of shape (n,)."""
+        F = real_values(raw, "`force`", t)
         if F.shape != q.shape:
             raise ValueError(f"`force` must return shape {q.shape}; got shape {F.shape} "
                              f"at t={t:.17g}.")
@@ -601,10 +672,10 @@ class MechanicalSystem:
             If the force (or a callable mass matrix) fails validation, see
             :meth:`generalized_force` and :meth:`cholesky`.
         """
-        F = np.asarray(self.force(t, q, v), dtype=float)
+        F = np.asarray(self.force(t, q, v))
         # F·F is finite exactly when F is (or overflows, which the full check then passes)
-        if F.shape != q.shape or not math.isfinite(F @ F):
-            F = self.generalized_force(t, q, v)  # raises the detailed error
+        if F.dtype is not _FLOAT or F.shape != q.shape or not math.isfinite(F @ F):
+            F = self._checked_force(F, t, q, v)  # converts, or raises the detailed error
         if self._Ainv is not None:
             return self._Ainv @ F
         L = self.cholesky(t, q)
@@ -635,9 +706,9 @@ class MechanicalSystem:
         if self._Ainv is None:
             return np.concatenate((v, self.acceleration(t, q, v)))
         # constant mass (the fast path of every solver stage): acceleration() inlined
-        F = np.asarray(self.force(t, q, v), dtype=float)
-        if F.shape != q.shape or not math.isfinite(F @ F):
-            F = self.generalized_force(t, q, v)  # raises the detailed error
+        F = np.asarray(self.force(t, q, v))
+        if F.dtype is not _FLOAT or F.shape != q.shape or not math.isfinite(F @ F):
+            F = self._checked_force(F, t, q, v)  # converts, or raises the detailed error
         return np.concatenate((v, self._Ainv @ F))
 
     def field_jacobian_value(self, t: float, y: np.ndarray) -> np.ndarray | None:
@@ -662,7 +733,12 @@ class MechanicalSystem:
         """
         if self.field_jacobian is None:
             return None
-        D = np.asarray(self.field_jacobian(t, y), dtype=float)
+        try:
+            raw = self.field_jacobian(t, y)
+        except TypeError as err:
+            reraise_call_error(err, self.field_jacobian, "field_jacobian",
+                               "field_jacobian(t, y)", t)
+        D = real_values(raw, "`field_jacobian`", t)
         m = y.shape[0]
         if D.shape != (m, m):
             raise ValueError(f"`field_jacobian` must return shape ({m}, {m}); got shape "

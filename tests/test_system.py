@@ -1,6 +1,9 @@
 """MechanicalSystem and Constraint: validation at every evaluation, vectorized sampling, the
 consistency of `gradient` and `velocity` with `gap` checked at the start."""
 
+import functools
+import math
+
 import numpy as np
 import pytest
 
@@ -188,3 +191,205 @@ def test_consistent_constraints_are_accepted(make, t0):
     system, q0 = make()
     q, v = system.validate_state(t0, q0, np.zeros(len(q0)))
     np.testing.assert_array_equal(q, q0)
+
+
+# ------------------------------------------------------------ complex outputs (issue 20 item 6)
+_G = 9.81
+
+
+def _drop(force=lambda t, q, v: np.array([-_G]), mass=None, **callables):
+    """A ball 1 above the floor f = q ≥ 0; any of its callables replaced by `callables`."""
+    floor = Constraint(callables.get("gap", lambda t, q: q[0]),
+                       callables.get("gradient", lambda t, q: np.ones(1)),
+                       velocity=callables.get("velocity"), name="floor",
+                       law=hybrid.Newton(0.5))
+    return MechanicalSystem(np.eye(1) if mass is None else mass, force, [floor])
+
+
+@pytest.mark.parametrize("make, match", [
+    (lambda: _drop(force=lambda t, q, v: np.array([-_G + 1e-3j])),
+     r"`force` returned complex values at t=0 \(e.g. .*-9.81\+0.001j.*\); it must return real "
+     r"floats: take the real part \(numpy.real\)"),
+    (lambda: _drop(gap=lambda t, q: q[0] + 0j),
+     r"`gap` of constraint 'floor' returned complex values at t=0 .*real floats"),
+    (lambda: _drop(gradient=lambda t, q: np.ones(1) * (1 + 1e-9j)),
+     r"`gradient` of constraint 'floor' returned complex values at t=0 .*real floats"),
+    (lambda: _drop(velocity=lambda t, q: np.zeros(1, dtype=complex)),
+     r"`velocity` of constraint 'floor' returned complex values at t=0 .*real floats"),
+    (lambda: _drop(mass=lambda t, q: np.eye(1) + 0.5j),
+     r"`mass` returned complex values at t=0 .*real floats"),
+], ids=["force", "gap", "gradient", "velocity", "mass"])
+def test_complex_outputs_are_refused_not_truncated(make, match):
+    """numpy drops the imaginary part when it casts to float (a ComplexWarning at most): the
+    run used to complete on the real parts."""
+    with pytest.raises(ValueError, match=match):
+        hybrid.simulate(make(), [1.0], [0.0], (0.0, 1.0))
+
+
+def test_complex_force_in_mid_run_stops_the_run_with_the_message():
+    """Complex from t = 0.1 on: the fast path of the field checks the dtype, not only the
+    shape and finiteness."""
+    system = _drop(force=lambda t, q, v: np.array([-_G + (1e-12j if t > 0.1 else 0.0)]))
+    with pytest.raises(hybrid.SimulationError, match=r"`force` returned complex values at "
+                                                     r"t=0\.1.*real floats"):
+        hybrid.simulate(system, [1.0], [0.0], (0.0, 1.0))
+
+
+def test_constant_complex_mass_is_refused():
+    with pytest.raises(ValueError, match=r"`mass` must be real; got complex values \(e.g. "
+                                         r".*2j.*\): take the real part"):
+        MechanicalSystem(np.array([[1.0, 2j], [-2j, 5.0]]), lambda t, q, v: q)
+
+
+def test_integer_force_is_still_converted():
+    """The dtype check of the fast path only routes other dtypes through the full check."""
+    system = _drop(force=lambda t, q, v: np.array([-10]))
+    traj = hybrid.simulate(system, [1.0], [0.0], (0.0, 1.0), max_impacts=1)
+    assert abs(traj.impacts[0].t - np.sqrt(2 / 10)) <= 1e-9
+
+
+# ------------------------------------------------------------ signatures (issue 20 item 6)
+@pytest.mark.parametrize("make, match", [
+    (lambda: _drop(force=lambda t, q: np.array([-_G])),
+     r"`force` must have the signature force\(t, q, v\); got a callable taking 2 arguments "
+     r"\(t, q\)\.$"),
+    (lambda: _drop(gap=lambda q: q[0]),
+     r"`gap` must have the signature gap\(t, q\); got a callable taking 1 argument \(q\)\.$"),
+    (lambda: _drop(gradient=lambda t, q, v: np.ones(1)),
+     r"`gradient` must have the signature gradient\(t, q\); got a callable taking 3 "
+     r"arguments \(t, q, v\)\.$"),
+    (lambda: _drop(velocity=lambda t: np.zeros(1)),
+     r"`velocity` must have the signature velocity\(t, q\); got a callable taking 1 argument "
+     r"\(t\)\.$"),
+    (lambda: _drop(mass=lambda q: np.eye(1)),
+     r"`mass` must have the signature mass\(t, q\); got a callable taking 1 argument \(q\)\.$"),
+    (lambda: MechanicalSystem(np.eye(1), lambda t, q, v: q, field_jacobian=lambda y: y),
+     r"`field_jacobian` must have the signature field_jacobian\(t, y\); got a callable taking "
+     r"1 argument \(y\)\.$"),
+    (lambda: Constraint(lambda t, q: q[0], lambda t, q: q, gamma=lambda t, q: 0.0),
+     r"`gamma` must have the signature gamma\(t, q, v\); got a callable taking 2 arguments"),
+    (lambda: Constraint(lambda t, q: q[0], lambda t, q: q, tangent=lambda t, q, v, w: q),
+     r"`tangent` must have the signature tangent\(t, q\); got a callable taking 4 arguments"),
+    (lambda: _drop(gap=lambda t, q, scale=1.0, *, unit: q[0]),
+     r"`gap` must have the signature gap\(t, q\); got a callable taking 2 to 3 arguments "
+     r"\(t, q, scale=1.0, \*, unit\)"),
+    (lambda: hybrid.Event(lambda t, q: q[0]),
+     r"`function` must have the signature function\(t, q, v\); got a callable taking 2"),
+], ids=["force", "gap", "gradient", "velocity", "mass", "field-jacobian", "gamma", "tangent",
+        "keyword-only", "event"])
+def test_callable_with_the_wrong_signature_is_named_up_front(make, match):
+    """Checked when the model is built (a raw "<lambda>() takes 2 positional arguments but 3
+    were given" from inside the engine before)."""
+    with pytest.raises(ValueError, match=match):
+        make()
+
+
+@pytest.mark.parametrize("fn", [
+    lambda t, q, v, extra=0.0: np.array([-_G]),
+    lambda *args: np.array([-_G]),
+    functools.partial(lambda g, t, q, v: np.array([-g]), _G),
+], ids=["default", "varargs", "partial"])
+def test_callables_that_can_take_the_arguments_are_accepted(fn):
+    traj = hybrid.simulate(_drop(force=fn), [1.0], [0.0], (0.0, 1.0), max_impacts=1)
+    assert abs(traj.impacts[0].t - np.sqrt(2 / _G)) <= 1e-9
+
+
+class _Opaque:
+    """A callable whose signature cannot be inspected (as some builtins and extension
+    functions): its `__signature__` is not a Signature."""
+
+    __signature__ = "opaque"
+
+    def __call__(self, t, q):  # called as force(t, q, v): a TypeError at the first call
+        return np.array([-_G])
+
+
+def test_wrong_signature_that_cannot_be_inspected_is_named_at_the_first_call():
+    system = _drop(force=_Opaque())
+    with pytest.raises(ValueError, match=r"`force` must have the signature force\(t, q, v\); "
+                                         r"calling it so at t=0 raised TypeError: .*takes 3 "
+                                         r"positional arguments but 4 were given") as info:
+        hybrid.simulate(system, [1.0], [0.0], (0.0, 1.0))
+    assert isinstance(info.value.__cause__, TypeError)
+
+
+def test_type_error_inside_an_inspected_callable_is_not_a_signature_error():
+    """A bug inside the user's gap stays the user's TypeError (its signature was checked)."""
+    system = _drop(gap=lambda t, q: float(q[0]) + "1")
+    with pytest.raises(TypeError, match="unsupported operand"):
+        hybrid.simulate(system, [1.0], [0.0], (0.0, 1.0))
+
+
+# ------------------------------------------------------------ vectorized (issue 20 item 6)
+def _scalar_only_floor():
+    """The floor f = sin q ≥ 0 near q = 1 written with math.sin: scalars only."""
+    return Constraint(lambda t, q: math.sin(q[0]), lambda t, q: np.cos(q), vectorized=True,
+                      name="floor")
+
+
+_NOT_VECTORIZED = (r"`gap` of constraint 'floor' is not vectorized: calling it on arrays raised "
+                   r"TypeError: only .* can be converted to Python scalars\. It must accept "
+                   r"arrays \(t of shape \(m,\), q of shape \(n, m\)\) and return an array of "
+                   r"shape \(m,\), as vectorized=True says: use numpy's functions \(numpy.sin, "
+                   r"not math.sin\), or pass vectorized=False\.")
+
+
+def test_scalar_only_gap_declared_vectorized_is_named():
+    system = MechanicalSystem(np.eye(1), lambda t, q, v: np.array([-_G]), [_scalar_only_floor()])
+    with pytest.raises(hybrid.SimulationError, match=_NOT_VECTORIZED) as info:
+        hybrid.simulate(system, [1.0], [0.0], (0.0, 1.0))
+    assert isinstance(info.value.__cause__.__cause__, TypeError)
+
+
+def test_scalar_only_gap_declared_vectorized_is_named_by_the_ensemble():
+    system = MechanicalSystem(np.eye(1), lambda t, q, v: np.array([-_G]), [_scalar_only_floor()])
+    with pytest.raises(ValueError, match=_NOT_VECTORIZED):
+        hybrid.simulate_ensemble(system, [[1.0], [1.2]], [[0.0], [0.0]], (0.0, 1.0),
+                                 max_impacts=2, flow=hybrid.ParabolicFlow(max_step=0.1))
+
+
+def test_scalar_only_gap_runs_when_not_declared_vectorized():
+    floor = Constraint(lambda t, q: math.sin(q[0]), lambda t, q: np.cos(q))
+    system = MechanicalSystem(np.eye(1), lambda t, q, v: np.array([-_G]), [floor])
+    traj = hybrid.simulate(system, [1.0], [0.0], (0.0, 1.0), max_impacts=1)
+    assert abs(traj.impacts[0].t - np.sqrt(2 / _G)) <= 1e-9
+
+
+# ------------------------------------------------------------ one degree of freedom, scalar mass
+@pytest.mark.parametrize("mass", [2.0, 2, np.float64(2.0), np.array(2.0), [[2.0]],
+                                  lambda t, q: 2.0, lambda t, q: np.array([[2.0]])],
+                         ids=["float", "int", "numpy-scalar", "0-d", "1x1", "callable-scalar",
+                              "callable-1x1"])
+def test_scalar_mass_of_one_degree_of_freedom_is_the_1x1_matrix(mass):
+    """m ẍ = −m g: a ball dropped from h lands at √(2h/g) whatever m, and leaves at e·√(2gh)."""
+    h, e, m = 1.5, 0.5, 2.0
+    floor = Constraint(lambda t, q: q[0], lambda t, q: np.ones(1), law=hybrid.Newton(e))
+    system = MechanicalSystem(mass, lambda t, q, v: np.array([-m * _G]), [floor])
+    assert system.dim in (1, None)
+    np.testing.assert_array_equal(system.mass_matrix(0.0, np.ones(1)), [[m]])
+    traj = hybrid.simulate(system, [h], [0.0], (0.0, 1.0), max_impacts=1)
+    first = traj.impacts[0]
+    assert abs(first.t - math.sqrt(2 * h / _G)) <= 1e-9
+    assert abs(first.v_minus[0] + math.sqrt(2 * _G * h)) <= 1e-8
+    assert abs(first.v_plus[0] - e * math.sqrt(2 * _G * h)) <= 1e-8
+
+
+@pytest.mark.parametrize("mass, match", [
+    (0.0, r"`mass` must be positive; got 0\.0\."),
+    (-2.0, r"`mass` must be positive; got -2\.0\."),
+    (True, r"`mass` must be a matrix of real numbers \(or, for one degree of freedom, a "
+           r"positive number\); got True\."),
+    ("heavy", r"`mass` must be a matrix of real numbers \(or, for one degree of freedom, a "
+              r"positive number\); got 'heavy'\."),
+    (math.nan, r"`mass` must be finite; got nan\."),
+])
+def test_bad_scalar_mass_is_named(mass, match):
+    with pytest.raises(ValueError, match=match):
+        MechanicalSystem(mass, lambda t, q, v: q)
+
+
+def test_scalar_mass_is_one_degree_of_freedom():
+    system = MechanicalSystem(2.0, lambda t, q, v: np.zeros_like(q))
+    assert system.dim == 1
+    with pytest.raises(ValueError, match=r"`q0` must have shape \(1,\); got shape \(2,\)"):
+        hybrid.simulate(system, [1.0, 2.0], [0.0, 0.0], (0.0, 1.0))

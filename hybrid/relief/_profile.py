@@ -10,7 +10,14 @@ from typing import ClassVar, cast
 import numpy as np
 from scipy.optimize import brentq
 
-from .._validate import check_int, check_nonnegative, check_positive
+from .._validate import (
+    check_callable,
+    check_int,
+    check_nonnegative,
+    check_positive,
+    not_vectorized,
+    real_values,
+)
 from ._base import Facets, Relief, TiltMoments, check_tan_beta
 from ._quadrature import gl
 
@@ -73,23 +80,18 @@ class Profile(Relief):
     _grid: np.ndarray = field(init=False, repr=False, compare=False)
 
     def __post_init__(self):
-        if not callable(self.height):
-            raise ValueError("`height` must be callable as height(x); "
-                             f"got {type(self.height).__name__}.")
+        check_callable(self.height, "height", "height(x)")
         L = check_positive(self.period, "period")
         object.__setattr__(self, "period", L)
-        if self.slope is None:
+        if check_callable(self.slope, "slope", "slope(x)", optional=True) is None:
             object.__setattr__(self, "slope", _numeric_derivative(self.height, 1e-4 * L))
-        elif not callable(self.slope):
-            raise ValueError("`slope` must be None or callable as slope(x); "
-                             f"got {type(self.slope).__name__}.")
         bps = tuple(sorted({float(b) % L for b in self.breakpoints}))
         object.__setattr__(self, "breakpoints", bps)
         object.__setattr__(self, "resolution", check_int(self.resolution, "resolution", 16))
         object.__setattr__(self, "nodes", check_int(self.nodes, "nodes", 2))
         x = np.linspace(0.0, L, int(self.resolution), endpoint=False)
-        g = np.asarray(self.height(x), dtype=float)
-        gp = self.slope_at(x)
+        g = self._on_grid("height", x)
+        gp = self._on_grid("slope", x)
         if g.shape != x.shape or gp.shape != x.shape:
             raise ValueError("`height` and `slope` must be vectorized: an array of shape "
                              f"{x.shape} in must give the same shape out; got {g.shape}, "
@@ -97,6 +99,15 @@ class Profile(Relief):
         if not (np.all(np.isfinite(g)) and np.all(np.isfinite(gp))):
             raise ValueError("`height` and `slope` must be finite on the period.")
         object.__setattr__(self, "_grid", x)
+
+    def _on_grid(self, what: str, x: np.ndarray) -> np.ndarray:
+        """The user's `what` (height or slope) on the grid `x`, a float array."""
+        try:
+            raw = getattr(self, what)(x)
+        except (TypeError, ValueError) as err:
+            raise not_vectorized(f"`{what}`", err, "accept an array x and return an array of "
+                                 "the same shape", "wrap it with numpy.vectorize") from err
+        return real_values(raw, f"`{what}`")
 
     # -- constructors ----------------------------------------------------------------------------
 

@@ -141,7 +141,9 @@ def _exact_accumulates(r, gamma, t, z, w, t_acc, floor):
 
 
 def false_completions(traj, r, gamma):
-    """The Zeno completions of a table run that the exact flights contradict."""
+    """The Zeno completions of a table run that the exact flights contradict, or whose
+    contact lasts less than the last interval before it (a completion followed at once by a
+    lift-off: the accumulation test must rule it out beforehand)."""
     a = gamma * G / OMEGA**2
     bad = []
     imps = [i for i in traj.impacts if i.kind.name != "GRAZING"]
@@ -151,6 +153,9 @@ def false_completions(traj, r, gamma):
             continue
         k = int(np.searchsorted(times, c.t_start, side="right")) - 1
         last = imps[k]
+        if k >= 1 and c.t_end < traj.t[-1] and c.t_end - c.t_start < last.t - imps[k - 1].t:
+            bad.append((last.t, c.t_start))
+            continue
         floor = 64 * np.finfo(float).eps * (1 + abs(last.q[0]) + abs(last.t) * a * OMEGA)
         if not _exact_accumulates(r, gamma, last.t, a * np.sin(OMEGA * last.t),
                                   last.v_plus[0], c.t_start, floor):

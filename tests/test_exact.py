@@ -606,15 +606,16 @@ def test_a_failed_reset_keeps_the_pre_impact_state_and_names_the_constraint():
     assert traj.v[-1, 0] == pytest.approx(-np.sqrt(2 * G), rel=1e-13)
 
 
-def test_readme_exact_flights_example_prints_what_it_says(capsys):
-    """The example of the README's "Exact flights" section runs and prints its comments."""
+def test_guide_exact_flights_example_prints_what_it_says(capsys):
+    """The example of docs/guide/fast-paths.md's "Exact flights" section prints its comments."""
     import pathlib
     import re
 
-    readme = (pathlib.Path(__file__).parents[1] / "README.md").read_text(encoding="utf-8")
-    section = readme[readme.index("## Exact flights"):]
+    page = pathlib.Path(__file__).parents[1] / "docs" / "guide" / "fast-paths.md"
+    text = page.read_text(encoding="utf-8")
+    section = text[text.index("## Exact flights"):]
     code = re.search(r"```python\n(.*?)```", section, re.S).group(1)
-    exec(compile(code, "README.md", "exec"), {})
+    exec(compile(code, str(page), "exec"), {})
     printed = capsys.readouterr().out.splitlines()
     claimed = [line.split("# ")[1] for line in code.splitlines() if line.startswith("print(")]
     assert printed == claimed == ["5000 MAX_IMPACTS", "32 COMPLETED"]

@@ -332,15 +332,17 @@ def test_missing_sympy_names_the_extra():
     assert 'pip install "hybrid[symbolic]"' in out
 
 
-def test_readme_lagrangian_quickstart_reproduces_the_hand_written_pendulum(capsys):
+def test_guide_lagrangian_example_reproduces_the_hand_written_pendulum(capsys):
+    """The example of docs/guide/symbolic.md runs and prints what its comments say."""
     import pathlib
     import re
 
-    readme = (pathlib.Path(__file__).parents[1] / "README.md").read_text(encoding="utf-8")
-    code = next(c for c in re.findall(r"```python\n(.*?)```", readme, re.S)
+    page = pathlib.Path(__file__).parents[1] / "docs" / "guide" / "symbolic.md"
+    code = next(c for c in re.findall(r"```python\n(.*?)```", page.read_text(encoding="utf-8"),
+                                      re.S)
                 if "lagrangian_system(" in c)
     scope: dict = {}
-    exec(compile(code, "README.md", "exec"), scope)
+    exec(compile(code, str(page), "exec"), scope)
     printed = capsys.readouterr().out.splitlines()
     assert printed[0] == "Trajectory(t=[0, 10], dim=2, impacts=6, status=COMPLETED)"
     hand = hybrid.simulate(pendulum_wall(0.9, wall=0.5), q0=[0.0, 0.0], v0=[2.0, 3.0],

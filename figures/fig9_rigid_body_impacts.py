@@ -22,7 +22,7 @@ normal and tangential velocity and the spin after the impact, the energy change 
 band: the Kane–Levinson region, where the kinematic law creates energy), and the effective
 friction |P_t|/P_n of each impulse with the relief's μ(β) for a particle.
 
-``summary()`` computes every number the README quotes; ``main()`` prints it.
+``summary()`` computes every number docs/guide/laws.md quotes; ``main()`` prints it.
 """
 
 from __future__ import annotations
@@ -152,7 +152,7 @@ def _intervals(x, mask):
 
 
 def summary(data=None, thetas=THETAS, betas=BETAS):
-    """Every number the README quotes about the figure (angles in degrees)."""
+    """Every number docs/guide/laws.md quotes about the figure (angles in degrees)."""
     data = compute(thetas, betas) if data is None else data
     mu, e = matched_coefficients()
     out = {"mu": mu, "e": e, "rough law on the physical surface": rough_uses_tangent(),

@@ -51,8 +51,8 @@ def _starts(gamma, M, seed=3):
 def test_the_kernel_makes_the_plain_impacts_and_every_flight_is_exact(kernel_impacts):
     """r = 0.8, Γ = 1.2, 200 members × 80 impacts: the kernel makes over 95% of the impacts,
     and every flight leaving the table at ≥ 1e-2 is the exact one (exact_table_impacts from
-    the recorded post-impact state) to 1e-10 in t, v⁻ and v⁺ (the README's claim for the
-    ensemble: the gap's round-off at t ~ 10³ over the leaving speed, for any method)."""
+    the recorded post-impact state) to 1e-10 in t, v⁻ and v⁺ (docs/guide/ensembles.md's claim for
+    the ensemble: the gap's round-off at t ~ 10³ over the leaving speed, for any method)."""
     q0, v0 = _starts(1.2, 200)
     ens = hybrid.simulate_ensemble(vibrating_table(0.8, 1.2), q0, v0, (0.0, 1e3),
                                    max_impacts=80, flow=ParabolicFlow())

@@ -50,7 +50,7 @@ def test_period_doubling_threshold_matches_closed_form(pd_branch):
     gpd = np.hypot(gm, 2 * (1 + r * r) / (1 + r) ** 2)
     pds = [b for b in branch.bifurcations if b.kind is BifurcationKind.PERIOD_DOUBLING]
     assert len(pds) == 1
-    # README: "to 2e-11" (measured 2.03e-11; 3.0e-11 for r = 0.8)
+    # docs/guide/maps-and-orbits.md: "to 2e-11" (measured 2.03e-11; 3.0e-11 for r = 0.8)
     assert pds[0].parameter == pytest.approx(gpd, abs=5e-11)
     assert np.min(np.abs(pds[0].orbit.multipliers + 1)) < 1e-10  # measured 1.0e-12
     # stability flips there: stable before, unstable after
@@ -87,7 +87,7 @@ def test_fold_at_the_existence_threshold():
                             (1.2, 1.0), orb, detect=[BifurcationKind.FOLD])
     folds = [b for b in branch.bifurcations if b.kind is BifurcationKind.FOLD]
     assert len(folds) == 1
-    # README: "the fold with Γ₁ to 2e-10" (measured 1.26e-10)
+    # docs/guide/maps-and-orbits.md: "the fold with Γ₁ to 2e-10" (measured 1.26e-10)
     assert folds[0].parameter == pytest.approx(np.pi * (1 - r) / (1 + r), abs=2e-10)
     # beyond the fold the branch returns along the sin φ < 0 orbits, which are unstable
     assert branch.points[-1, 0] < 0 and not branch.stable[-1]

@@ -102,7 +102,7 @@ _STOP = EngineOptions(contact=hybrid.ContactHandling.STOP)
 # impacts changes with perturbations of 1e-12 (each flight is checked exactly below)
 @pytest.mark.parametrize("r, gamma, w0, n, status", [
     (0.5, 3.2, 3.0, 600, Status.MAX_IMPACTS),
-    (0.5, 6.0, 2.0, 300, Status.ZENO),  # chattering after 16 impacts (README, benchmarks)
+    (0.5, 6.0, 2.0, 300, Status.ZENO),  # chattering after 16 impacts (docs/benchmarks.md)
 ])
 def test_chaotic_table_run_ends_as_its_dynamics_dictate(r, gamma, w0, n, status):
     traj = simulate(bb.vibrating_table(r, gamma), [0.05], [w0], (0.0, 1e4), max_impacts=n,
@@ -803,9 +803,9 @@ def test_bdf_run_matches_the_closed_form_floor_impacts():
 
 @pytest.mark.parametrize("method", ["DOP853", "RK45", "RK23", "Radau", "BDF", "LSODA"])
 def test_stored_dense_output_is_the_solvers_own(method):
-    """README: dense output is stored exactly for scipy's methods. Without impacts the engine
-    drives the solver through the same steps as solve_ivp, so traj(t) must equal
-    solve_ivp's dense output (a storage of too low a degree would be off by ~1e-6)."""
+    """docs/guide/simulate.md: dense output is stored exactly for scipy's methods. Without
+    impacts the engine drives the solver through the same steps as solve_ivp, so traj(t) must
+    equal solve_ivp's dense output (a storage of too low a degree would be off by ~1e-6)."""
     from scipy.integrate import solve_ivp
 
     far = Constraint(lambda t, q: q[0] + 10.0, lambda t, q: np.array([1.0]), name="far")
@@ -854,7 +854,7 @@ def test_max_impacts_stops_after_exactly_that_many():
 
 
 def test_both_sides_of_each_impact_are_in_the_record():
-    """README: traj.t holds each impact time twice, with v₋ then v₊ at the same q."""
+    """docs/guide/simulate.md: traj.t holds each impact time twice, v₋ then v₊ at the same q."""
     traj = simulate(bb.fixed_floor(0.5, G), [1.0], [0.0], (0.0, 1.0))
     assert len(traj.impacts) == 2
     for imp in traj.impacts:

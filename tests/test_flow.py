@@ -30,9 +30,9 @@ def _recording_reuse(method, record):
 
 @pytest.mark.parametrize("method", ["DOP853", "RK45", "RK23"])
 def test_explicit_runge_kutta_solver_is_reused_and_bitwise_a_fresh_start(method):
-    """README: scipy's explicit Runge–Kutta solvers are reused across resets, bitwise the same
-    as a fresh start. Both halves are checked: every restart reuses the solver object, and
-    the run equals one that starts a new solver after every impact."""
+    """docs/guide/simulate.md: scipy's explicit Runge–Kutta solvers are reused across resets,
+    bitwise the same as a fresh start. Both halves are checked: every restart reuses the solver
+    object, and the run equals one that starts a new solver after every impact."""
     system = bb.vibrating_table(0.5, 3.2)
     reused = []
     a = simulate(system, [0.05], [3.0], (0.0, 1e3), max_impacts=200,

@@ -230,7 +230,7 @@ def test_ridged_relief_tilts_only_along_the_motion(relief, dim):
 
 _KINK = pytest.mark.xfail(strict=True, reason=(
     "Profile's tilt quadrature has no panel ends where g' = 0, where func(arctan|g'|) has a "
-    "kink for a func odd in α: error ~1e-5 (README claims ~1e-12)"))
+    "kink for a func odd in α: error ~1e-5 (docs/guide/laws.md claims ~1e-12)"))
 _EXPECTATION_CASES = [
     pytest.param(relief, func, id=f"{rid}-{fid}",
                  marks=[_KINK] if (rid == "sinusoid" and fid == "sin") else [])

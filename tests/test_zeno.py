@@ -321,3 +321,49 @@ def test_without_a_change_of_friction_the_completion_is_one_phase():
     np.testing.assert_allclose(q_T, -s_exact * np.array([math.cos(th), math.sin(th)]),
                                rtol=1e-8)
     assert traj.contacts[0].slip == ()
+
+
+def _viscous_incline_reference(th, kappa, lam, mu, h, T):
+    """Downhill distance at T of the mass dropped on the incline with ViscousFriction impacts,
+    by the exact impact sequence (normal: a ball on a floor under g cos θ with restitution κ;
+    tangential: u⁺ = (1 − λ) u⁻ at each impact, free flights under g sin θ) summed to its
+    accumulation t∞, where no tangential speed is left; then Coulomb sliding from rest."""
+    gn, gt = G * math.cos(th), G * math.sin(th)
+    t1 = math.sqrt(2 * h / gn)
+    s, u, dt = 0.5 * gt * t1**2, gt * t1, 2 * kappa * gn * t1 / gn
+    while dt > 1e-300:
+        u *= 1 - lam
+        s += u * dt + 0.5 * gt * dt**2
+        u += gt * dt
+        dt *= kappa
+    t_inf = t1 * (1 + kappa) / (1 - kappa)
+    acc = max(gt - mu * gn, 0.0)
+    return s + 0.5 * acc * (T - t_inf) ** 2, t_inf
+
+
+@pytest.mark.parametrize("tan_theta", [0.7, 0.3])
+def test_viscous_impacts_stick_in_the_zeno_limit(tan_theta):
+    """ViscousFriction(κ = 0.5, λ = 0.3): each impact keeps 1 − λ of the tangential speed, so
+    infinitely many leave none at t∞ (the limit sticks from t_k); then Coulomb(0.5) decides:
+    it slides from rest (tan θ = 0.7) or stays (0.3). The completion holds the position of
+    t_k: its error is at most the remaining flights' displacement, |u_k|(t∞ − t_k) +
+    g sin θ (t∞ − t_k)²/2, where the frictionless limit would slide on at several m/s."""
+    from hybrid import ViscousFriction
+
+    kappa, lam, mu, h, T = 0.5, 0.3, 0.5, 1.0, 3.0
+    system, th = _incline(tan_theta, kappa, mu, law=ViscousFriction(kappa, lam))
+    q0 = h * np.array([-math.sin(th), math.cos(th)])
+    traj = hybrid.simulate(system, q0, [0.0, 0.0], (0.0, T))
+    s_ref, t_inf = _viscous_incline_reference(th, kappa, lam, mu, h, T)
+    contact = traj.contacts[0]
+    assert contact.entered_by is ContactStart.ZENO
+    assert contact.t_start == pytest.approx(t_inf, rel=1e-9)
+    downhill = -np.array([math.cos(th), math.sin(th)])
+    _, v_inf = traj(t_inf)
+    assert abs(float(downhill @ v_inf)) < 1e-9
+    last = [i for i in traj.impacts if i.t < contact.t_start][-1]
+    span = t_inf - last.t
+    bound = abs(float(downhill @ last.v_plus)) * span + 0.5 * G * math.sin(th) * span**2
+    q_T, _ = traj(T)
+    assert abs(float(downhill @ q_T) - s_ref) <= bound
+    assert bound < 1e-3 * abs(s_ref)

@@ -27,6 +27,7 @@ the unit tangent directions, and the friction force is −μλ|N| A û, û the A
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -394,8 +395,9 @@ def select_mode(system, t, q, v, candidates, previous, time_scale, *, vtol, rele
         Slipping constraints whose slip velocity was located at zero: they try to stick.
     limit : dict int -> float or None, optional
         Constraints whose contact is the limit of an accumulating impact sequence, with the
-        friction coefficient of that limit (None: frictionless) in place of the constraint's
-        own friction (:attr:`ImpactLaw.zeno_friction`).
+        friction coefficient of that limit (None: frictionless; ∞: it sticks, its slip
+        velocity set to zero by the mode's projection) in place of the constraint's own
+        friction (:attr:`ImpactLaw.zeno_friction`).
 
     Returns
     -------
@@ -432,7 +434,7 @@ def select_mode(system, t, q, v, candidates, previous, time_scale, *, vtol, rele
         dyn = ContactDynamics(system, [ActiveContact(i, SlipState.STICK, mu=mu)], time_scale)
         ct = dyn.slip_velocity(t, q, v, 0)
         speed = float(np.sqrt(ct @ ct))
-        if speed > vtol and i not in stopping:
+        if speed > vtol and i not in stopping and math.isfinite(mu):  # μ = ∞: it sticks
             mode.append(ActiveContact(i, SlipState.SLIP, ct / speed, mu=override))
         else:
             prev = previous.get(i)

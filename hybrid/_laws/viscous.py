@@ -13,6 +13,7 @@ here they are free parameters.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -55,6 +56,21 @@ class ViscousFriction(ImpactLaw):
     def __post_init__(self):
         object.__setattr__(self, "kappa", check_restitution(self.kappa, "kappa"))
         object.__setattr__(self, "lam", check_interval(self.lam, "lam", 0.0, 2.0))
+
+    @property
+    def zeno_friction(self) -> float | None:
+        """∞ for 0 < λ < 2 (the limit sticks), None for λ = 0 (frictionless).
+
+        Each impact multiplies the tangential velocity by 1 − λ, so an accumulating sequence,
+        with infinitely many impacts, ends with none at t∞: the contact sticks from the last
+        impact t_k (its slip velocity is set to zero there, and over [t_k, t∞] no finite
+        friction bound applies). With a constraint ``tangent`` (a rigid body's contact
+        point) the stick holds the contact point; the law itself acts on the whole
+        A-orthogonal complement of N, so a rotation about a sticking point is not removed.
+        λ = 2 reverses the tangential velocity at every impact: no limit; treated as
+        frictionless.
+        """
+        return math.inf if 0.0 < self.lam < 2.0 else None
 
     def _post_velocity(self, frame: ContactFrame, v: np.ndarray) -> np.ndarray:
         fdot = float(frame.grad @ v)

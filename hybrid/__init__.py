@@ -86,6 +86,7 @@ from ._errors import FlowModelError as FlowModelError
 from ._errors import HybridError as HybridError
 from ._errors import NoReturnError as NoReturnError
 from ._errors import SimulationError as SimulationError
+from ._errors import StartError as StartError
 from ._errors import SweepError as SweepError
 
 # --- argument checks, for users' own systems, laws and reliefs (a ValueError naming the

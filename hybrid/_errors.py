@@ -13,6 +13,12 @@ went wrong *during* a computation that was set up correctly, so a caller can tel
   error that is not one of its own step failures (then chained as ``__cause__``);
 * :class:`SweepError` — the function of a parameter sweep raised for one point (the original
   chained as ``__cause__``; the results of the points that finished are kept).
+
+One class here is bad input rather than a failure: :class:`StartError`, a start outside the
+domain of a run or a return map (inside a constraint, or on an impact section but not leaving
+it). It is a ValueError, not a HybridError; it has its own class so that a search that makes
+its own trial points (Newton's line search for a periodic orbit) can reject such a point as a
+failed trial while a user's own bad start still stops with its message.
 """
 
 from __future__ import annotations
@@ -25,7 +31,7 @@ if TYPE_CHECKING:  # pragma: no cover - annotations only
     from ._trajectory import Trajectory
 
 __all__ = ["ContinuationError", "ConvergenceError", "FlowModelError", "HybridError",
-           "NoReturnError", "SimulationError", "SweepError"]
+           "NoReturnError", "SimulationError", "StartError", "SweepError"]
 
 
 class HybridError(Exception):
@@ -37,6 +43,18 @@ class FlowModelError(HybridError, ValueError):
 
     A ValueError (the flow given does not fit the system); the engine does not retry the
     step that raised it as it retries a step whose stages fail.
+    """
+
+
+class StartError(ValueError):
+    """A start outside the domain of a simulation or a return map (bad input).
+
+    A configuration inside a constraint (a gap below minus its round-off floor,
+    :func:`~hybrid._system.gap_floor`), or a point on the surface of an
+    :class:`~hybrid.ImpactSection` that is not a post-impact state. Raised by
+    :meth:`MechanicalSystem.validate_state`, :func:`~hybrid.simulate` and
+    :class:`~hybrid.PoincareMap`; :func:`~hybrid.find_periodic_orbit` treats its own trial
+    points that raise it as failed trials.
     """
 
 

@@ -50,6 +50,7 @@ from ._errors import SimulationError
 from ._flow import check_constant_acceleration
 from ._laws import Newton
 from ._metric import ContactFrame
+from ._system import gap_floor
 from ._trajectory import Impact, ImpactKind, Status, Trajectory
 
 __all__ = ["ExactRun", "Parabola", "gap_floor", "hermite_root", "interval_events",
@@ -128,17 +129,6 @@ def sampling_step(flow, system, options) -> float:
     if options.sample_spacing is not None:
         steps.append(options.sample_spacing)
     return min(steps)
-
-
-def gap_floor(f: float, grad, w, t: float, q) -> float:
-    """Round-off floor of a gap near (t, q): 64 ε (|f| + |∇f| (1 + |q| + |t| |w|)).
-
-    The last term is the round-off of a moving surface's gap carried by t itself: f(t, q)
-    evaluates the surface at a rounded t (e.g. sin ωt with ωt rounded to ε ω |t|), so its
-    error grows like ε |t| |∂f/∂t|.
-    """
-    return 64 * _EPS * (abs(f) + math.sqrt(float(grad @ grad)) * (
-        1.0 + math.sqrt(float(q @ q)) + abs(t) * math.sqrt(float(w @ w))))
 
 
 def speed_scale(frame: ContactFrame, v_rel, w, acc_n: float, time_scale: float) -> float:

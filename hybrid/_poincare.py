@@ -257,9 +257,12 @@ class PoincareMap:
         Raises
         ------
         ValueError
-            If the start point is invalid (see :meth:`point` and
-            :meth:`MechanicalSystem.validate_state`), or cannot start the map (on an impact
-            section: a point on the surface that is not a post-impact state).
+            If the start point is malformed (see :meth:`point`).
+        StartError
+            If the start point is outside the map's domain (a ValueError): inside a
+            constraint beyond the gap's round-off floor (see
+            :meth:`MechanicalSystem.validate_state`), or on an impact section's surface but
+            not a post-impact state.
         NoReturnError
             When the run ends before the `iterates`-th return (Zeno, contact, failure,
             `max_time`), or "returns" in zero time (an impact at the start time).

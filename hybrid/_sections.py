@@ -28,7 +28,7 @@ from typing import NamedTuple
 
 import numpy as np
 
-from ._errors import ConvergenceError
+from ._errors import ConvergenceError, StartError
 from ._events import Direction, Event, ImpactEvent
 from ._trajectory import Status
 from ._validate import (
@@ -406,8 +406,8 @@ class PoincareSection(ABC):
 
         Raises
         ------
-        ValueError
-            If the point cannot start the map.
+        StartError
+            If the point cannot start the map (a ValueError).
         """
         self._check_start(system, float(t), np.asarray(q, float), np.asarray(v, float))
 
@@ -576,8 +576,8 @@ class ImpactSection(PoincareSection):
     A start on the surface (|f| at round-off level) must be a post-impact state, leaving the
     surface: ḟ = ∇f·(v − w) > 0 beyond round-off. An approaching state would "return" at
     once by an impact at the start time, and a sticking one (ḟ = 0) is a fixed point of that
-    spurious map; both raise a ValueError. A start off the surface (f > 0) is a flight state,
-    and the map gives its first impact.
+    spurious map; both raise a :class:`~hybrid.StartError` (a ValueError). A start off the
+    surface (f > 0) is a flight state, and the map gives its first impact.
     """
 
     constraint: int = 0
@@ -610,7 +610,7 @@ class ImpactSection(PoincareSection):
         label = f"constraint {self.constraint}" + (f" ({c.name!r})" if c.name else "")
         why = ("it approaches the surface (an impact at the start time is not a return)"
                if fdot < -noise else "it slides or sticks on the surface (ḟ = 0 to round-off)")
-        raise ValueError(
+        raise StartError(
             f"a point of ImpactSection({self.constraint}) on the surface must be a post-impact "
             f"state, leaving it (ḟ = ∇f·(v − w) > 0); got ḟ = {fdot:.3g} at t={t:.17g} on "
             f"{label}: {why}. Start from a recorded post-impact state, or off the surface.")

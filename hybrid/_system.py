@@ -15,12 +15,41 @@ from typing import Any, cast
 import numpy as np
 import numpy.typing as npt
 
+from ._errors import StartError
 from ._friction import Coulomb
 from ._laws import ImpactLaw, Newton
 from ._metric import check_mass_matrix
 from ._validate import check_bool, check_positive, check_vector
 
-__all__ = ["Constraint", "MechanicalSystem"]
+__all__ = ["Constraint", "MechanicalSystem", "gap_floor"]
+
+_EPS = float(np.finfo(float).eps)
+
+
+def gap_floor(f: float, grad, w, t: float, q) -> float:
+    """Round-off floor of a gap near (t, q): 64 ε (|f| + |∇f| (1 + |q| + |t| |w|)).
+
+    The one definition of "f = 0 up to round-off": the engine's touching test and its guards,
+    the exact flights, and the admissible start (:meth:`MechanicalSystem.validate_state`). The
+    last term is the round-off of a moving surface's gap carried by t itself: f(t, q)
+    evaluates the surface at a rounded t (e.g. sin ωt with ωt rounded to ε ω |t|), so its
+    error grows like ε |t| |∂f/∂t|.
+
+    Parameters
+    ----------
+    f : float
+        The gap f(t, q).
+    grad, w : ndarray, shape (n,)
+        Its gradient ∇f and the surface velocity w at (t, q).
+    t : float
+    q : ndarray, shape (n,)
+
+    Returns
+    -------
+    float
+    """
+    return 64 * _EPS * (abs(f) + math.sqrt(float(grad @ grad)) * (
+        1.0 + math.sqrt(float(q @ q)) + abs(t) * math.sqrt(float(w @ w))))
 
 
 def _fmt(x) -> str:
@@ -705,7 +734,8 @@ class MechanicalSystem:
         t : float
             Time of the state.
         q : array_like, shape (n,)
-            Configuration; must satisfy every constraint, f_i(t, q) ≥ 0 (up to round-off).
+            Configuration; must satisfy every constraint, f_i(t, q) ≥ 0 up to round-off:
+            f_i ≥ −:func:`gap_floor`.
         v : array_like, shape (n,)
             Generalized velocity q̇.
 
@@ -718,9 +748,11 @@ class MechanicalSystem:
         ------
         ValueError
             If `q` or `v` has the wrong shape or is not finite; if the mass matrix or the
-            force fails validation at (t, q, v); if `q` violates a constraint; or if a
-            constraint's `gradient` or ∂f/∂t = −∇f·w disagrees with the finite differences
-            of its `gap` (see :meth:`Constraint.check_consistency`).
+            force fails validation at (t, q, v); or if a constraint's `gradient` or
+            ∂f/∂t = −∇f·w disagrees with the finite differences of its `gap` (see
+            :meth:`Constraint.check_consistency`).
+        StartError
+            If `q` violates a constraint beyond its round-off floor (a ValueError too).
         """
         q = check_vector(q, "q0", self.dim)
         n = q.shape[0]
@@ -730,12 +762,12 @@ class MechanicalSystem:
         time_scale = self.period if self.period is not None else max(1.0, abs(t))
         for i, c in enumerate(self.constraints):
             gap = c.gap_value(t, q)
-            grad = c.gradient_value(t, q)
             # a start on the surface up to round-off (e.g. a recorded impact point) is allowed
-            roundoff = 64 * np.finfo(float).eps * (1.0 + np.linalg.norm(grad) * np.linalg.norm(q))
-            if gap < -roundoff:
+            floor = gap_floor(gap, c.gradient_value(t, q), c.surface_velocity(t, q), t, q)
+            if gap < -floor:
                 label = f"{i} ({c.name!r})" if c.name else f"{i}"
-                raise ValueError(f"`q0` violates constraint {label}: gap = {gap:.6g} < 0 "
-                                 f"at t={t:.17g}; start on the admissible side (gap >= 0).")
+                raise StartError(f"`q0` violates constraint {label}: gap = {gap:.6g} < 0 at "
+                                 f"t={t:.17g}, beyond its round-off floor {floor:.3g}; start "
+                                 "on the admissible side (gap >= 0).")
             c.check_consistency(t, q, time_scale, index=i)
         return q, v

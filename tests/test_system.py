@@ -188,3 +188,40 @@ def test_consistent_constraints_are_accepted(make, t0):
     system, q0 = make()
     q, v = system.validate_state(t0, q0, np.zeros(len(q0)))
     np.testing.assert_array_equal(q, q0)
+
+
+# ------------------------------------------------- a start on a surface, up to round-off
+def _table_start_below(t0, depth):
+    """The vibrating table (Γ = 1.3) and a ball `depth` below its surface at t0, at rest
+    relative to it (a recorded contact or impact point carries such round-off)."""
+    system = bb.vibrating_table(0.5, 1.3)
+    a = 1.3 * G / (2 * np.pi) ** 2
+    s, ds = a * np.sin(2 * np.pi * t0), 2 * np.pi * a * np.cos(2 * np.pi * t0)
+    return system, [s - depth], [ds + 1.0]
+
+
+def test_start_within_the_gap_floor_of_a_moving_surface_at_large_t_is_projected_onto_it():
+    """At t = 4500 the table's gap carries the round-off ε |t| |∂f/∂t| ≈ 1e-11 m of sin ωt at
+    a rounded ωt: the gap's floor (the engine's, hybrid._system.gap_floor) is 1e-10 m there,
+    so a start 1e-11 m below the table is on it (before: rejected against 64 ε (1 + |q|) =
+    2e-14 m, which ignores t) and the run starts from it moved onto the surface."""
+    t0 = 4500.0 + 0.1
+    system, q0, v0 = _table_start_below(t0, 1e-11)
+    c = system.constraints[0]
+    floor = hybrid._system.gap_floor(c.gap_value(t0, np.array(q0)), np.ones(1),
+                                     c.surface_velocity(t0, np.array(q0)), t0, np.array(q0))
+    assert 1e-10 < floor < 2e-10
+    traj = hybrid.simulate(system, q0, v0, (t0, t0 + 0.05))
+    assert traj.q[0, 0] == pytest.approx(q0[0] + 1e-11, abs=1e-15)
+    assert abs(c.gap_value(t0, traj.q[0])) <= 1e-15 < 1e-11
+
+
+def test_start_below_the_gap_floor_is_a_start_error_naming_the_floor():
+    t0 = 4500.0 + 0.1
+    system, q0, v0 = _table_start_below(t0, 1e-9)
+    with pytest.raises(hybrid.StartError, match=r"`q0` violates constraint 0 \('table'\): gap "
+                                                r"= -1e-09 < 0 at t=4500\.1.* beyond its "
+                                                r"round-off floor 1\.\d+e-10"):
+        hybrid.simulate(system, q0, v0, (t0, t0 + 0.05))
+    assert issubclass(hybrid.StartError, ValueError)
+    assert not issubclass(hybrid.StartError, hybrid.HybridError)

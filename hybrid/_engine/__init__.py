@@ -22,6 +22,7 @@ from .._system import MechanicalSystem
 from .._trajectory import Trajectory
 from .._validate import check_bool, check_span
 from ._options import ContactHandling, EngineOptions
+from ._resets import project_onto
 from ._run import Run
 
 __all__ = ["ContactHandling", "EngineOptions", "simulate"]
@@ -124,13 +125,22 @@ def _run(system, flow, options, max_impacts, events, dense, t0, q, v):
 
 
 def _validated_start(system, t0, q0, v0):
-    """(q, v) of an admissible start, with every law's dimension checked."""
+    """(q, v) of an admissible start, with every law's dimension checked.
+
+    The one place where a start is accepted: gaps down to minus their round-off floor
+    (:func:`~hybrid._system.gap_floor`, :meth:`MechanicalSystem.validate_state`), e.g. a
+    recorded impact or a return map's section point; the negative ones are then moved onto
+    their surfaces (A-orthogonally, :func:`~hybrid._engine._resets.project_onto`).
+    """
     q, v = system.validate_state(t0, q0, v0)
     for i, c in enumerate(system.constraints):
         try:
             c.law.check_dimension(q.shape[0])
         except ValueError as err:
             raise ValueError(f"constraint {i} ({c.name!r}): {err}") from None
+    below = [i for i, c in enumerate(system.constraints) if c.gap_value(t0, q) < 0.0]
+    if below:
+        q = project_onto(system, t0, q, below)
     return q, v
 
 

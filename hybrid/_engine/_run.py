@@ -23,6 +23,7 @@ import numpy as np
 from .._dense import PiecewiseChebyshev, lobatto_nodes
 from .._errors import FlowModelError
 from .._events import Event, EventRecord, ImpactEvent
+from .._system import gap_floor
 from .._trajectory import (
     Contact,
     ContactEnd,
@@ -174,21 +175,14 @@ class Run:
         self.pending = None
 
     def _floor(self, i, t, q) -> float:
-        """Round-off floor of gap i near (t, q): 64 ε (|f| + |∇f| (1 + |q|) + |t| |∇f| |w|).
+        """Round-off floor of gap i near (t, q) (:func:`~hybrid._system.gap_floor`).
 
-        The last term is the round-off of a moving surface's gap carried by t itself: f(t, q)
-        evaluates the surface at a rounded t (e.g. sin ωt with ωt rounded to ε ω |t|), so its
-        error grows like ε |t| |∂f/∂t|, and a floor without it makes the guard refine, at
+        Its |t| |∂f/∂t| term matters here: a floor without it makes the guard refine, at
         large t, gaps that are at round-off level (just after each lift-off) for ever.
         """
-        return self.at.memo(("floor", i, q.tobytes()), t, lambda: self._floor_at(i, t, q))
-
-    def _floor_at(self, i, t, q) -> float:
-        c = self.cons[i]
-        grad = float(np.linalg.norm(self.at.gradient(i, t, q)))
-        w = float(np.linalg.norm(self.at.surface_velocity(i, t, q)))
-        return 64 * _EPS * (abs(c.gap_value(t, q)) + grad * (1.0 + float(np.linalg.norm(q))
-                                                               + abs(t) * w))
+        return self.at.memo(("floor", i, q.tobytes()), t, lambda: gap_floor(
+            self.cons[i].gap_value(t, q), self.at.gradient(i, t, q),
+            self.at.surface_velocity(i, t, q), t, q))
 
     # ------------------------------------------------------------------- loop
     def _loop(self, t0, t1, y):

@@ -15,6 +15,9 @@ at the point (slip velocity ẋ_p) and not on the centre. Gravity −m g acts on
 follow any impact law (`law=`, e.g. ``hybrid.CoulombImpact(mu, e)``, which acts at the corner
 through its tangent row) or Newton's law with restitution `e` (frictionless impacts).
 
+The rimless wheel (:func:`rimless_wheel`) is a body whose points are the tips of its spokes, on a
+slope: the floor y = 0 is the slope, x points downhill and gravity is tilted by the slope angle.
+
 The disc: q = (x, y, θ) with θ the rolling angle, counted *clockwise* (the way a disc rolling
 towards +x turns), A = diag(m, m, I). The contact point's slip velocity is ẋ − R θ̇, so rolling
 is ẋ = R ω with ω = θ̇ (clockwise spin); the floor gap is y − R.
@@ -33,13 +36,15 @@ from hybrid import (
     ImpactLaw,
     MechanicalSystem,
     Newton,
+    check_int,
+    check_interval,
     check_nonnegative,
     check_positive,
     check_restitution,
     check_vector,
 )
 
-__all__ = ["block", "body", "disc", "rod"]
+__all__ = ["block", "body", "disc", "rimless_wheel", "rod"]
 
 
 def _point_constraint(a: float, b: float, law: ImpactLaw, friction: Coulomb | None,
@@ -245,6 +250,59 @@ def block(half_width, half_height, mass, e=None, mu=None, *, law=None, g=9.81, l
     corners = [[-w, -h], [w, -h], [w, h], [-w, h]]
     return body(corners, m, m * (w * w + h * h) / 3, e, mu, law=law, g=g, load=load,
                 names=["lower left", "lower right", "upper right", "upper left"])
+
+
+def rimless_wheel(spokes, length, mass, inertia, slope, law, *, mu=None, g=9.81):
+    """A rimless wheel on a slope: a hub with `spokes` massless spokes of length l.
+
+    The floor y = 0 is the slope, x points downhill, and gravity is tilted by the slope angle
+    γ: the force is (m g sin γ, −m g cos γ, 0). Spoke k ends at the body point
+    l (cos φₖ, sin φₖ), φₖ = −π/2 + 2πk/N, so at θ = 0 spoke 0 stands perpendicular to the
+    slope (mid-stance) and, rolling downhill (θ decreasing), the wheel strikes with spoke 1,
+    then 2, ...; 2α = 2π/N is the angle between spokes.
+
+    Parameters
+    ----------
+    spokes : int
+        Number N ≥ 3 of spokes.
+    length : float
+        Spoke length l > 0.
+    mass : float
+        Mass m > 0 (at the hub).
+    inertia : float
+        Moment of inertia I > 0 about the hub (k = I/(m l²)).
+    slope : float
+        Slope angle γ in [0, π/2).
+    law : hybrid.ImpactLaw
+        The impact law of every tip (e.g. ``hybrid.CoulombImpact(10, 0)``: plastic heel
+        strikes whose friction holds the new tip).
+    mu : float, optional
+        Coulomb friction coefficient μ ≥ 0 of the stance contact; None: frictionless.
+    g : float
+        Gravity, >= 0.
+
+    Returns
+    -------
+    MechanicalSystem
+        As :func:`body`, q = (x, y, θ), constraints "spoke 0", ..., "spoke N−1".
+
+    Raises
+    ------
+    ValueError
+        If `spokes` is not an int ≥ 3, `slope` is not in [0, π/2), `law` is not an
+        ImpactLaw, or as :func:`body`.
+    """
+    n = check_int(spokes, "spokes", 3)
+    l = check_positive(length, "length")
+    m = check_positive(mass, "mass")
+    gamma = check_interval(slope, "slope", 0.0, np.pi / 2, open_hi=True)
+    g = check_nonnegative(g, "g")
+    law = _check_law(law)
+    phi = -np.pi / 2 + 2 * np.pi * np.arange(n) / n
+    tips = l * np.column_stack([np.cos(phi), np.sin(phi)])
+    return body(tips, m, inertia, mu=mu, law=law, g=g * np.cos(gamma),
+                load=np.array([m * g * np.sin(gamma), 0.0, 0.0]),
+                names=[f"spoke {k}" for k in range(n)])
 
 
 def disc(radius, mass, law, *, inertia=None, mu=None, g=9.81):

@@ -2,7 +2,8 @@
 
 References are independent of the code under test: the vibrating table's impact map
 differentiated by hand (implicit function theorem on the exact parabolic flight), the flux
-argument for the determinant, and central differences of the whole map.
+argument for the determinant, central differences of the whole map, and McGeer's rimless wheel
+(energy along the stance, angular momentum about the new tip at each heel strike).
 """
 
 import numpy as np
@@ -17,6 +18,7 @@ from systems.bouncing_ball import (
     vibrating_table,
 )
 from systems.pendulum import pendulum_wall
+from systems.rigid_body import rimless_wheel
 
 G, OMEGA = 9.81, 2 * np.pi
 
@@ -423,3 +425,55 @@ def test_with_tolerances_refuses_a_user_flow_and_bad_values():
                                 flow=hybrid.ParabolicFlow(max_step=0.1))
     with pytest.raises(ValueError, match="user `flow`"):
         flowed.with_tolerances(1e-12, 1e-14)
+
+
+# ------------------------------------------------- the rimless wheel: returns in the stance
+SPOKES, ALPHA = 8, np.pi / 8  # 2α between spokes
+#: spoke tip k in the stance is perpendicular to the slope: θ = −2αk (sin 4θ = 0)
+MID_STANCE = Section(lambda t, q, v: np.sin(0.5 * SPOKES * q[2]), Direction.EITHER)
+
+
+def wheel(k=0.1, slope=0.08):
+    """The rimless wheel, l = m = 1, I = k m l², on a slope γ: plastic heel strikes whose
+    friction holds the new tip (CoulombImpact(10, 0)), a sticking stance (μ = 10)."""
+    return rimless_wheel(SPOKES, 1.0, 1.0, k, slope, hybrid.CoulombImpact(10, 0), mu=10.0)
+
+
+def mid_stance(speed, x=0.0):
+    """(t, q, v) at mid-stance on spoke 0, rolling downhill at angular speed `speed`."""
+    return 0.0, np.array([x, 1.0, 0.0]), np.array([speed, 0.0, -speed])
+
+
+def mcgeer(k, slope):
+    """McGeer's step map of the rimless wheel at mid-stance, ω² ↦ η² (ω² + c₁) + c₂.
+
+    From mid-stance to the heel strike the hub falls: ω² gains c₁ = 2g (cos γ − cos(α + γ))
+    / (l (1 + k)) (energy, I_tip = m l² (1 + k)). The plastic strike on a tip that does not
+    slide conserves the angular momentum about it: ω⁺/ω⁻ = η = (cos 2α + k)/(1 + k). From the
+    new tip's strike to its mid-stance ω² gains c₂ = 2g (cos(α − γ) − cos γ)/(l (1 + k)) < 0.
+    Returns (η, c₁, c₂, ω* of the fixed point); its multiplier in ω is η².
+    """
+    eta = (np.cos(2 * ALPHA) + k) / (1 + k)
+    c1 = 2 * G * (np.cos(slope) - np.cos(ALPHA + slope)) / (1 + k)
+    c2 = 2 * G * (np.cos(ALPHA - slope) - np.cos(slope)) / (1 + k)
+    return eta, c1, c2, np.sqrt((eta**2 * c1 + c2) / (1 - eta**2))
+
+
+def test_rimless_wheel_section_point_in_the_stance_is_a_start_of_the_same_map():
+    """Issue 20 item 5(b): ``pm(*pm(t, q, v))`` raised "`q0` violates constraint 7 ... gap =
+    −1.9e-11 < 0": the map's own point, recorded by the section's event in the stance contact,
+    was the raw dense output off the contact (the stance samples are projected onto it). Each
+    step's mid-stance speed is McGeer's: ω'² = η² (ω² + c₁) + c₂, and the hub advances by
+    the chord 2 l sin α."""
+    k, slope = 0.1, 0.08
+    eta, c1, c2, _ = mcgeer(k, slope)
+    system, pm = wheel(k, slope), PoincareMap(wheel(k, slope), MID_STANCE)
+    p, speed = mid_stance(1.5), 1.5
+    for step in range(1, 4):
+        p = pm(*p)
+        speed = np.sqrt(eta**2 * (speed**2 + c1) + c2)
+        assert -p.v[2] == pytest.approx(speed, rel=1e-8)
+        assert p.q[0] == pytest.approx(2 * step * np.sin(ALPHA), rel=1e-9)
+        stance = system.constraints[step % SPOKES]
+        assert abs(stance.gap_value(p.t, p.q)) <= 1e-15
+        assert abs(stance.normal_speed(p.t, p.q, p.v)) <= 1e-14

@@ -461,3 +461,32 @@ def test_bad_disc_argument_is_named(kwargs, match):
     args = {"radius": 0.3, "mass": 1.0, "law": hybrid.Newton(0.5)} | kwargs
     with pytest.raises(ValueError, match=match):
         rb.disc(**args)
+
+
+@pytest.mark.parametrize("kwargs, match", [
+    ({"spokes": 2}, "`spokes` must be an integer >= 3"), ({"spokes": 8.5}, "`spokes`"),
+    ({"length": 0.0}, "`length`"), ({"mass": -1.0}, "`mass`"), ({"inertia": 0.0}, "`inertia`"),
+    ({"slope": np.pi / 2}, r"`slope` must lie in \[0, 1\.5708\)"), ({"slope": -0.1}, "`slope`"),
+    ({"law": None}, "`law` must be"), ({"g": -1.0}, "`g`"),
+])
+def test_bad_rimless_wheel_argument_is_named(kwargs, match):
+    args = {"spokes": 8, "length": 1.0, "mass": 1.0, "inertia": 0.1, "slope": 0.08,
+            "law": hybrid.CoulombImpact(10.0, 0.0)} | kwargs
+    with pytest.raises(ValueError, match=match):
+        rb.rimless_wheel(**args)
+
+
+def test_rimless_wheel_stands_on_spoke_0_tilted_by_the_slope():
+    """At θ = 0 spoke 0 is perpendicular to the slope and carries the whole normal weight
+    m g cos γ; the force pulls downhill with m g sin γ; spoke 1 is the next to strike."""
+    slope = 0.2
+    system = rb.rimless_wheel(8, 1.5, 2.0, 0.3, slope, hybrid.CoulombImpact(10.0, 0.0), mu=1.0)
+    q = np.array([0.0, 1.5, 0.0])
+    gaps = [c.gap_value(0.0, q) for c in system.constraints]
+    assert gaps[0] == pytest.approx(0.0, abs=1e-15) and min(gaps[1:]) > 0.0
+    np.testing.assert_allclose(system.generalized_force(0.0, q, np.zeros(3)),
+                               [2.0 * G * np.sin(slope), -2.0 * G * np.cos(slope), 0.0])
+    tilted = np.array([0.0, 1.5, -np.pi / 8])  # rolled downhill by α: spokes 0 and 1 touch
+    assert [c.gap_value(0.0, tilted) for c in system.constraints][:2] == \
+        pytest.approx([1.5 * (1 - np.cos(np.pi / 8))] * 2, abs=1e-14)
+    assert [c.name for c in system.constraints][:2] == ["spoke 0", "spoke 1"]

@@ -264,14 +264,15 @@ class Run:
         sol = stepper.dense_output()
         degree = self.flow.dense_degree
         keep = None if degree is None else degree + 1
+        state = _on_manifold(sol, dyn)
         for pa, pb, nodes in self._pieces(ta, tb, self.flow.samples):
             Y = self._piece_states(sol, nodes, stepper.y if pb == tb else None, dyn)
             t_star, what, lam_nodes = self._first_guard(dyn, nodes, Y, sol, pb)
             if self.user_events:
-                t_event = self._user_events(nodes, Y, sol, t_star)
+                t_event = self._user_events(nodes, Y, state, t_star)
                 if t_event is not None:
                     self._append(pa, pb, Y, t_event, keep, lam_nodes)
-                    self._record(t_event, np.asarray(sol(t_event)))
+                    self._record(t_event, state(t_event))
                     raise _Stop(Status.EVENT, self.stop_message)
             if t_star > pa:
                 self._append(pa, pb, Y, t_star, keep, lam_nodes)
@@ -679,19 +680,35 @@ class Run:
         return fdot, scale
 
     # ------------------------------------------------------------------ events
-    def _user_events(self, nodes, Y, sol, t_end):
-        """Record the flow events of one piece up to `t_end`; return a terminal stop time."""
+    def _user_events(self, nodes, Y, state, t_end):
+        """Record the flow events of one piece up to `t_end`; return a terminal stop time.
+
+        `state(t)` is the state of the piece at t (in contact: on the mode's manifold, as the
+        samples `Y` are), so an event's record, like every record in contact, holds the
+        mode's constraints to round-off: it is a valid start of a new run.
+        """
         n = self.n
         found: list[tuple[float, int]] = []
         for k, ev in enumerate(self.user_events):
             if isinstance(ev, Event):
-                found.extend((t, k) for t in ev.crossings(nodes, Y, sol, n) if t <= t_end)
+                found.extend((t, k) for t in ev.crossings(nodes, Y, state, n) if t <= t_end)
         for t, k in sorted(found):
             ev = self.user_events[k]
-            y = np.asarray(sol(t))
+            y = state(t)
             self.events.append(EventRecord(t, y[:n].copy(), y[n:].copy(), k, ev.name))
             self.event_counts[k] += 1
             if ev.terminal is not None and self.event_counts[k] >= ev.terminal:
                 self.stop_message = f"event {k} ({ev.name!r}) reached {ev.terminal} crossing(s)."
                 return t
         return None
+
+
+def _on_manifold(sol, dyn):
+    """The state of a step at t: its dense output `sol`, on the mode's manifold in contact.
+
+    In contact (`dyn` given) the dense output is projected onto the mode's constraints, as the
+    step's samples and records are.
+    """
+    if dyn is None:
+        return lambda t: np.asarray(sol(t), dtype=float)
+    return lambda t: dyn.project(t, np.asarray(sol(t), dtype=float))

@@ -32,7 +32,7 @@ from ._laws import ImpactLaw
 from ._saltation import flow_jacobian, guard_saltation, saltation_matrix
 from ._trajectory import ContactStart, ImpactKind, SlipState
 
-__all__ = ["run_jacobian"]
+__all__ = ["run_jacobian", "start_mode"]
 
 
 class _Plastic(ImpactLaw):
@@ -81,6 +81,28 @@ def _mode(system, traj, a, b, q, v, time_scale):
                 ac.direction = ct / np.linalg.norm(ct)
             mode.append(ac)
     return mode
+
+
+def start_mode(system, traj, t0, q0, v0, time_scale) -> list:
+    """The contact mode the recorded run `traj` starts in at t0 (a list of ActiveContact).
+
+    Parameters
+    ----------
+    system : MechanicalSystem
+    traj : Trajectory
+        A run that starts at (t0, q0, v0).
+    t0 : float
+    q0, v0 : ndarray, shape (n,)
+    time_scale : float
+        The engine's time scale (``period / 2π`` or 1).
+
+    Returns
+    -------
+    list of ActiveContact
+        The contacts open at t0, with their friction state there (empty: a start in flight).
+    """
+    return _mode(system, traj, t0, t0, np.asarray(q0, float), np.asarray(v0, float),
+                 time_scale)
 
 
 def _field(system, mode, time_scale):

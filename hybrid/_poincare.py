@@ -14,6 +14,12 @@ the reduced coordinates of the section (:class:`~hybrid._sections.SectionChart`)
   (2n+1)×(2n+1) matrix M is then reduced: J = Sel · M · Dlift.
 * ``method="fd"``: central differences of z ↦ reduce(pm(lift(z))), steps
   ``fd_step · scale`` per coordinate; error ~ fd_step² + rtol / fd_step (~1e-7 by default).
+
+A start in contact (a stance on a :class:`~hybrid.Section`) holds constraints the section does
+not: its touching gaps, and the normal speeds (and sticking slips) of the contacts the run
+starts in. Both methods then differentiate the map along them (:mod:`hybrid._active`): J Π,
+with Π the projection onto their tangent space in the chart's scaled coordinates, and the
+finite differences step along Π and back onto the constraints, never into a floor.
 """
 
 from __future__ import annotations
@@ -25,6 +31,7 @@ from types import MappingProxyType
 
 import numpy as np
 
+from ._active import ActiveConstraints
 from ._engine import simulate
 from ._errors import NoReturnError
 from ._linearize import run_jacobian
@@ -87,9 +94,14 @@ class Linearization:
     jacobian : ndarray, shape (d, d)
         Derivative in the reduced coordinates of `chart`.
     full : ndarray, shape (2n+1, 2n+1) or None
-        Derivative in x = (t, q, v) (variational method only).
+        Derivative in x = (t, q, v) (variational method only; not restricted to the
+        constraints).
     chart : SectionChart
     trajectory : Trajectory
+    constrained : ndarray, shape (d, d), or None
+        Π, the projection onto the tangent space of the constraints the start holds in
+        contact (:mod:`hybrid._active`): `jacobian` is the derivative along them, J Π. None
+        when the start holds none beyond the section (a start in flight).
     """
 
     point: SectionPoint
@@ -97,10 +109,15 @@ class Linearization:
     full: np.ndarray | None
     chart: SectionChart
     trajectory: Trajectory
+    constrained: np.ndarray | None = None
 
 
 #: a return within this many ulps of the start time is a return in zero time (not a return)
 _ZERO_TIME = 64
+
+#: a finite-difference direction whose projection onto the start's constraints is below this
+#: fraction of the step points into them: its column of J Π is zero
+_NORMAL = 1e-8
 
 _SIMULATE_OPTIONS = frozenset({"method", "rtol", "atol", "flow", "options", "max_impacts"})
 
@@ -447,25 +464,38 @@ class PoincareMap:
         m = _method(method)
         q, v = np.asarray(q, float), np.asarray(v, float)
         chart = self.chart(t, q, v) if chart is None else chart
-        if m is JacobianMethod.FD:
-            return self._fd(t, q, v, chart)
         ret = self.run(t, q, v)
-        M = self._variational(float(t), q, v, ret)
-        n = q.shape[0]
-        D = chart.tangent(t, q, v)
-        J = chart.selection(n) @ M @ D
-        return Linearization(ret.point, J, M, chart, ret.trajectory)
+        active = ActiveConstraints.at_start(self.system, chart, ret.trajectory, float(t), q, v,
+                                            self._time_scale())
+        P = None if active is None else active.projector
+        if m is JacobianMethod.FD:
+            J = self._fd(chart, chart.reduce(t, q, v), active)
+            return Linearization(ret.point, J, None, chart, ret.trajectory, P)
+        M = self._variational(float(t), q, v, ret, () if active is None else active.contacts)
+        J = chart.selection(q.shape[0]) @ M @ chart.tangent(t, q, v)
+        return Linearization(ret.point, J if P is None else J @ P, M, chart, ret.trajectory, P)
 
-    def _variational(self, t0, q0, v0, ret: Return) -> np.ndarray:
+    def _time_scale(self) -> float:
+        """The engine's time scale: ``period / 2π``, or 1 for an autonomous system."""
+        period = self.system.period
+        return period / (2 * np.pi) if period is not None else 1.0
+
+    def _variational(self, t0, q0, v0, ret: Return, contacts=()) -> np.ndarray:
+        """The full derivative M in x = (t, q, v), slid onto the section at the end.
+
+        A grazing record warns, except one at the start on a constraint the run starts in
+        contact with (a start whose ḟ is round-off below zero): the Jacobian is taken
+        along that contact.
+        """
         sysm = self.system
         traj = ret.trajectory
         for imp in traj.impacts:
-            if imp.kind is ImpactKind.GRAZING:
+            if imp.kind is ImpactKind.GRAZING and not (imp.t == t0
+                                                       and imp.constraint in contacts):
                 warnings.warn(f"grazing contact at t={imp.t:.12g} on the orbit: the return map "
                               "is not differentiable there; the Jacobian ignores it.",
                               RuntimeWarning, stacklevel=3)
-        time_scale = sysm.period / (2 * np.pi) if sysm.period is not None else 1.0
-        M, field = run_jacobian(sysm, traj, t0, q0, v0, ret.t_end, time_scale=time_scale,
+        M, field = run_jacobian(sysm, traj, t0, q0, v0, ret.t_end, time_scale=self._time_scale(),
                                 rtol=self.jacobian_rtol, atol=self.jacobian_atol)
         # δx is the variation at the nominal final time; slide it along the flow onto s = 0
         qe, ve = ret.point.q, ret.point.v
@@ -473,16 +503,26 @@ class PoincareMap:
         gs = self.section.gradient(sysm, ret.t_end, qe, ve)
         return section_projection(xdot, gs) @ M
 
-    def _fd(self, t, q, v, chart: SectionChart) -> Linearization:
-        z0 = chart.reduce(t, q, v)
+    def _fd(self, chart: SectionChart, z0, active: ActiveConstraints | None) -> np.ndarray:
+        """Central differences of :meth:`reduced` at z0, along the start's constraints.
+
+        Column j steps ``fd_step · scale_j`` along e_j, or, when the start holds constraints,
+        along Π e_j and back onto them (:meth:`ActiveConstraints.onto`): the column is then
+        (J Π)_j, and zero without a run where Π e_j = 0 (a direction into a floor).
+        """
         h = self.fd_step * chart.scales()
         d = chart.dim
-        J = np.empty((d, d))
+        J = np.zeros((d, d))
         for j in range(d):
             e = np.zeros(d)
             e[j] = h[j]
-            zp = self.reduced(z0 + e, chart)
-            zm = self.reduced(z0 - e, chart)
-            J[:, j] = chart.difference(zp, zm) / (2 * h[j])
-        ret = self.run(t, q, v)
-        return Linearization(ret.point, J, None, chart, ret.trajectory)
+            if active is None:
+                zp, zm = z0 + e, z0 - e
+            else:
+                step = active.projector @ e
+                if np.max(np.abs(step) / h) <= _NORMAL:
+                    continue
+                zp, zm = active.onto(z0 + step), active.onto(z0 - step)
+            J[:, j] = chart.difference(self.reduced(zp, chart), self.reduced(zm, chart)) / (
+                2 * h[j])
+        return J

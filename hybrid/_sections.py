@@ -256,18 +256,24 @@ class SectionChart:
         ndarray, shape (d,)
             Positive scales; 1.0 for the time of an aperiodic system.
         """
+        return self.state_scales()[list(self.kept)]
+
+    def state_scales(self) -> np.ndarray:
+        """The sizes of :meth:`scales` for every entry of x = (t, q, v), shape (2n+1,).
+
+        Returns
+        -------
+        ndarray, shape (2n+1,)
+            The period (1.0 for an aperiodic system) for t, then the q block's and the v
+            block's scales, kept or not.
+        """
         n = (self.reference.shape[0] - 1) // 2
         q, v = self.reference[1:n + 1], self.reference[n + 1:]
         sq = max(np.max(np.abs(q), initial=0.0), 1e-12)
         sv = max(np.max(np.abs(v), initial=0.0), 1e-12)
         sq, sv = max(sq, 1e-3 * sv), max(sv, 1e-3 * sq)
-        out = []
-        for i in self.kept:
-            if i == 0:
-                out.append(self.period if self.period is not None else 1.0)
-            else:
-                out.append(sq if i <= n else sv)
-        return np.array(out)
+        return np.concatenate(([self.period if self.period is not None else 1.0],
+                               np.full(n, sq), np.full(n, sv)))
 
     def with_reference(self, value, gradient, t, q, v) -> SectionChart:
         """The same coordinate choice around a new reference (e.g. after a parameter change).

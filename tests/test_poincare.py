@@ -477,3 +477,36 @@ def test_rimless_wheel_section_point_in_the_stance_is_a_start_of_the_same_map():
         stance = system.constraints[step % SPOKES]
         assert abs(stance.gap_value(p.t, p.q)) <= 1e-15
         assert abs(stance.normal_speed(p.t, p.q, p.v)) <= 1e-14
+
+
+@pytest.mark.parametrize("k, slope", [(0.02, 0.08), (0.5, 0.05)])
+@pytest.mark.parametrize("method", ["variational", "fd"])
+def test_rimless_wheel_multiplier_is_mcgeers_by_both_methods(k, slope, method):
+    """Issue 20 item 5(b): at mid-stance the wheel is on its stance tip (gap 0, ḟ = 0, no
+    slip), so a start off that manifold is into the floor or off the tip. The Jacobian
+    differentiates along it (before: ``method="fd"`` stepped y by −1e-5 into the floor and
+    raised "`q0` violates constraint 0"; the variational one differentiated off it): in the
+    chart (x, y, ẋ, ẏ, θ̇) its multipliers are 1 (the wheel rolls on along the slope), McGeer's
+    η² = ((cos 2α + k)/(1 + k))², and 0 across the constraints."""
+    eta, *_, speed = mcgeer(k, slope)
+    pm = PoincareMap(wheel(k, slope), MID_STANCE)
+    start = mid_stance(speed)
+    assert -pm(*start).v[2] == pytest.approx(speed, rel=1e-9)  # McGeer's fixed point
+    lin = pm.linearize(*start, method=method)
+    assert list(lin.chart.labels) == ["q[0]", "q[1]", "v[0]", "v[1]", "v[2]"]
+    mu = np.sort(np.abs(np.linalg.eigvals(lin.jacobian)))[::-1]
+    rtol = 1e-7 if method == "variational" else 1e-6
+    np.testing.assert_allclose(mu[:2], [1.0, eta**2], rtol=rtol)
+    np.testing.assert_allclose(mu[2:], 0.0, atol=1e-7)
+    P = lin.constrained
+    np.testing.assert_allclose(P @ P, P, atol=1e-9)
+    np.testing.assert_allclose(P[:, 1], 0.0, atol=1e-9)  # y: into (or off) the floor
+    np.testing.assert_allclose(lin.jacobian[:, 1], 0.0, atol=1e-9)
+
+
+def test_rimless_wheel_fd_and_variational_jacobians_agree_along_the_stance():
+    pm = PoincareMap(wheel(), MID_STANCE)
+    start = pm(*mid_stance(1.2))  # the map's own point, in the stance
+    J_var = pm.jacobian(*start, method="variational")
+    J_fd = pm.jacobian(*start, method="fd")
+    np.testing.assert_allclose(J_fd, J_var, atol=1e-6)

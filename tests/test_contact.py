@@ -86,6 +86,36 @@ def test_ball_resting_on_the_table_lifts_off_where_the_table_decelerates_at_g(ga
                                mass * G * (1 - gamma * np.sin(2 * np.pi * t)), atol=1e-9 * mass)
 
 
+def test_start_leaving_the_table_in_a_hop_below_the_gap_floor_rests_on_it():
+    """Γ = 2 at t0 = 0.6 (the table accelerating up at 1.2 g): a ball on the table leaving it
+    at 2e-8 m/s would hop u²/(2|f̈|) ≈ 1e-17 m, far below the gap's round-off floor (9e-14 m):
+    the hop ends at once (a grazing record, ḟ = 0) and the ball rests on the table until it
+    lifts off where the table decelerates at g, sin ωt = 1/Γ (before: the run never ended;
+    the hop, its top below 0 in floating point, landed at the next sample as a "penetration"
+    dated at the start, where the ball still left, captured unchanged, for ever)."""
+    import signal
+
+    def stuck(signum, frame):
+        raise TimeoutError("the run from a start in a sub-floor hop did not end")
+
+    gamma, t0 = 2.0, 0.6
+    a, w = gamma * G / (2 * np.pi) ** 2, 2 * np.pi
+    q0, v0 = [a * np.sin(w * t0)], [a * w * np.cos(w * t0) + 2e-8]
+    previous = signal.signal(signal.SIGALRM, stuck)
+    signal.alarm(20)
+    try:
+        traj = simulate(bb.vibrating_table(0.5, gamma), q0, v0, (t0, t0 + 0.6))
+    finally:
+        signal.alarm(0)
+        signal.signal(signal.SIGALRM, previous)
+    (graze,) = traj.impacts
+    assert (graze.t, graze.kind) == (t0, hybrid.ImpactKind.GRAZING)
+    assert graze.v_plus[0] == pytest.approx(a * w * np.cos(w * t0), abs=1e-15)  # ḟ = 0
+    contact = traj.contacts[0]
+    assert (contact.t_start, contact.ended_by) == (t0, ContactEnd.LIFT_OFF)
+    assert contact.t_end == pytest.approx(1.0 + np.arcsin(1 / gamma) / w, rel=1e-9)
+
+
 def test_table_below_gamma_one_sticks_every_period():
     """1 < Γ < Γ₁ = π(1−r)/(1+r): lift-off at sin ωt = 1/Γ, return, chatter, stick: the same
     every period (an eventually periodic orbit)."""

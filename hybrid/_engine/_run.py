@@ -193,6 +193,21 @@ class Run:
                 raise _Stop(Status.COMPLETED, "reached the end of t_span.")
             t, y, first_step = self._phase(self.rec_t[-1], self.rec_y[-1], t1, first_step)
 
+    def _rest_from_hop(self, i, t, y):
+        """`y` at rest on constraint i (ḟ = 0) if it leaves it in a hop below the gap's floor.
+
+        A penetration is dated at the sample before the gap fell below its floor. When the
+        motion there still leaves the surface, in a hop too low for the gap to resolve (its
+        top is not even above 0: e.g. a start leaving a table that accelerates up at 2e-8
+        m/s), the capture there would leave it unchanged and the same step would find the
+        same penetration for ever: the hop ends at once, as after an impact with such a hop.
+        """
+        n = self.n
+        q, v = y[:n], y[n:]
+        if not self._hop_below_floor(i, t, q, v):
+            return y
+        return np.concatenate((q, self._complete_zeno(t, q, v, i)))
+
     def _touching(self, t, q, exclude=()):
         """Inactive constraints at f = 0 up to round-off (the gap floor)."""
         out = []
@@ -461,6 +476,7 @@ class Run:
                 raise _Stop(Status.CONTACT, f"persistent contact on constraint {i} "
                             f"({self.cons[i].name!r}) from t={t:.17g}: the motion stays on the "
                             "surface after the last impact (contact=ContactHandling.STOP).")
+            y = self._rest_from_hop(data[0], t, y)
             self.pending = (t, y)
             self._impact(t, y, data, [ac.index for ac in self.mode], capture=True)
             self.pending = None

@@ -2,8 +2,11 @@
 
 Newton's method on G(z) = P(z) ⊖ z = 0 in the reduced coordinates z of the section (⊖ wraps the
 phase difference), with the Jacobian J − I of :meth:`PoincareMap.linearize` and a backtracking
-line search on |G|∞ (scaled per coordinate). The multipliers are the eigenvalues of J at the
-fixed point.
+line search on |G|∞ (scaled per coordinate). A trial point of the search that the map cannot
+run from (no return, or outside its domain: a :class:`~hybrid.StartError`, e.g. a point of an
+impact section that approaches the surface) is a failed trial; a search that cannot decrease
+G ends in a :class:`~hybrid.ConvergenceError` with its best iterate. The multipliers are the
+eigenvalues of J at the fixed point.
 """
 
 from __future__ import annotations
@@ -13,7 +16,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ._errors import ConvergenceError, NoReturnError
+from ._errors import ConvergenceError, NoReturnError, StartError
 from ._poincare import PoincareMap
 from ._sections import SectionChart, SectionPoint
 from ._trajectory import Impact, ImpactKind, Trajectory
@@ -23,8 +26,10 @@ __all__ = ["ConvergenceError", "PeriodicOrbit", "find_periodic_orbit", "map_erro
            "newton_fixed_point", "orbit_from_linearization", "tightened"]
 
 #: what a trial point of the line search may fail with (it is then rejected and the step
-#: halved); any other error (a user's model raising, a SimulationError) propagates
-_TRIAL_FAILURES = (NoReturnError, ConvergenceError, np.linalg.LinAlgError)
+#: halved): no return, no convergence, or a point outside the map's domain (StartError: inside
+#: a constraint, or on an impact section but not leaving it); any other error (a user's model
+#: raising, a SimulationError) propagates
+_TRIAL_FAILURES = (NoReturnError, ConvergenceError, StartError, np.linalg.LinAlgError)
 
 
 @dataclass(frozen=True)
@@ -454,9 +459,13 @@ def find_periodic_orbit(pm: PoincareMap, t, q, v, *, tol=1e-10, maxiter=50,
     Raises
     ------
     ConvergenceError
-        Newton did not converge; ``.best`` holds the best iterate.
+        Newton did not converge; ``.best`` holds the best iterate. Its own trial points that
+        leave the map's domain are failed trials, not errors.
     ValueError
         Bad arguments.
+    StartError
+        The guess (t, q, v) itself cannot start the map (a ValueError), e.g. a point of an
+        impact section that approaches the surface.
     """
     tol = check_positive(tol, "tol")
     maxiter = check_int(maxiter, "maxiter", 1)

@@ -144,3 +144,47 @@ def test_far_from_grazing_the_map_is_not_tightened():
     pm = PoincareMap(vibrating_table(0.5, 1.3), ImpactSection(0))
     orb = find_periodic_orbit(pm, phi / OMEGA + 0.01, [0.0], [u])
     assert orb.map is pm
+
+
+# ------------------------------------------------------------ trial points off the section
+def test_search_from_complete_chattering_ends_in_convergence_error_with_its_best_point():
+    """Issue 20 item 5(a). At r = 0.5, Γ = 1.2 the ball dropped from 0.3 above the table's
+    top, at rest, chatters to rest on the table once a period (complete chattering): the last
+    impact before t = 50 is one of a sequence whose rebound speeds, relative to the table,
+    fall geometrically (1.3e-4 here). Newton's trial points from that recorded post-impact
+    state step past ḟ₊ = 0 to states approaching the table, which cannot start the map
+    (StartError); they are failed trials, and the search ends in a ConvergenceError whose
+    `.best` is a post-impact state that starts the map (before: the bare ValueError "must be
+    a post-impact state ... Start from a recorded post-impact state" about the trial point)."""
+    r, gamma = 0.5, 1.2
+    a = gamma * G / OMEGA**2
+    system = vibrating_table(r, gamma)
+    traj = hybrid.simulate(system, [a + 0.3], [0.0], (0.0, 50.0))
+    last = [imp for imp in traj.impacts if imp.t < 50.0][-1]
+    table = system.constraints[0]
+    assert traj.contacts and 0.0 < table.normal_speed(last.t, last.q, last.v_plus) < 1e-3
+    pm = PoincareMap(system, ImpactSection(0))
+    with pytest.raises(hybrid.ConvergenceError, match="did not converge") as info:
+        find_periodic_orbit(pm, last.t, last.q, last.v_plus)
+    best = info.value.best
+    assert info.value.residual > 1e-10
+    assert table.normal_speed(best.t, best.q, best.v) > 0.0
+    assert pm(*best).t >= 0.0  # a valid start of the same map
+
+
+def test_a_trial_point_outside_the_section_halves_the_step():
+    """The line search rejects a trial point that cannot start the map (StartError) as it
+    rejects one that does not return, and halves the step; a plain ValueError (a bug, not a
+    point off the domain) propagates."""
+    from hybrid._orbits import _line_search
+
+    def evaluate(z, error):
+        if z[0] > 0.75:  # the full step lands beyond the domain
+            raise error("a point of ImpactSection(0) on the surface must be a post-impact ...")
+        return None, "lin", np.array([0.1 * z[0]])
+
+    z, dz, scale = np.zeros(1), np.ones(1), np.ones(1)
+    zt, lin, g, res = _line_search(lambda zz: evaluate(zz, hybrid.StartError), z, dz, 1.0, scale)
+    assert zt[0] == 0.5 and res == pytest.approx(0.05)
+    with pytest.raises(ValueError, match="must be a post-impact"):
+        _line_search(lambda zz: evaluate(zz, ValueError), z, dz, 1.0, scale)

@@ -14,7 +14,7 @@ from hybrid.relief import Sawtooth
 from systems.bouncing_ball import fixed_floor, vibrating_table
 from systems.impact_oscillator import free_response, impact_oscillator
 from systems.pendulum import pendulum_wall
-from systems.rigid_body import block, body, disc, rod
+from systems.rigid_body import block, body, disc, rimless_wheel, rod
 from systems.vibrating_bowl import RoughBowl, VibratingBowl
 
 # (factory name, system, q0, v0, t_end): every function or class of systems/ that builds a
@@ -29,6 +29,8 @@ CASES = [
     ("body", lambda: body([[0.0, -0.1]], 1.0, 0.1, 0.7), [0.0, 0.5, 0.2], [0.0, 0.0, 0.0],
      2.0),
     ("disc", lambda: disc(0.2, 1.0, hybrid.Newton(0.6)), [0.0, 0.5, 0.0], [0.3, 0.0, 1.0], 2.0),
+    ("rimless_wheel", lambda: rimless_wheel(8, 1.0, 1.0, 0.1, 0.08, hybrid.CoulombImpact(10, 0),
+                                            mu=10.0), [0.0, 1.0, 0.0], [1.0, 0.0, -1.0], 2.0),
     ("impact_oscillator", lambda: impact_oscillator(0.9 * free_response().amplitude),
      [0.0], [0.0], 20.0),
     ("cone_pendulum", lambda: _cone(), [1.0, 0.0], [0.0, 1.5], 2.0),

@@ -28,7 +28,7 @@ from typing import NamedTuple
 
 import numpy as np
 
-from ._errors import ConvergenceError
+from ._errors import ConvergenceError, StartError
 from ._events import Direction, Event, ImpactEvent
 from ._trajectory import Status
 from ._validate import (
@@ -256,18 +256,24 @@ class SectionChart:
         ndarray, shape (d,)
             Positive scales; 1.0 for the time of an aperiodic system.
         """
+        return self.state_scales()[list(self.kept)]
+
+    def state_scales(self) -> np.ndarray:
+        """The sizes of :meth:`scales` for every entry of x = (t, q, v), shape (2n+1,).
+
+        Returns
+        -------
+        ndarray, shape (2n+1,)
+            The period (1.0 for an aperiodic system) for t, then the q block's and the v
+            block's scales, kept or not.
+        """
         n = (self.reference.shape[0] - 1) // 2
         q, v = self.reference[1:n + 1], self.reference[n + 1:]
         sq = max(np.max(np.abs(q), initial=0.0), 1e-12)
         sv = max(np.max(np.abs(v), initial=0.0), 1e-12)
         sq, sv = max(sq, 1e-3 * sv), max(sv, 1e-3 * sq)
-        out = []
-        for i in self.kept:
-            if i == 0:
-                out.append(self.period if self.period is not None else 1.0)
-            else:
-                out.append(sq if i <= n else sv)
-        return np.array(out)
+        return np.concatenate(([self.period if self.period is not None else 1.0],
+                               np.full(n, sq), np.full(n, sv)))
 
     def with_reference(self, value, gradient, t, q, v) -> SectionChart:
         """The same coordinate choice around a new reference (e.g. after a parameter change).
@@ -406,8 +412,8 @@ class PoincareSection(ABC):
 
         Raises
         ------
-        ValueError
-            If the point cannot start the map.
+        StartError
+            If the point cannot start the map (a ValueError).
         """
         self._check_start(system, float(t), np.asarray(q, float), np.asarray(v, float))
 
@@ -579,8 +585,8 @@ class ImpactSection(PoincareSection):
     A start on the surface (|f| at round-off level) must be a post-impact state, leaving the
     surface: ḟ = ∇f·(v − w) > 0 beyond round-off. An approaching state would "return" at
     once by an impact at the start time, and a sticking one (ḟ = 0) is a fixed point of that
-    spurious map; both raise a ValueError. A start off the surface (f > 0) is a flight state,
-    and the map gives its first impact.
+    spurious map; both raise a :class:`~hybrid.StartError` (a ValueError). A start off the
+    surface (f > 0) is a flight state, and the map gives its first impact.
     """
 
     constraint: int = 0
@@ -613,7 +619,7 @@ class ImpactSection(PoincareSection):
         label = f"constraint {self.constraint}" + (f" ({c.name!r})" if c.name else "")
         why = ("it approaches the surface (an impact at the start time is not a return)"
                if fdot < -noise else "it slides or sticks on the surface (ḟ = 0 to round-off)")
-        raise ValueError(
+        raise StartError(
             f"a point of ImpactSection({self.constraint}) on the surface must be a post-impact "
             f"state, leaving it (ḟ = ∇f·(v − w) > 0); got ḟ = {fdot:.3g} at t={t:.17g} on "
             f"{label}: {why}. Start from a recorded post-impact state, or off the surface.")

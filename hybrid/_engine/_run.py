@@ -23,6 +23,7 @@ import numpy as np
 from .._dense import PiecewiseChebyshev, lobatto_nodes
 from .._errors import FlowModelError
 from .._events import Event, EventRecord, ImpactEvent
+from .._system import gap_floor
 from .._trajectory import (
     Contact,
     ContactEnd,
@@ -178,21 +179,14 @@ class Run:
         self.pending = None
 
     def _floor(self, i, t, q) -> float:
-        """Round-off floor of gap i near (t, q): 64 ε (|f| + |∇f| (1 + |q|) + |t| |∇f| |w|).
+        """Round-off floor of gap i near (t, q) (:func:`~hybrid._system.gap_floor`).
 
-        The last term is the round-off of a moving surface's gap carried by t itself: f(t, q)
-        evaluates the surface at a rounded t (e.g. sin ωt with ωt rounded to ε ω |t|), so its
-        error grows like ε |t| |∂f/∂t|, and a floor without it makes the guard refine, at
+        Its |t| |∂f/∂t| term matters here: a floor without it makes the guard refine, at
         large t, gaps that are at round-off level (just after each lift-off) for ever.
         """
-        return self.at.memo(("floor", i, q.tobytes()), t, lambda: self._floor_at(i, t, q))
-
-    def _floor_at(self, i, t, q) -> float:
-        c = self.cons[i]
-        grad = float(np.linalg.norm(self.at.gradient(i, t, q)))
-        w = float(np.linalg.norm(self.at.surface_velocity(i, t, q)))
-        return 64 * _EPS * (abs(c.gap_value(t, q)) + grad * (1.0 + float(np.linalg.norm(q))
-                                                               + abs(t) * w))
+        return self.at.memo(("floor", i, q.tobytes()), t, lambda: gap_floor(
+            self.cons[i].gap_value(t, q), self.at.gradient(i, t, q),
+            self.at.surface_velocity(i, t, q), t, q))
 
     # ------------------------------------------------------------------- loop
     def _loop(self, t0, t1, y):
@@ -202,6 +196,21 @@ class Run:
             if t >= t1:
                 raise _Stop(Status.COMPLETED, "reached the end of t_span.")
             t, y, first_step = self._phase(self.rec_t[-1], self.rec_y[-1], t1, first_step)
+
+    def _rest_from_hop(self, i, t, y):
+        """`y` at rest on constraint i (ḟ = 0) if it leaves it in a hop below the gap's floor.
+
+        A penetration is dated at the sample before the gap fell below its floor. When the
+        motion there still leaves the surface, in a hop too low for the gap to resolve (its
+        top is not even above 0: e.g. a start leaving a table that accelerates up at 2e-8
+        m/s), the capture there would leave it unchanged and the same step would find the
+        same penetration for ever: the hop ends at once, as after an impact with such a hop.
+        """
+        n = self.n
+        q, v = y[:n], y[n:]
+        if not self._hop_below_floor(i, t, q, v):
+            return y
+        return np.concatenate((q, self._complete_zeno(t, q, v, i)))
 
     def _touching(self, t, q, exclude=()):
         """Inactive constraints at f = 0 up to round-off (the gap floor)."""
@@ -287,14 +296,15 @@ class Run:
         sol = stepper.dense_output()
         degree = self.flow.dense_degree
         keep = None if degree is None else degree + 1
+        state = _on_manifold(sol, dyn)
         for pa, pb, nodes in self._pieces(ta, tb, self.flow.samples):
             Y = self._piece_states(sol, nodes, stepper.y if pb == tb else None, dyn)
             t_star, what, lam_nodes = self._first_guard(dyn, nodes, Y, sol, pb)
             if self.user_events:
-                t_event = self._user_events(nodes, Y, sol, t_star)
+                t_event = self._user_events(nodes, Y, state, t_star)
                 if t_event is not None:
                     self._append(pa, pb, Y, t_event, keep, lam_nodes)
-                    self._record(t_event, np.asarray(sol(t_event)))
+                    self._record(t_event, state(t_event))
                     raise _Stop(Status.EVENT, self.stop_message)
             if t_star > pa:
                 self._append(pa, pb, Y, t_star, keep, lam_nodes)
@@ -484,6 +494,7 @@ class Run:
                 raise _Stop(Status.CONTACT, f"persistent contact on constraint {i} "
                             f"({self.cons[i].name!r}) from t={t:.17g}: the motion stays on the "
                             "surface after the last impact (contact=ContactHandling.STOP).")
+            y = self._rest_from_hop(data[0], t, y)
             self.pending = (t, y)
             self._impact(t, y, data, [ac.index for ac in self.mode], capture=True)
             self.pending = None
@@ -739,19 +750,35 @@ class Run:
         return fdot, scale
 
     # ------------------------------------------------------------------ events
-    def _user_events(self, nodes, Y, sol, t_end):
-        """Record the flow events of one piece up to `t_end`; return a terminal stop time."""
+    def _user_events(self, nodes, Y, state, t_end):
+        """Record the flow events of one piece up to `t_end`; return a terminal stop time.
+
+        `state(t)` is the state of the piece at t (in contact: on the mode's manifold, as the
+        samples `Y` are), so an event's record, like every record in contact, holds the
+        mode's constraints to round-off: it is a valid start of a new run.
+        """
         n = self.n
         found: list[tuple[float, int]] = []
         for k, ev in enumerate(self.user_events):
             if isinstance(ev, Event):
-                found.extend((t, k) for t in ev.crossings(nodes, Y, sol, n) if t <= t_end)
+                found.extend((t, k) for t in ev.crossings(nodes, Y, state, n) if t <= t_end)
         for t, k in sorted(found):
             ev = self.user_events[k]
-            y = np.asarray(sol(t))
+            y = state(t)
             self.events.append(EventRecord(t, y[:n].copy(), y[n:].copy(), k, ev.name))
             self.event_counts[k] += 1
             if ev.terminal is not None and self.event_counts[k] >= ev.terminal:
                 self.stop_message = f"event {k} ({ev.name!r}) reached {ev.terminal} crossing(s)."
                 return t
         return None
+
+
+def _on_manifold(sol, dyn):
+    """The state of a step at t: its dense output `sol`, on the mode's manifold in contact.
+
+    In contact (`dyn` given) the dense output is projected onto the mode's constraints, as the
+    step's samples and records are.
+    """
+    if dyn is None:
+        return lambda t: np.asarray(sol(t), dtype=float)
+    return lambda t: dyn.project(t, np.asarray(sol(t), dtype=float))

@@ -55,7 +55,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ._bracket import IllinoisBracket
-from ._errors import ContinuationError, ConvergenceError, NoReturnError
+from ._errors import ContinuationError, ConvergenceError, NoReturnError, StartError
 from ._grazing_distance import GrazeScales, describe, extrapolate_to_zero, grazing_distances
 from ._orbits import (
     PeriodicOrbit,
@@ -78,8 +78,10 @@ _APPROACH = 0.5
 #: the approach to a grazing goes on at least until its distance ψ is below this
 _NEAR = 1e-3
 #: what a trial point may fail with: it is recorded on the branch and the step is retried
-#: (smaller); any other error stops the continuation with a chained ContinuationError
-_STEP_FAILURES = (ConvergenceError, NoReturnError, np.linalg.LinAlgError)
+#: (smaller); any other error stops the continuation with a chained ContinuationError. A
+#: predicted point outside the map's domain (StartError: inside a constraint, or an impact
+#: section's point that does not leave the surface) is such a failed trial
+_STEP_FAILURES = (ConvergenceError, NoReturnError, StartError, np.linalg.LinAlgError)
 #: the default first step, in scaled arclength
 _STEP = 0.01
 #: the default `locate_tol` relative to the parameter's scale

@@ -164,10 +164,12 @@ def test_search_from_complete_chattering_ends_in_convergence_error_with_its_best
     table = system.constraints[0]
     assert traj.contacts and 0.0 < table.normal_speed(last.t, last.q, last.v_plus) < 1e-3
     pm = PoincareMap(system, ImpactSection(0))
-    with pytest.raises(hybrid.ConvergenceError, match="did not converge") as info:
+    # which ConvergenceError depends on round-off (numpy/scipy versions): "did not converge",
+    # or "near grazing the fixed point cannot be computed"; both attach the best iterate
+    with pytest.raises(hybrid.ConvergenceError, match="did not converge|near grazing") as info:
         find_periodic_orbit(pm, last.t, last.q, last.v_plus)
     best = info.value.best
-    assert info.value.residual > 1e-10
+    assert best is not None and info.value.residual > 1e-10
     assert table.normal_speed(best.t, best.q, best.v) > 0.0
     assert pm(*best).t >= 0.0  # a valid start of the same map
 

@@ -8,7 +8,9 @@ finding from the method's own post-impact state, :func:`exact_table_impacts`): a
 exact next impact comes earlier than the recorded one is a missed impact. The engine also
 runs with ``dense=False`` (impact records only), and a floor table measures what scipy's own
 stepping costs per impact, for the engine's steps with the engine's vector field and with the
-loop's bare one, against the loop's total.
+loop's bare one, against the loop's total. The same loop (:func:`event_loop`) runs on the
+double pendulum against a wall (``systems.pendulum``, a configuration-dependent A(q)), with
+Newton's jump in the metric of A, against the engine on scipy's solver.
 """
 
 from __future__ import annotations
@@ -22,13 +24,63 @@ import hybrid
 from benchmarks import SMOKE, best_cpu
 from systems.bouncing_ball import exact_table_impacts, vibrating_table
 from systems.bouncing_ball import flight_errors as plain_flight_errors
+from systems.pendulum import pendulum_wall
 
 G, OMEGA = 9.81, 2 * np.pi
 _LAST_STATUS: dict = {}
 
 
+def event_loop(rhs, gap, jump, t0, y0, n_impacts, method="DOP853", rtol=1e-10, atol=1e-12,
+               t_max=1e4, steps=None):
+    """Impact times and post-impact states of the hand-written loop a user would write.
+
+    A terminal ``solve_ivp`` event on the gap with direction −1, restarted from the state
+    ``jump(t, y)`` after each impact, until `n_impacts` impacts or `t_max`.
+
+    Parameters
+    ----------
+    rhs : callable ``rhs(t, y)``
+        The vector field, as given to ``solve_ivp``.
+    gap : callable ``gap(t, y)``
+        The gap; its ``terminal`` and ``direction`` attributes are set here.
+    jump : callable ``jump(t, y) -> ndarray``
+        The state just after an impact at (t, y).
+    t0 : float
+    y0 : array_like, shape (2n,)
+    n_impacts : int or float
+        Stop after this many impacts (``np.inf``: at `t_max` only).
+    method : str
+    rtol, atol : float
+    t_max : float
+    steps : list, optional
+        The number of solver steps of each flight is appended to it.
+
+    Returns
+    -------
+    ts : ndarray, shape (k,)
+        Impact times.
+    Y : ndarray, shape (k, 2n)
+        Post-impact states.
+    """
+    gap.terminal = True
+    gap.direction = -1
+    t, y = t0, np.array(y0, dtype=float)
+    ts, ys = [], []
+    while len(ts) < n_impacts and t < t_max:
+        sol = solve_ivp(rhs, (t, t_max), y, method=method, rtol=rtol, atol=atol, events=gap)
+        if steps is not None:
+            steps.append(sol.t.size - 1)
+        if sol.status != 1 or not sol.t_events[0].size:
+            break
+        t = float(sol.t_events[0][0])
+        y = jump(t, sol.y_events[0][0])
+        ts.append(t)
+        ys.append(y)
+    return np.array(ts), np.array(ys).reshape(len(ys), y.size)
+
+
 def handwritten_loop(r, gamma, z0, w0, n_impacts, method, rtol, atol, t_max=1e4, steps=None):
-    """Impact times and post-impact velocities from a restarted terminal-event loop.
+    """Impact times and post-impact velocities of :func:`event_loop` on the table.
 
     The number of solver steps taken is appended to the list `steps` when given.
     """
@@ -40,24 +92,13 @@ def handwritten_loop(r, gamma, z0, w0, n_impacts, method, rtol, atol, t_max=1e4,
     def gap(t, y):
         return y[0] - a * np.sin(OMEGA * t)
 
-    gap.terminal = True
-    gap.direction = -1
-    t, y = 0.0, np.array([z0, w0])
-    ts, ws = [], []
-    while len(ts) < n_impacts and t < t_max:
-        sol = solve_ivp(rhs, (t, t_max), y, method=method, rtol=rtol, atol=atol, events=gap)
-        if steps is not None:
-            steps.append(sol.t.size - 1)
-        if sol.status != 1 or not sol.t_events[0].size:
-            break
-        t = float(sol.t_events[0][0])
-        z, w = sol.y_events[0][0]
+    def jump(t, y):
         s_dot = a * OMEGA * np.cos(OMEGA * t)
-        w_plus = s_dot - r * (w - s_dot)
-        ts.append(t)
-        ws.append(w_plus)
-        y = np.array([z, w_plus])
-    return np.array(ts), np.array(ws)
+        return np.array([y[0], s_dot - r * (y[1] - s_dot)])
+
+    ts, Y = event_loop(rhs, gap, jump, 0.0, [z0, w0], n_impacts, method, rtol, atol, t_max,
+                       steps)
+    return ts, Y[:, 1]
 
 
 class FreshSolverFlow(hybrid.NumericFlow):
@@ -204,8 +245,71 @@ def main() -> str:
              "gives the same impacts (checked). Compiled flights: `NumericFlow(compiled=True)` "
              "with the kernel warm (" + note + ") Flight error: every plain flight leaving at "
              "≥ 1e-2 against exact_table_impacts from its recorded post-impact state.", "",
-             reuse_table(), "", floor_table(), "", memory_table(), "", exact_table(), "",
-             linear_table()]
+             pendulum_table(), "", reuse_table(), "", floor_table(), "", memory_table(), "",
+             exact_table(), "", linear_table()]
+    return "\n".join(rows)
+
+
+#: the double pendulum against a wall of issue 21: restitution, wall, q0, v0
+PENDULUM = (0.9, 0.5, (0.2, 0.3), (1.5, 1.0))
+
+
+def pendulum_loop(restitution, wall, q0, v0, t_end):
+    """Impact times and post-impact states of :func:`event_loop` on ``pendulum_wall``.
+
+    The loop integrates A(q) q̈ = F with the system's own callables and ``np.linalg.solve``
+    (DOP853, rtol 1e-10, atol 1e-12) and restarts after Newton's jump in the metric of A,
+    v⁺ = v − (1 + e) (∇f·v) / (∇fᵀA⁻¹∇f) A⁻¹∇f.
+    """
+    system = pendulum_wall(restitution, wall)
+    mass, force, wall_c = system.mass, system.force, system.constraints[0]
+
+    def rhs(t, y):
+        q, v = y[:2], y[2:]
+        return np.concatenate((v, np.linalg.solve(mass(t, q), force(t, q, v))))
+
+    def gap(t, y):
+        return wall_c.gap(t, y[:2])
+
+    def jump(t, y):
+        q, v = y[:2], y[2:]
+        grad = wall_c.gradient(t, q)
+        N = np.linalg.solve(mass(t, q), grad)
+        return np.concatenate((q, v - (1 + restitution) * (grad @ v) / (grad @ N) * N))
+
+    return event_loop(rhs, gap, jump, 0.0, np.concatenate((q0, v0)), np.inf, t_max=t_end)
+
+
+def pendulum_engine(restitution, wall, q0, v0, t_end):
+    """Impact times and trajectory of :func:`hybrid.simulate` on ``pendulum_wall``.
+
+    The engine on scipy's DOP853 (``NumericFlow(compiled=False)``), default tolerances.
+    """
+    traj = hybrid.simulate(pendulum_wall(restitution, wall), q0, v0, (0.0, t_end),
+                           flow=hybrid.NumericFlow(compiled=False))
+    ts = np.array([i.t for i in traj.impacts if i.kind is not hybrid.ImpactKind.GRAZING])
+    return ts, traj
+
+
+def pendulum_table() -> str:
+    """The engine on scipy's solver against the loop on the double pendulum (A(q) varies)."""
+    e, wall, q0, v0 = PENDULUM
+    t_end = 4.0 if SMOKE else 40.0
+    te, (ts_e, traj) = _time(pendulum_engine, e, wall, q0, v0, t_end)
+    tl, (ts_l, _) = _time(pendulum_loop, e, wall, q0, v0, t_end)
+    k = min(ts_e.size, ts_l.size)
+    dt = float(np.max(np.abs(ts_e[:k] - ts_l[:k]))) if k else float("nan")
+    rate_e, rate_l = ts_e.size / te, ts_l.size / tl
+    rows = ["| system | t_span | impacts (engine / loop) | engine status | engine impacts/s "
+            "(scipy's DOP853) | loop impacts/s | ratio engine / loop | max abs(Δ impact time) "
+            "|", "|---|---|---|---|---|---|---|---|",
+            f"| pendulum_wall({e}, {wall}), q0 = {q0}, v0 = {v0} | (0, {t_end:g}) | "
+            f"{ts_e.size} / {ts_l.size} | {traj.status.name} | {rate_e:,.1f} | {rate_l:,.1f} | "
+            f"{rate_e / rate_l:.2f} | {dt:.1e} |",
+            "", "A double pendulum whose tip strikes a wall (systems.pendulum: A(q) depends on "
+            "the configuration): `simulate(..., flow=NumericFlow(compiled=False))` against "
+            ":func:`pendulum_loop` (a terminal event on the wall's gap, Newton's jump in the "
+            "metric of A), DOP853, rtol 1e-10, atol 1e-12, CPU time, best of 3, same run."]
     return "\n".join(rows)
 
 
@@ -391,25 +495,17 @@ def exact_table() -> str:
 
 def oscillator_loop(d, r, zeta, omega, x0, v0, n_impacts, t0=0.0, rtol=1e-10, atol=1e-12,
                     t_max=1e4):
-    """The hand-written loop on the impact oscillator: a terminal event on d − x, restarted."""
+    """Impact times of :func:`event_loop` on the impact oscillator (gap d − x, ẋ⁺ = −rẋ⁻)."""
     def rhs(t, y):
         return [y[1], np.cos(omega * t) - y[0] - 2 * zeta * y[1]]
 
     def gap(t, y):
         return d - y[0]
 
-    gap.terminal = True
-    gap.direction = -1
-    t, y, ts = t0, np.array([x0, v0]), []
-    while len(ts) < n_impacts and t < t_max:
-        sol = solve_ivp(rhs, (t, t_max), y, method="DOP853", rtol=rtol, atol=atol, events=gap)
-        if sol.status != 1 or not sol.t_events[0].size:
-            break
-        t = float(sol.t_events[0][0])
-        x, v = sol.y_events[0][0]
-        ts.append(t)
-        y = np.array([x, -r * v])
-    return np.array(ts)
+    def jump(t, y):
+        return np.array([y[0], -r * y[1]])
+
+    return event_loop(rhs, gap, jump, t0, [x0, v0], n_impacts, "DOP853", rtol, atol, t_max)[0]
 
 
 def linear_table() -> str:

@@ -14,6 +14,7 @@ from typing import Any, NoReturn, cast
 
 import numpy as np
 import numpy.typing as npt
+from scipy.linalg.lapack import dposv, dpotrs
 
 from ._friction import Coulomb
 from ._laws import ImpactLaw, Newton
@@ -35,6 +36,17 @@ __all__ = ["Constraint", "MechanicalSystem"]
 
 def _fmt(x) -> str:
     return np.array2string(np.asarray(x), precision=6, separator=", ")
+
+
+def _all_finite(a: np.ndarray) -> bool:
+    """Whether every entry of the float array `a` is finite (never a numpy warning).
+
+    A small array is summed as Python floats: faster than a numpy reduction there, and a
+    sum is finite exactly when its terms are (an overflow aside: then False).
+    """
+    if a.size <= 64:
+        return math.isfinite(sum(a.ravel().tolist()))
+    return bool(np.isfinite(a).all())
 
 
 #: how the library calls each callable of a Constraint (the optional ones may be None)
@@ -156,6 +168,8 @@ class Constraint:
             raw = self.gap(t, q)
         except TypeError as err:
             self._reraise(err, "gap", t)
+        if isinstance(raw, float) and math.isfinite(raw):  # a float or numpy float64
+            return float(raw)
         f = np.asarray(raw)
         if f.dtype is not _FLOAT:  # the hot path checks the dtype only
             f = real_values(raw, "`gap`", t, self._label)
@@ -252,7 +266,9 @@ class Constraint:
         ValueError
             If the gradient or the surface velocity has the wrong shape, or ḟ is not finite.
         """
-        value = float(self.gradient_value(t, q) @ (v - self.surface_velocity(t, q)))
+        grad = self.gradient_value(t, q)
+        value = float(grad.dot(v) if self.velocity is None
+                      else grad.dot(v - self.surface_velocity(t, q)))
         if not math.isfinite(value):
             raise self._bad("gradient` or `velocity", "finite values", f"ḟ = {value}", t)
         return value
@@ -480,8 +496,12 @@ class MechanicalSystem:
     Parameters
     ----------
     mass : array_like, shape (n, n), or callable ``mass(t, q) -> ndarray, shape (n, n)``
-        Mass matrix A (symmetric positive definite). A callable is validated every time it
-        is evaluated. With one degree of freedom (n = 1) a positive scalar, or a callable
+        Mass matrix A (symmetric positive definite). A callable is validated in full
+        (finite, shape (n, n), symmetric, positive definite) at the start of a run, at
+        impacts and wherever the library needs A itself; between them, on the hot path of
+        :meth:`acceleration`, only its dtype, shape and Cholesky factorization are checked
+        (a loss of positive definiteness, or a non-finite value, then raises the full
+        check's error). With one degree of freedom (n = 1) a positive scalar, or a callable
         returning one, stands for the 1×1 matrix.
     force : callable ``force(t, q, v) -> ndarray, shape (n,)``
         Generalized force F, gyroscopic (Christoffel) terms included by the user.
@@ -595,16 +615,20 @@ class MechanicalSystem:
         """
         return self._L if self._L is not None else self._evaluate_mass(t, q)[1]
 
-    def _evaluate_mass(self, t: float, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """(A, L) of a callable `mass` at (t, q), validated (a scalar is 1×1 when n = 1)."""
-        mass = cast(Callable[[float, np.ndarray], npt.ArrayLike], self.mass)  # _L is None
+    def _call_mass(self, t: float, q: np.ndarray):
+        """What a callable `mass` returns at (t, q), its errors re-raised naming it."""
+        # _L is None; the type as a string: evaluating Callable[...] costs a µs per call
+        mass = cast("Callable[[float, np.ndarray], npt.ArrayLike]", self.mass)
         try:
-            raw = mass(t, q)
+            return mass(t, q)
         except (TypeError, ValueError) as err:
             # a signature that cannot be inspected is checked here too: the message says how
             raise ValueError(f"`mass` raised {type(err).__name__} when called as mass(t, q) at "
                              f"t={t:.17g}: {err}") from err
-        A = real_values(raw, "`mass`", t)
+
+    def _evaluate_mass(self, t: float, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(A, L) of a callable `mass` at (t, q), validated (a scalar is 1×1 when n = 1)."""
+        A = real_values(self._call_mass(t, q), "`mass`", t)
         if A.ndim == 0 and q.shape == (1,):  # one degree of freedom: the 1×1 matrix
             A = A.reshape(1, 1)
         return A, check_mass_matrix(A, q.shape[0], where=lambda: f" at t={t:.17g}, q={_fmt(q)}")
@@ -673,13 +697,45 @@ class MechanicalSystem:
             :meth:`generalized_force` and :meth:`cholesky`.
         """
         F = np.asarray(self.force(t, q, v))
-        # F·F is finite exactly when F is (or overflows, which the full check then passes)
-        if F.dtype is not _FLOAT or F.shape != q.shape or not math.isfinite(F @ F):
-            F = self._checked_force(F, t, q, v)  # converts, or raises the detailed error
+        if F.dtype is _FLOAT and F.shape == q.shape:
+            if self._Ainv is None:
+                acc = self._solve_mass(t, q, F)
+                if acc is not None:
+                    return acc
+            else:
+                acc = self._Ainv.dot(F)
+                # finite exactly when F is (an overflow aside, which the full check passes)
+                if math.isfinite(acc.dot(acc)):
+                    return acc
+        # a cheap check failed: the full checks, in their order, raise the detailed error
+        F = self._checked_force(F, t, q, v)
         if self._Ainv is not None:
-            return self._Ainv @ F
-        L = self.cholesky(t, q)
-        return np.linalg.solve(L.T, np.linalg.solve(L, F))
+            return self._Ainv.dot(F)
+        return dpotrs(self.cholesky(t, q), F, lower=1)[0]
+
+    def _solve_mass(self, t: float, q: np.ndarray, F: np.ndarray) -> np.ndarray | None:
+        """A(t, q)⁻¹F for a callable `mass` by one Cholesky factorization, checked cheaply.
+
+        The hot path of :meth:`acceleration`: A must be a float array of shape (n, n) (or a
+        float scalar when n = 1) whose lower triangle LAPACK's ``posv`` factors, A = LLᵀ,
+        and solves with (a matrix that is not positive definite fails there); every entry of
+        A, and the solution (so F), must be finite. Returns None when a check fails (an
+        overflow too, which the full checks pass): :meth:`acceleration` then runs the full
+        checks, which raise the detailed error; the symmetry of A is theirs alone, at the
+        start of a run and at impacts (:meth:`cholesky`).
+        """
+        A = np.asarray(self._call_mass(t, q))
+        n = q.shape[0]
+        if A.dtype is not _FLOAT:
+            return None
+        if A.shape != (n, n):
+            if A.ndim or n != 1:
+                return None
+            A = A.reshape(1, 1)  # one degree of freedom: the 1×1 matrix
+        if not _all_finite(A):
+            return None
+        x, info = dposv(A, F, lower=1)[1:]
+        return None if info or not math.isfinite(x.dot(x)) else x
 
     def vector_field(self, t: float, y: np.ndarray) -> np.ndarray:
         """First-order form ẏ = (v, A⁻¹F) for y = (q, v), shape (2n,).
@@ -707,9 +763,11 @@ class MechanicalSystem:
             return np.concatenate((v, self.acceleration(t, q, v)))
         # constant mass (the fast path of every solver stage): acceleration() inlined
         F = np.asarray(self.force(t, q, v))
-        if F.dtype is not _FLOAT or F.shape != q.shape or not math.isfinite(F @ F):
-            F = self._checked_force(F, t, q, v)  # converts, or raises the detailed error
-        return np.concatenate((v, self._Ainv @ F))
+        if F.dtype is _FLOAT and F.shape == q.shape:
+            acc = self._Ainv.dot(F)
+            if math.isfinite(acc.dot(acc)):  # finite when F is (an overflow: checked below)
+                return np.concatenate((v, acc))
+        return np.concatenate((v, self._Ainv.dot(self._checked_force(F, t, q, v))))
 
     def field_jacobian_value(self, t: float, y: np.ndarray) -> np.ndarray | None:
         """∂ẏ/∂y from `field_jacobian`, validated: shape (2n, 2n), finite; None without it.

@@ -1,5 +1,6 @@
-"""MechanicalSystem and Constraint: validation at every evaluation, vectorized sampling, the
-consistency of `gradient` and `velocity` with `gap` checked at the start."""
+"""MechanicalSystem and Constraint: validation of every evaluation (the mass matrix in full at
+the start, at impacts and where its factorization fails), vectorized sampling, the consistency
+of `gradient` and `velocity` with `gap` checked at the start."""
 
 import functools
 import math
@@ -14,7 +15,7 @@ from systems import pendulum
 from systems import vibrating_bowl as vb
 
 
-def test_callable_mass_is_validated_at_every_evaluation():
+def test_callable_mass_losing_positive_definiteness_is_named_where_it_does():
     system = MechanicalSystem(lambda t, q: np.diag([1.0, q[1]]), lambda t, q, v: np.zeros(2), [])
     np.testing.assert_allclose(system.acceleration(0.0, np.array([0.0, 2.0]),
                                                    np.zeros(2)), [0.0, 0.0])
@@ -393,3 +394,63 @@ def test_scalar_mass_is_one_degree_of_freedom():
     assert system.dim == 1
     with pytest.raises(ValueError, match=r"`q0` must have shape \(1,\); got shape \(2,\)"):
         hybrid.simulate(system, [1.0, 2.0], [0.0, 0.0], (0.0, 1.0))
+
+
+# ------------------------------------------- the mass matrix on the hot path (issue 21, item 4)
+def _falling(mass):
+    """A point mass in the plane falling from (0, 2) onto the floor q₁ ≥ 0, A = mass(t, q)."""
+    floor = Constraint(lambda t, q: q[1], lambda t, q: np.array([0.0, 1.0]), name="floor")
+    return MechanicalSystem(mass, lambda t, q, v: np.array([0.0, -_G]), [floor])
+
+
+def test_callable_mass_is_solved_through_its_cholesky_factor():
+    """The hot path (one LAPACK posv) gives A⁻¹F as a general solve does, to round-off."""
+    rng = np.random.default_rng(3)
+    B = rng.normal(size=(4, 4))
+
+    def mass(t, q):
+        return B @ B.T + np.diag(2.0 + np.sin(q))
+    system = MechanicalSystem(mass, lambda t, q, v: np.cos(q) - v)
+    for _ in range(5):
+        q, v = rng.normal(size=4), rng.normal(size=4)
+        np.testing.assert_allclose(system.acceleration(0.0, q, v),
+                                   np.linalg.solve(mass(0.0, q), np.cos(q) - v), rtol=1e-12)
+
+
+@pytest.mark.parametrize("entry, match", [
+    (math.nan, r"`mass` must be finite; got non-finite entries at t=0\.[0-9]+, q="),
+    (math.inf, r"`mass` must be finite; got non-finite entries at t=0\.[0-9]+, q="),
+    (-1.0, r"`mass` must be positive definite; got smallest eigenvalue -1 at t=0\.[0-9]+"),
+], ids=["nan", "inf", "indefinite"])
+def test_callable_mass_failing_in_mid_flight_stops_the_run_naming_it(entry, match):
+    """A(q) valid above q₁ = 1 only: the cheap checks of the hot path catch what the full
+    check of the start cannot see, and the full check names it."""
+    system = _falling(lambda t, q: np.diag([1.0, 1.0 if q[1] > 1.0 else entry]))
+    with pytest.raises(hybrid.SimulationError, match=match) as info:
+        hybrid.simulate(system, [0.0, 2.0], [0.0, 0.0], (0.0, 2.0))
+    assert np.all(info.value.trajectory.q[:, 1] > 1.0)
+
+
+def test_callable_mass_turning_complex_in_mid_flight_is_named():
+    system = _falling(lambda t, q: np.eye(2) * (1.0 + (1e-9j if t > 0.1 else 0.0)))
+    with pytest.raises(hybrid.SimulationError, match=r"`mass` returned complex values at "
+                                                     r"t=0\.1.*real floats"):
+        hybrid.simulate(system, [0.0, 2.0], [0.0, 0.0], (0.0, 2.0))
+
+
+def test_asymmetric_callable_mass_is_named_at_the_start():
+    system = _falling(lambda t, q: np.array([[1.0, 0.5], [0.0, 1.0]]))
+    with pytest.raises(ValueError, match=r"`mass` must be symmetric; got \|A - Aᵀ\| = 0\.5 at "
+                                         r"t=0, q="):
+        hybrid.simulate(system, [0.0, 2.0], [0.0, 0.0], (0.0, 2.0))
+
+
+def test_callable_mass_asymmetric_in_flight_is_named_at_the_impact():
+    """Symmetry is checked at the start and at impacts, not at every evaluation: A(q) turns
+    asymmetric below q₁ = 1 (its lower triangle stays the identity's), and the impact on the
+    floor at t = √(4/g) names it."""
+    system = _falling(lambda t, q: np.array([[1.0, 0.0 if q[1] > 1.0 else 0.5], [0.0, 1.0]]))
+    with pytest.raises(hybrid.SimulationError, match=r"constraint 0 \('floor'\) at t=0\.63.*"
+                                                     r"`mass` must be symmetric") as info:
+        hybrid.simulate(system, [0.0, 2.0], [0.0, 0.0], (0.0, 2.0))
+    assert abs(info.value.trajectory.t[-1] - math.sqrt(4 / _G)) < 1e-9

@@ -21,7 +21,12 @@ from scipy.integrate import BDF, DOP853, LSODA, RK23, RK45, OdeSolver, Radau
 from ._errors import FlowModelError
 from ._validate import check_bool, check_positive
 
-__all__ = ["Flow", "NumericFlow", "ParabolicFlow"]
+try:  # the classes of scipy's explicit Runge–Kutta dense outputs (see step_interpolant)
+    from scipy.integrate._ivp.rk import Dop853DenseOutput, RkDenseOutput
+except ImportError:  # pragma: no cover - another scipy layout: its own interpolants are used
+    Dop853DenseOutput = RkDenseOutput = None
+
+__all__ = ["Flow", "NumericFlow", "ParabolicFlow", "step_interpolant"]
 
 # Degree of each scipy method's dense-output polynomial (exactly representable by the
 # engine's piecewise Chebyshev storage with degree + 1 samples).
@@ -287,6 +292,65 @@ class NumericFlow(Flow):
                          max_step=self.max_step, vectorized=False, **options)
         _FIELD_OF[stepper] = system.vector_field
         return stepper
+
+
+class _StepPolynomial:
+    """The dense output of one explicit Runge–Kutta step, y(t) = y_old + Σₖ cₖ bₖ(x).
+
+    x = (t − t_old)/h and bₖ(x) = Πⱼ≤ₖ pⱼ(x) with pⱼ = x, or 1 − x at the odd j when
+    `alternating` (DOP853's basis x, x(1−x), x²(1−x), ...; RK23/RK45's is x, x², x³, ...).
+    Evaluating it costs one matrix product (scipy's own evaluation, a Horner-like loop of
+    array operations, costs about ten times more at the 15 samples of a guard piece); the
+    values agree with scipy's to round-off.
+    """
+
+    __slots__ = ("t_old", "t", "h", "y_old", "coef", "alternating")
+
+    def __init__(self, t_old, t, y_old, coef, alternating):
+        self.t_old, self.t, self.h = t_old, t, t - t_old
+        self.y_old, self.coef, self.alternating = y_old, coef, alternating
+
+    def __call__(self, t):
+        """The state at `t`: shape (d,) for a scalar `t`, (d, k) for an array of k times."""
+        t = np.asarray(t, dtype=float)
+        if t.ndim == 0:
+            x = (float(t) - self.t_old) / self.h
+            basis, p = [], 1.0
+            for k in range(self.coef.shape[0]):
+                p *= 1.0 - x if self.alternating and k % 2 else x
+                basis.append(p)
+            return np.dot(basis, self.coef) + self.y_old
+        x = (t - self.t_old) / self.h
+        factors = np.empty((x.shape[0], self.coef.shape[0]))
+        factors[:] = x[:, None]
+        if self.alternating:
+            factors[:, 1::2] = 1.0 - x[:, None]
+        return (np.cumprod(factors, axis=1) @ self.coef + self.y_old).T
+
+
+def step_interpolant(sol):
+    """The interpolant of one solver step, `sol` itself or an equivalent faster one.
+
+    scipy's dense outputs of DOP853, RK45 and RK23 become a :class:`_StepPolynomial` with
+    their coefficients (the same polynomial, evaluated to round-off alike); any other
+    interpolant (other methods, closed-form flows) is returned as it is.
+
+    Parameters
+    ----------
+    sol : callable
+        ``stepper.dense_output()``.
+
+    Returns
+    -------
+    callable
+        ``sol(t)``, shape (d,) for a scalar t and (d, k) for k times.
+    """
+    kind = type(sol)
+    if kind is Dop853DenseOutput:  # y_old + F₀x + F₁x(1−x) + F₂x²(1−x) + ... (7 terms)
+        return _StepPolynomial(sol.t_old, sol.t, sol.y_old, sol.F, True)
+    if kind is RkDenseOutput:  # y_old + h Σₖ Qₖ xᵏ⁺¹
+        return _StepPolynomial(sol.t_old, sol.t, sol.y_old, sol.h * sol.Q.T, False)
+    return sol
 
 
 class ClosedFormFlow(Flow):

@@ -155,3 +155,38 @@ def test_parabolic_flow_continues_in_contact_with_a_numerical_flow():
                                                      rel=1e-9)
     q, v = traj(9.0)
     assert q[0] == pytest.approx(0.0, abs=1e-12) and v[0] == pytest.approx(0.0, abs=1e-12)
+
+
+@pytest.mark.parametrize("method", ["DOP853", "RK45", "RK23"])
+def test_step_interpolant_is_scipys_dense_output(method):
+    """The engine evaluates scipy's explicit Runge–Kutta dense outputs as one matrix product
+    of their coefficients (hybrid._flow.step_interpolant): the same polynomial to round-off,
+    at scalar times and at arrays of times, with the same shapes. Fails if scipy changes
+    the layout of its interpolants."""
+    from scipy.integrate import DOP853, RK23, RK45
+
+    from hybrid._flow import step_interpolant
+
+    def field(t, y):
+        return np.array([y[1], -np.sin(y[0]) + np.cos(3 * t), y[3], -y[2] * y[0]])
+
+    solver = {"DOP853": DOP853, "RK45": RK45, "RK23": RK23}[method](
+        field, 0.0, np.array([0.3, 1.0, 0.5, -0.2]), 10.0, rtol=1e-8, atol=1e-10)
+    for _ in range(10):
+        solver.step()
+        sol = solver.dense_output()
+        fast = step_interpolant(sol)
+        assert fast is not sol
+        times = solver.t_old + (solver.t - solver.t_old) * np.linspace(0.0, 1.0, 15)
+        for t in (times, times[0], times[7], float(times[-1])):
+            ref = sol(t)
+            assert fast(t).shape == ref.shape
+            np.testing.assert_allclose(fast(t), ref, rtol=0, atol=1e-15 * np.abs(ref).max())
+
+
+def test_step_interpolant_leaves_other_interpolants_alone():
+    from hybrid._flow import step_interpolant
+
+    def sol(t):
+        return np.zeros(2)
+    assert step_interpolant(sol) is sol

@@ -23,6 +23,7 @@ import numpy as np
 from .._dense import PiecewiseChebyshev, lobatto_nodes
 from .._errors import FlowModelError
 from .._events import Event, EventRecord, ImpactEvent
+from .._flow import step_interpolant
 from .._trajectory import (
     Contact,
     ContactEnd,
@@ -284,7 +285,7 @@ class Run:
         does (the whole step is stored). A terminal user event ends the run.
         """
         ta, tb = stepper.t_old, stepper.t
-        sol = stepper.dense_output()
+        sol = step_interpolant(stepper.dense_output())
         degree = self.flow.dense_degree
         keep = None if degree is None else degree + 1
         for pa, pb, nodes in self._pieces(ta, tb, self.flow.samples):

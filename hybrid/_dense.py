@@ -102,11 +102,11 @@ class PiecewiseChebyshev:
         if self._end and a < self._end[-1]:
             raise ValueError(f"pieces must be appended in time order; a={a!r} starts before "
                              f"the end {self._end[-1]!r} of the previous piece.")
-        c = samples_to_coefficients(values)
+        W = _fit_matrix(values.shape[0])
         self._a.append(a)
         self._b.append(b)
         self._end.append(end)
-        self._c.append(c if keep is None or keep >= c.shape[0] else c[:keep].copy())
+        self._c.append((W if keep is None or keep >= W.shape[0] else W[:keep]) @ values)
         self._frozen = None
 
     @property

@@ -325,7 +325,7 @@ class _StepPolynomial:
         factors[:] = x[:, None]
         if self.alternating:
             factors[:, 1::2] = 1.0 - x[:, None]
-        return (np.cumprod(factors, axis=1) @ self.coef + self.y_old).T
+        return (factors.cumprod(axis=1) @ self.coef + self.y_old).T
 
 
 def step_interpolant(sol):

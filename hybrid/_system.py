@@ -138,6 +138,8 @@ class Constraint:
                 f"`{what}`{self._label()}", err, "accept arrays (t of shape (m,), q of shape "
                 f"(n, m)) and return an array of shape {shape}, as vectorized=True says",
                 "pass vectorized=False") from err
+        if type(raw) is np.ndarray and raw.dtype is _FLOAT:  # the hot path checks the dtype
+            return raw
         return real_values(raw, f"`{what}`", t, self._label)
 
     def _bad(self, what: str, expected: str, got, t) -> ValueError:
@@ -457,13 +459,13 @@ class Constraint:
                             f"{f!r}", t)
         if V is None:
             return f
+        shape = Q.T.shape
         G = self._vectorized_call("gradient", t, Q)
-        W = 0.0 if self.velocity is None else self._vectorized_call("velocity", t, Q)
+        W = None if self.velocity is None else self._vectorized_call("velocity", t, Q)
         for what, arr in (("gradient", G), ("velocity", W)):
-            if np.ndim(arr) and np.shape(arr) != Q.T.shape:
-                raise self._bad(what, f"shape {Q.T.shape} (vectorized)",
-                                f"shape {np.shape(arr)}", t)
-        fdot = np.add.reduce(G * (V.T - W), axis=0)
+            if arr is not None and arr.ndim and arr.shape != shape:
+                raise self._bad(what, f"shape {shape} (vectorized)", f"shape {arr.shape}", t)
+        fdot = np.add.reduce(G * (V.T if W is None else V.T - W), axis=0)
         if not math.isfinite(np.add.reduce(fdot)):
             raise self._bad("gradient` or `velocity", f"finite arrays of shape {Q.T.shape} "
                             "(vectorized)", f"ḟ = {fdot!r}", t)

@@ -245,6 +245,10 @@ class Run:
         dyn = ContactDynamics(self.system, self.mode, self.time_scale) if self.mode else None
         field = self.system if dyn is None else dyn
         self.flow = self.free_flow if dyn is None else self.free_flow.contact_flow()
+        # the flow's sampling, once per phase (properties of the flow, read at every step)
+        degree = self.flow.dense_degree
+        self.keep = None if degree is None else degree + 1
+        self.samples = self.flow.samples
         self.mode_armed = None
         if self.stepper is None or first_step is None:
             stepper = self.flow.start(field, t, y, t_stop, first_step)
@@ -286,9 +290,8 @@ class Run:
         """
         ta, tb = stepper.t_old, stepper.t
         sol = step_interpolant(stepper.dense_output())
-        degree = self.flow.dense_degree
-        keep = None if degree is None else degree + 1
-        for pa, pb, nodes in self._pieces(ta, tb, self.flow.samples):
+        keep = self.keep
+        for pa, pb, nodes in self._pieces(ta, tb, self.samples):
             Y = self._piece_states(sol, nodes, stepper.y if pb == tb else None, dyn)
             t_star, what, lam_nodes = self._first_guard(dyn, nodes, Y, sol, pb)
             if self.user_events:

@@ -64,7 +64,8 @@ def pendulum_wall(restitution=1.0, wall=0.5, lengths=(1.0, 1.0), masses=(1.0, 1.
     Returns
     -------
     MechanicalSystem
-        n = 2, one constraint named "wall".
+        n = 2, one constraint named "wall" (vectorized: its gap and gradient accept q of
+        shape (2, m)).
     """
     r = check_restitution(restitution, "restitution")
     l1, l2 = _positive_pair(lengths, "lengths")
@@ -74,8 +75,10 @@ def pendulum_wall(restitution=1.0, wall=0.5, lengths=(1.0, 1.0), masses=(1.0, 1.
         raise ValueError(f"`wall` must be finite; got {wall!r}.")
     g = check_positive(g, "g")
     law = Newton(r) if law is None else law
+    # the gap and its gradient take q of shape (2, m) too: the guard samples in one call
     wall_c = Constraint(gap=partial(_wall_gap, d=d, l1=l1, l2=l2),
-                        gradient=partial(_wall_gradient, l1=l1, l2=l2), law=law, name="wall")
+                        gradient=partial(_wall_gradient, l1=l1, l2=l2), law=law, name="wall",
+                        vectorized=True)
     return MechanicalSystem(partial(_mass, m1=m1, m2=m2, l1=l1, l2=l2),
                             partial(_force, m1=m1, m2=m2, l1=l1, l2=l2, g=g), [wall_c])
 

@@ -21,6 +21,7 @@ from ._laws import ImpactLaw, Newton
 from ._metric import check_mass_matrix
 from ._validate import (
     _FLOAT,
+    all_finite,
     check_bool,
     check_callable,
     check_positive,
@@ -36,17 +37,6 @@ __all__ = ["Constraint", "MechanicalSystem"]
 
 def _fmt(x) -> str:
     return np.array2string(np.asarray(x), precision=6, separator=", ")
-
-
-def _all_finite(a: np.ndarray) -> bool:
-    """Whether every entry of the float array `a` is finite (never a numpy warning).
-
-    A small array is summed as Python floats: faster than a numpy reduction there, and a
-    sum is finite exactly when its terms are (an overflow aside: then False).
-    """
-    if a.size <= 64:
-        return math.isfinite(sum(a.ravel().tolist()))
-    return bool(np.isfinite(a).all())
 
 
 #: how the library calls each callable of a Constraint (the optional ones may be None)
@@ -465,7 +455,8 @@ class Constraint:
         for what, arr in (("gradient", G), ("velocity", W)):
             if arr is not None and arr.ndim and arr.shape != shape:
                 raise self._bad(what, f"shape {shape} (vectorized)", f"shape {arr.shape}", t)
-        fdot = np.add.reduce(G * (V.T if W is None else V.T - W), axis=0)
+        terms = G * (V.T if W is None else V.T - W)
+        fdot = terms[0] if shape[0] == 1 else np.add.reduce(terms, axis=0)
         if not math.isfinite(np.add.reduce(fdot)):
             raise self._bad("gradient` or `velocity", f"finite arrays of shape {Q.T.shape} "
                             "(vectorized)", f"ḟ = {fdot!r}", t)
@@ -734,7 +725,7 @@ class MechanicalSystem:
             if A.ndim or n != 1:
                 return None
             A = A.reshape(1, 1)  # one degree of freedom: the 1×1 matrix
-        if not _all_finite(A):
+        if not all_finite(A):
             return None
         x, info = dposv(A, F, lower=1)[1:]
         return None if info or not math.isfinite(x.dot(x)) else x

@@ -16,7 +16,7 @@ from typing import NoReturn
 
 import numpy as np
 
-__all__ = ["check_bool", "check_callable", "check_enum", "check_index", "check_int",
+__all__ = ["all_finite", "check_bool", "check_callable", "check_enum", "check_index", "check_int",
            "check_interval", "check_nonnegative", "check_optional_positive", "check_positive",
            "check_real",
            "check_scalar_output", "check_span", "check_str", "check_vector", "not_vectorized",
@@ -345,6 +345,26 @@ def not_vectorized(name: str, err: BaseException, contract: str, fix: str) -> Va
     return ValueError(f"{name} is not vectorized: calling it on arrays raised "
                       f"{type(err).__name__}: {err}. It must {contract}: use numpy's functions "
                       f"(numpy.sin, not math.sin), or {fix}.")
+
+
+def all_finite(a: np.ndarray) -> bool:
+    """Whether every entry of the float array `a` is finite, cheaply and without warnings.
+
+    A small array is summed as Python floats first (faster than a numpy reduction at that
+    size): the sum is finite when every term is, unless it overflows, which numpy's test
+    then decides.
+
+    Parameters
+    ----------
+    a : ndarray of float
+
+    Returns
+    -------
+    bool
+    """
+    if a.size <= 64 and math.isfinite(sum(a.ravel().tolist())):
+        return True
+    return bool(np.isfinite(a).all())
 
 
 def check_scalar_output(raw, name: str, t: float) -> float:

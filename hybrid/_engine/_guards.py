@@ -238,7 +238,7 @@ def _armed_crossing(c, sol, n, nodes, f, fd, fdot, start, gap, depth=REFINE_LEVE
     m = nodes.shape[0]
     if start >= m - 1:
         return None
-    nonpos = np.flatnonzero(f[start + 1:] <= 0.0)
+    nonpos = (f[start + 1:] <= 0.0).nonzero()[0]
     j_cross = start + 1 + int(nonpos[0]) if nonpos.size else m
     lo = start + 1
     refine = _unresolved(f, lo, min(j_cross, m - 1), floor) if depth > 0 else set()
@@ -252,7 +252,8 @@ def _armed_crossing(c, sol, n, nodes, f, fd, fdot, start, gap, depth=REFINE_LEVE
         right = np.ones(m - 1, dtype=bool)
         right[:-1] = f[1:m - 1] <= f[2:m]
         cand = np.concatenate(([False], left | right))
-    for j in sorted(refine | set(np.flatnonzero(cand[lo:j_cross]) + lo)):
+    dips = (cand[lo:j_cross].nonzero()[0] + lo).tolist()
+    for j in sorted(refine.union(dips)) if refine else dips:
         if j in refine:
             sub = nodes[j - 1] + (nodes[j] - nodes[j - 1]) * lobatto_nodes(_REFINE_NODES)
             sub[-1] = nodes[j]

@@ -23,7 +23,7 @@ import numpy as np
 
 from .._metric import ContactFrame
 from .._trajectory import Impact, ImpactKind
-from .._validate import check_vector
+from .._validate import all_finite, check_vector
 from ._contact import _lcp_nnls, _metric_correction
 
 __all__ = ["Instant", "frame_of", "project_onto", "resolve"]
@@ -89,9 +89,10 @@ class Instant:
 def frame_of(system, i, t, q) -> ContactFrame:
     """The contact frame of constraint `i` at (t, q), validated, with a located message."""
     c = system.constraints[i]
-    grad = c.gradient_value(t, q)
+    grad = c.gradient_value(t, q)  # a float array of the shape of q
     try:
-        check_vector(grad, "gradient", q.shape[0])
+        if not all_finite(grad):
+            check_vector(grad, "gradient", q.shape[0])  # names the non-finite entry
         return ContactFrame.from_cholesky(system.mass_matrix(t, q), system.cholesky(t, q), grad,
                                           c.tangent_value(t, q))
     except ValueError as err:

@@ -52,6 +52,11 @@ _GRAZE_SPEED = 1e-3
 _RETRIES = 40
 
 
+def _norm(x: np.ndarray) -> float:
+    """The Euclidean norm of a real vector: np.linalg.norm's value, without its overhead."""
+    return math.sqrt(x.dot(x))
+
+
 class _Stop(Exception):
     """Internal: the run ends with `status` and `message` (not an error)."""
 
@@ -190,10 +195,9 @@ class Run:
 
     def _floor_at(self, i, t, q) -> float:
         c = self.cons[i]
-        grad = float(np.linalg.norm(self.at.gradient(i, t, q)))
-        w = float(np.linalg.norm(self.at.surface_velocity(i, t, q)))
-        return 64 * _EPS * (abs(c.gap_value(t, q)) + grad * (1.0 + float(np.linalg.norm(q))
-                                                               + abs(t) * w))
+        grad = _norm(self.at.gradient(i, t, q))
+        w = _norm(self.at.surface_velocity(i, t, q))
+        return 64 * _EPS * (abs(c.gap_value(t, q)) + grad * (1.0 + _norm(q) + abs(t) * w))
 
     # ------------------------------------------------------------------- loop
     def _loop(self, t0, t1, y):
@@ -677,7 +681,7 @@ class Run:
         previous = {ac.index: ac for ac in self.mode}
         try:
             mode = select_mode(self.system, t, q, v, cands, previous, self.time_scale,
-                               vtol=1e-7 * (float(np.linalg.norm(v)) + _EPS), released=released,
+                               vtol=1e-7 * (_norm(v) + _EPS), released=released,
                                slipping=slipping, stopping=stopping, limit=limit)
         except ModeError as err:
             raise SimulationError(str(err), self._trajectory(Status.FAILED, str(err))) from None

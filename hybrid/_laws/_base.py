@@ -21,7 +21,7 @@ import numpy as np
 
 from .._metric import ContactFrame, check_vector
 from .._trajectory import ImpactRegime
-from .._validate import check_int
+from .._validate import all_finite, check_int
 
 __all__ = ["ImpactLaw", "ImpactResult"]
 
@@ -132,7 +132,7 @@ class ImpactLaw(ABC):
         self.check_dimension(v_rel.shape[0])
         result = self._resolve(frame, v_rel)
         out = np.asarray(result.v_plus, dtype=float)
-        if out.shape != v_rel.shape or not np.all(np.isfinite(out)):
+        if out.shape != v_rel.shape or not all_finite(out):
             raise ValueError(f"impact law {type(self).__name__} returned an invalid velocity "
                              f"{out!r} for v_rel={v_rel!r}.")
         return ImpactResult(out, result.regime)

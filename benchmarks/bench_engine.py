@@ -15,6 +15,7 @@ Newton's jump in the metric of A, against the engine on scipy's solver.
 
 from __future__ import annotations
 
+import dataclasses
 from functools import partial
 
 import numpy as np
@@ -280,13 +281,18 @@ def pendulum_loop(restitution, wall, q0, v0, t_end):
     return event_loop(rhs, gap, jump, 0.0, np.concatenate((q0, v0)), np.inf, t_max=t_end)
 
 
-def pendulum_engine(restitution, wall, q0, v0, t_end):
+def pendulum_engine(restitution, wall, q0, v0, t_end, vectorized=True):
     """Impact times and trajectory of :func:`hybrid.simulate` on ``pendulum_wall``.
 
-    The engine on scipy's DOP853 (``NumericFlow(compiled=False)``), default tolerances.
+    The engine on scipy's DOP853 (``NumericFlow(compiled=False)``), default tolerances;
+    `vectorized` False declares the wall's callables scalar-only (the guard then calls them
+    once per sample).
     """
-    traj = hybrid.simulate(pendulum_wall(restitution, wall), q0, v0, (0.0, t_end),
-                           flow=hybrid.NumericFlow(compiled=False))
+    system = pendulum_wall(restitution, wall)
+    if not vectorized:
+        wall_c = dataclasses.replace(system.constraints[0], vectorized=False)
+        system = dataclasses.replace(system, constraints=[wall_c])
+    traj = hybrid.simulate(system, q0, v0, (0.0, t_end), flow=hybrid.NumericFlow(compiled=False))
     ts = np.array([i.t for i in traj.impacts if i.kind is not hybrid.ImpactKind.GRAZING])
     return ts, traj
 
@@ -295,21 +301,25 @@ def pendulum_table() -> str:
     """The engine on scipy's solver against the loop on the double pendulum (A(q) varies)."""
     e, wall, q0, v0 = PENDULUM
     t_end = 4.0 if SMOKE else 40.0
-    te, (ts_e, traj) = _time(pendulum_engine, e, wall, q0, v0, t_end)
     tl, (ts_l, _) = _time(pendulum_loop, e, wall, q0, v0, t_end)
-    k = min(ts_e.size, ts_l.size)
-    dt = float(np.max(np.abs(ts_e[:k] - ts_l[:k]))) if k else float("nan")
-    rate_e, rate_l = ts_e.size / te, ts_l.size / tl
-    rows = ["| system | t_span | impacts (engine / loop) | engine status | engine impacts/s "
-            "(scipy's DOP853) | loop impacts/s | ratio engine / loop | max abs(Δ impact time) "
-            "|", "|---|---|---|---|---|---|---|---|",
-            f"| pendulum_wall({e}, {wall}), q0 = {q0}, v0 = {v0} | (0, {t_end:g}) | "
-            f"{ts_e.size} / {ts_l.size} | {traj.status.name} | {rate_e:,.1f} | {rate_l:,.1f} | "
-            f"{rate_e / rate_l:.2f} | {dt:.1e} |",
-            "", "A double pendulum whose tip strikes a wall (systems.pendulum: A(q) depends on "
-            "the configuration): `simulate(..., flow=NumericFlow(compiled=False))` against "
-            ":func:`pendulum_loop` (a terminal event on the wall's gap, Newton's jump in the "
-            "metric of A), DOP853, rtol 1e-10, atol 1e-12, CPU time, best of 3, same run."]
+    rows = ["| system | wall constraint | t_span | impacts (engine / loop) | engine status "
+            "| engine impacts/s (scipy's DOP853) | loop impacts/s | ratio engine / loop "
+            "| max abs(Δ impact time) |", "|---|---|---|---|---|---|---|---|---|"]
+    for vectorized in (True, False):
+        te, (ts_e, traj) = _time(pendulum_engine, e, wall, q0, v0, t_end, vectorized)
+        k = min(ts_e.size, ts_l.size)
+        dt = float(np.max(np.abs(ts_e[:k] - ts_l[:k]))) if k else float("nan")
+        rate_e, rate_l = ts_e.size / te, ts_l.size / tl
+        rows.append(f"| pendulum_wall({e}, {wall}), q0 = {q0}, v0 = {v0} | "
+                    f"{'vectorized' if vectorized else 'scalar-only'} | (0, {t_end:g}) | "
+                    f"{ts_e.size} / {ts_l.size} | {traj.status.name} | {rate_e:,.1f} | "
+                    f"{rate_l:,.1f} | {rate_e / rate_l:.2f} | {dt:.1e} |")
+    rows += ["", "A double pendulum whose tip strikes a wall (systems.pendulum: A(q) depends on "
+             "the configuration): `simulate(..., flow=NumericFlow(compiled=False))` against "
+             ":func:`pendulum_loop` (a terminal event on the wall's gap, Newton's jump in the "
+             "metric of A), DOP853, rtol 1e-10, atol 1e-12, CPU time, best of 3, same run. "
+             "The wall as systems.pendulum declares it (vectorized: the guard samples a step in "
+             "one call), and declared scalar-only (one call per sample)."]
     return "\n".join(rows)
 
 

@@ -75,7 +75,7 @@ class Instant:
 
     def normal_speed(self, i, t, q, v) -> float:
         """ḟᵢ = ∇fᵢ·(v − wᵢ), validated finite as :meth:`Constraint.normal_speed`."""
-        value = float(self.gradient(i, t, q) @ (v - self.surface_velocity(i, t, q)))
+        value = float(self.gradient(i, t, q).dot(v - self.surface_velocity(i, t, q)))
         if not math.isfinite(value):
             raise self.system.constraints[i]._bad("gradient` or `velocity", "finite values",
                                                   f"ḟ = {value}", t)
@@ -104,7 +104,7 @@ def project_onto(system, t, q, indices, iterations: int = 2) -> np.ndarray:
     for _ in range(iterations):
         G = np.array([system.constraints[i].gradient_value(t, q) for i in indices])
         f = np.array([system.constraints[i].gap_value(t, q) for i in indices])
-        if not np.any(f):
+        if not f.any():
             break
         q = q - _metric_correction(system, system.cholesky(t, q), G, f)
     return q
@@ -198,9 +198,11 @@ def _grazes(at, t, q, frame, i, v, depth) -> bool:
     in any dimension (the incidence-angle test cannot see it in one degree of freedom, where
     the velocity is purely normal).
     """
+    if depth <= 0.0:
+        return False
     c = at.system.constraints[i]
     fdot = frame.normal_speed(v - at.surface_velocity(i, t, q))
-    if fdot >= 0.0 or depth <= 0.0:
+    if fdot >= 0.0:
         return False
     acc = at.acceleration(t, q, v)
     fddot = float(frame.grad @ acc) + c.gamma_value(t, q, v)

@@ -155,3 +155,5 @@ def test_parabolic_flow_continues_in_contact_with_a_numerical_flow():
                                                      rel=1e-9)
     q, v = traj(9.0)
     assert q[0] == pytest.approx(0.0, abs=1e-12) and v[0] == pytest.approx(0.0, abs=1e-12)
+
+

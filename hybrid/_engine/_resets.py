@@ -23,7 +23,7 @@ import numpy as np
 
 from .._metric import ContactFrame
 from .._trajectory import Impact, ImpactKind
-from .._validate import check_vector
+from .._validate import all_finite, check_vector
 from ._contact import _lcp_nnls, _metric_correction
 
 __all__ = ["Instant", "frame_of", "project_onto", "resolve"]
@@ -75,7 +75,7 @@ class Instant:
 
     def normal_speed(self, i, t, q, v) -> float:
         """ḟᵢ = ∇fᵢ·(v − wᵢ), validated finite as :meth:`Constraint.normal_speed`."""
-        value = float(self.gradient(i, t, q) @ (v - self.surface_velocity(i, t, q)))
+        value = float(self.gradient(i, t, q).dot(v - self.surface_velocity(i, t, q)))
         if not math.isfinite(value):
             raise self.system.constraints[i]._bad("gradient` or `velocity", "finite values",
                                                   f"ḟ = {value}", t)
@@ -89,9 +89,10 @@ class Instant:
 def frame_of(system, i, t, q) -> ContactFrame:
     """The contact frame of constraint `i` at (t, q), validated, with a located message."""
     c = system.constraints[i]
-    grad = c.gradient_value(t, q)
+    grad = c.gradient_value(t, q)  # a float array of the shape of q
     try:
-        check_vector(grad, "gradient", q.shape[0])
+        if not all_finite(grad):
+            check_vector(grad, "gradient", q.shape[0])  # names the non-finite entry
         return ContactFrame.from_cholesky(system.mass_matrix(t, q), system.cholesky(t, q), grad,
                                           c.tangent_value(t, q))
     except ValueError as err:
@@ -103,7 +104,7 @@ def project_onto(system, t, q, indices, iterations: int = 2) -> np.ndarray:
     for _ in range(iterations):
         G = np.array([system.constraints[i].gradient_value(t, q) for i in indices])
         f = np.array([system.constraints[i].gap_value(t, q) for i in indices])
-        if not np.any(f):
+        if not f.any():
             break
         q = q - _metric_correction(system, system.cholesky(t, q), G, f)
     return q
@@ -197,9 +198,11 @@ def _grazes(at, t, q, frame, i, v, depth) -> bool:
     in any dimension (the incidence-angle test cannot see it in one degree of freedom, where
     the velocity is purely normal).
     """
+    if depth <= 0.0:
+        return False
     c = at.system.constraints[i]
     fdot = frame.normal_speed(v - at.surface_velocity(i, t, q))
-    if fdot >= 0.0 or depth <= 0.0:
+    if fdot >= 0.0:
         return False
     acc = at.acceleration(t, q, v)
     fddot = float(frame.grad @ acc) + c.gamma_value(t, q, v)

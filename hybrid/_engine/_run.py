@@ -52,6 +52,11 @@ _GRAZE_SPEED = 1e-3
 _RETRIES = 40
 
 
+def _norm(x: np.ndarray) -> float:
+    """The Euclidean norm of a real vector: np.linalg.norm's value, without its overhead."""
+    return math.sqrt(x.dot(x))
+
+
 class _Stop(Exception):
     """Internal: the run ends with `status` and `message` (not an error)."""
 
@@ -253,6 +258,10 @@ class Run:
         dyn = ContactDynamics(self.system, self.mode, self.time_scale) if self.mode else None
         field = self.system if dyn is None else dyn
         self.flow = self.free_flow if dyn is None else self.free_flow.contact_flow()
+        # the flow's sampling, once per phase (properties of the flow, read at every step)
+        degree = self.flow.dense_degree
+        self.keep = None if degree is None else degree + 1
+        self.samples = self.flow.samples
         self.mode_armed = None
         if self.stepper is None or first_step is None:
             stepper = self.flow.start(field, t, y, t_stop, first_step)
@@ -294,10 +303,9 @@ class Run:
         """
         ta, tb = stepper.t_old, stepper.t
         sol = stepper.dense_output()
-        degree = self.flow.dense_degree
-        keep = None if degree is None else degree + 1
+        keep = self.keep
         state = _on_manifold(sol, dyn)
-        for pa, pb, nodes in self._pieces(ta, tb, self.flow.samples):
+        for pa, pb, nodes in self._pieces(ta, tb, self.samples):
             Y = self._piece_states(sol, nodes, stepper.y if pb == tb else None, dyn)
             t_star, what, lam_nodes = self._first_guard(dyn, nodes, Y, sol, pb)
             if self.user_events:
@@ -684,7 +692,7 @@ class Run:
         previous = {ac.index: ac for ac in self.mode}
         try:
             mode = select_mode(self.system, t, q, v, cands, previous, self.time_scale,
-                               vtol=1e-7 * (float(np.linalg.norm(v)) + _EPS), released=released,
+                               vtol=1e-7 * (_norm(v) + _EPS), released=released,
                                slipping=slipping, stopping=stopping, limit=limit)
         except ModeError as err:
             raise SimulationError(str(err), self._trajectory(Status.FAILED, str(err))) from None

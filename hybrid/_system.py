@@ -223,16 +223,7 @@ class Constraint:
         """
         if self.velocity is None:
             return np.zeros_like(q)
-        try:
-            raw = self.velocity(t, q)
-        except TypeError as err:
-            self._reraise(err, "velocity", t)
-        w = np.asarray(raw)
-        if w.dtype is not _FLOAT:  # the hot path checks the dtype only
-            w = real_values(raw, "`velocity`", t, self._label)
-        if w.shape != q.shape:
-            raise self._bad("velocity", f"shape {q.shape}", f"shape {w.shape}", t)
-        return w
+        return self._vector_value(self.velocity, "velocity", t, q)
 
     def gradient_value(self, t: float, q: np.ndarray) -> np.ndarray:
         """∇f(t, q), shape (n,) (shape validated).
@@ -254,16 +245,20 @@ class Constraint:
         ValueError
             If `gradient` returns an array whose shape differs from that of `q`.
         """
+        return self._vector_value(self.gradient, "gradient", t, q)
+
+    def _vector_value(self, fn, what: str, t: float, q: np.ndarray) -> np.ndarray:
+        """`fn`(t, q) of shape (n,) as q, real (the hot path checks the dtype only)."""
         try:
-            raw = self.gradient(t, q)
+            raw = fn(t, q)
         except TypeError as err:
-            self._reraise(err, "gradient", t)
-        grad = np.asarray(raw)
-        if grad.dtype is not _FLOAT:  # the hot path checks the dtype only
-            grad = real_values(raw, "`gradient`", t, self._label)
-        if grad.shape != q.shape:
-            raise self._bad("gradient", f"shape {q.shape}", f"shape {grad.shape}", t)
-        return grad
+            self._reraise(err, what, t)
+        out = np.asarray(raw)
+        if out.dtype is not _FLOAT:
+            out = real_values(raw, f"`{what}`", t, self._label)
+        if out.shape != q.shape:
+            raise self._bad(what, f"shape {q.shape}", f"shape {out.shape}", t)
+        return out
 
     def normal_speed(self, t: float, q: np.ndarray, v: np.ndarray) -> float:
         """Relative normal velocity ḟ = ∇f·(q̇ − w) = ∂f/∂t + ∇f·q̇ (validated finite).

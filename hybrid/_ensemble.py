@@ -42,6 +42,7 @@ import numpy as np
 from ._bracket import IllinoisBrackets
 from ._engine import ContactHandling, EngineOptions, simulate
 from ._engine._zeno import RATE_TOLERANCE, accumulates
+from ._errors import StartError
 from ._exact import hermite_root, interval_events
 from ._flow import Flow, NumericFlow, ParabolicFlow, check_constant_acceleration
 from ._laws import Newton
@@ -478,18 +479,30 @@ class _Vectorized:
                         rec.truncate(m, k + 1)
         return active[~ended[active]]
 
-    def _normal_speeds(self, c, T, Q, Vm, Vp):
-        """ḟ₋, ḟ₊ and the gap's round-off floor of constraint c at impacts, shapes (m,)."""
+    def _geometry(self, c, T, Q):
+        """∇f and w of constraint c at the members' (T, Q), shapes (n, m)."""
         cst = self.cons[c]
         n = Q.shape[1]
         G = np.broadcast_to(np.asarray(cst.gradient(T, Q.T), dtype=float), (n, T.size))
         W = (np.zeros_like(G) if cst.velocity is None
              else np.broadcast_to(np.asarray(cst.velocity(T, Q.T), dtype=float), (n, T.size)))
+        return G, W
+
+    def _floors(self, c, T, Q, f=0.0, geometry=None):
+        """The gap's round-off floor (:func:`~hybrid._system.gap_floor`) of each member, (m,).
+
+        `geometry`: (∇f, w) at (T, Q) when already evaluated (:meth:`_geometry`).
+        """
+        G, W = self._geometry(c, T, Q) if geometry is None else geometry
+        return 64 * _EPS * (np.abs(f) + np.linalg.norm(G, axis=0) * (
+            1.0 + np.linalg.norm(Q, axis=1) + np.abs(T) * np.linalg.norm(W, axis=0)))
+
+    def _normal_speeds(self, c, T, Q, Vm, Vp):
+        """ḟ₋, ḟ₊ and the gap's round-off floor of constraint c at impacts, shapes (m,)."""
+        G, W = self._geometry(c, T, Q)
         fm = np.sum(G * (Vm.T - W), axis=0)
         fp = np.sum(G * (Vp.T - W), axis=0)
-        floor = 64 * _EPS * np.linalg.norm(G, axis=0) * (
-            1.0 + np.linalg.norm(Q, axis=1) + np.abs(T) * np.linalg.norm(W, axis=0))
-        return fm, fp, floor
+        return fm, fp, self._floors(c, T, Q, geometry=(G, W))
 
     # -- the compiled kernel (hybrid._compiled_ensemble) -------------------------------------
 
@@ -545,11 +558,12 @@ class _Vectorized:
         self.system.validate_state(self.t0, Q0[0], V0[0])
         for i, c in enumerate(self.cons):
             c.law.check_dimension(Q0.shape[1])
-            f = c.sample(np.full(Q0.shape[0], self.t0), Q0)
-            bad = f < -64 * _EPS * (1.0 + np.abs(Q0).max(axis=1))
+            T0 = np.full(Q0.shape[0], self.t0)
+            f = c.sample(T0, Q0)
+            bad = f < -self._floors(i, T0, Q0, f)  # simulate's test: the gap's round-off floor
             if bad.any():
                 j = int(np.argmax(bad))
-                raise ValueError(f"`q0[{j}]` violates constraint {i} ({c.name!r}): gap = "
+                raise StartError(f"`q0[{j}]` violates constraint {i} ({c.name!r}): gap = "
                                  f"{f[j]:.6g} < 0 at t={self.t0:.17g}; start on the admissible "
                                  "side (gap >= 0).")
 

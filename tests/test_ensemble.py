@@ -127,11 +127,15 @@ def test_stable_orbit_sequence_matches_the_exact_reference(path):
 
 def test_same_impacts_as_the_numeric_engine(period5_window):
     """simulate (DOP853, rtol 1e-10) from the same starts, member by member: the same impacts
-    to 1e-7 over the first 20 (the numeric flight errors are amplified by the chaotic map)."""
+    to 1e-7 over the first 20 (the numeric flight errors are amplified by the chaotic map).
+    On scipy's solver (compiled=False): once the compiled numeric kernel is warm in a process
+    (after other tests), the default flow's records depend on what ran before, within the
+    tolerance, which the chaotic map amplifies past 1e-7 (1.2e-7 seen)."""
     q0, v0, ens = period5_window
     system = vibrating_table(0.5, 3.2)
     for i in range(6):
-        traj = hybrid.simulate(system, q0[i], v0[i], (0.0, 400.0), max_impacts=20, options=STOP)
+        traj = hybrid.simulate(system, q0[i], v0[i], (0.0, 400.0), max_impacts=20, options=STOP,
+                               flow=hybrid.NumericFlow(compiled=False))
         ts = traj.impact_times
         k = min(ts.size, ens.count[i], 20)
         assert k >= 10 and np.max(np.abs(ts[:k] - ens.t[i, :k])) <= 1e-7

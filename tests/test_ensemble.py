@@ -386,3 +386,23 @@ def test_a_dip_narrower_than_the_samples_is_found_at_its_closed_form_root(path, 
                                    (0.0, 5.0), max_impacts=1, flow=ParabolicFlow(max_step=1.0))
     y = (-quadratic + np.sqrt(quadratic**2 - 4 * quartic * z0)) / (2 * quartic)
     assert np.all(np.abs(ens.t[:, 0] - (2.1 - np.sqrt(y))) <= 1e-12)
+
+
+@pytest.mark.parametrize(("depth", "accepted"), [(1e-11, True), (1e-9, False)])
+def test_member_starts_are_checked_against_the_gaps_round_off_floor(depth, accepted):
+    """At t = 4500 the table's gap carries a round-off ε|t||ṡ| ≈ 1e-11 m (its floor is 1e-10
+    m there): a member 1e-11 m below the table starts (as in simulate), 1e-9 m below is a
+    StartError naming the member (before: 64 ε (1 + |q|) = 2e-14 m, which ignores t)."""
+    gamma, t0 = 1.3, 4500.1
+    a = gamma * 9.81 / (2 * np.pi) ** 2
+    s, ds = a * np.sin(2 * np.pi * t0), 2 * np.pi * a * np.cos(2 * np.pi * t0)
+    q0 = np.array([[s + 0.2], [s - depth]])
+    v0 = np.array([[0.0], [ds + 1.0]])
+    run = lambda: hybrid.simulate_ensemble(  # noqa: E731
+        vibrating_table(0.5, gamma), q0, v0, (t0, t0 + 2.0), max_impacts=3,
+        flow=ParabolicFlow(max_step=0.01))
+    if accepted:
+        assert np.all(run().count >= 1)
+    else:
+        with pytest.raises(hybrid.StartError, match=r"`q0\[1\]` violates constraint 0"):
+            run()

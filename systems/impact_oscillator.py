@@ -358,10 +358,7 @@ def flight_grazing_stop(r=0.8, zeta=0.05, omega=2.0, *, bracket) -> float:
     def clearance(d):
         return flight_peak(d, r, zeta, omega) - d
 
-    lo, hi = bracket
-    if not clearance(lo) * clearance(hi) < 0:
-        raise ValueError(f"`bracket` = {bracket!r} does not contain a grazing in mid-flight.")
-    return float(brentq(clearance, lo, hi, xtol=1e-15, rtol=4 * np.finfo(float).eps))
+    return _bracketed_root(clearance, bracket, "a grazing in mid-flight", xtol=1e-15)
 
 
 def period_doubling_distance(r=0.8, zeta=0.05, omega=2.0, *, bracket=(1e-9, 1e-2)) -> float:
@@ -392,7 +389,15 @@ def period_doubling_distance(r=0.8, zeta=0.05, omega=2.0, *, bracket=(1e-9, 1e-2
         M = period_one_orbit(X * (1.0 - eps), r, zeta, omega).monodromy
         return 1.0 + np.trace(M) + np.linalg.det(M)
 
+    return _bracketed_root(psi, bracket, "a period doubling", xtol=1e-300)
+
+
+def _bracketed_root(fn, bracket, what, *, xtol):
+    """The root of `fn` in `bracket` by Brent's method to 4 ulp.
+
+    A ValueError naming `what` when the bracket holds no sign change.
+    """
     lo, hi = bracket
-    if not psi(lo) * psi(hi) < 0:
-        raise ValueError(f"`bracket` = {bracket!r} does not contain a period doubling.")
-    return float(brentq(psi, lo, hi, xtol=1e-300, rtol=4 * np.finfo(float).eps))
+    if not fn(lo) * fn(hi) < 0:
+        raise ValueError(f"`bracket` = {bracket!r} does not contain {what}.")
+    return float(brentq(fn, lo, hi, xtol=xtol, rtol=4 * np.finfo(float).eps))

@@ -343,8 +343,8 @@ def test_no_return_beyond_a_parameter_is_recorded_on_the_branch():
 # of docs/impact-oscillator.md is the reference). Near grazing the orbit's impact velocity is
 # linear in ε and its leading multiplier ∝ 1/ε: the period doubling sits at ε = 1.5291e-5.
 
-@pytest.fixture(scope="module")
-def grazing_branch():
+def _oscillator_branch(end, **options):
+    """The period-1 branch from ε = 1e-3 to d = X·`end` (continue_orbit with `options`)."""
     from systems import impact_oscillator as io
     X = io.free_response().amplitude
     d0 = X * (1 - 1e-3)
@@ -354,9 +354,12 @@ def grazing_branch():
         return PoincareMap(io.impact_oscillator(d), ImpactSection(0))
 
     orb = find_periodic_orbit(make(d0), ref.t, [d0], [ref.v_plus])
-    branch = continue_orbit(make, (d0, X * (1 + 1e-4)), orb, step=0.02, max_step=0.2,
-                            locate_tol=1e-11)
-    return branch, X, io
+    return continue_orbit(make, (d0, X * end), orb, **options), X, io
+
+
+@pytest.fixture(scope="module")
+def grazing_branch():
+    return _oscillator_branch(1 + 1e-4, step=0.02, max_step=0.2, locate_tol=1e-11)
 
 
 @pytest.mark.slow
@@ -407,16 +410,7 @@ def test_branch_points_are_the_closed_form_orbits(grazing_branch):
 
 @pytest.fixture(scope="module")
 def default_grazing_branch():
-    from systems import impact_oscillator as io
-    X = io.free_response().amplitude
-    d0 = X * (1 - 1e-3)
-    ref = io.period_one_orbit(d0)
-
-    def make(d):
-        return PoincareMap(io.impact_oscillator(d), ImpactSection(0))
-
-    orb = find_periodic_orbit(make(d0), ref.t, [d0], [ref.v_plus])
-    return continue_orbit(make, (d0, X * (1 + 1e-3)), orb), X, io
+    return _oscillator_branch(1 + 1e-3)
 
 
 @pytest.mark.slow

@@ -61,29 +61,28 @@ def _law_supported(law):
         pytest.skip(str(err))
 
 
-@pytest.mark.parametrize("law", list(LAWS))
-def test_the_ensemble_applies_each_law_as_simulate_does(law):
-    """The first two impacts of the rod, ensemble against simulate on the same exact
-    flights: times and post-impact velocities to 1e-12 (the ensemble once dropped the
-    contact tangent: CoulombImpact's v⁺ was (0.419, 0.694, −3.850) for (1.674, −0.379, −4.329))."""
-    _law_supported(LAWS[law])
-    system = rod(1.0, 1.0, law=LAWS[law])
-    t_e, v_e, c_e = _first_impacts(system, "ensemble")
-    t_p, v_p, c_p = _first_impacts(system, "parabolic")
-    assert np.array_equal(c_e[:2], c_p[:2])
-    np.testing.assert_allclose(t_e[:2], t_p[:2], rtol=0, atol=1e-12)
-    np.testing.assert_allclose(v_e[:2], v_p[:2], rtol=0, atol=1e-12 * (1 + np.abs(v_p).max()))
+#: pairs of paths and their agreement: (path, reference, atol of t, atol of v relative to
+#: 1 + max |v|): the same exact flights to round-off; the stepped engine within its rtol
+PAIRS = {
+    "ensemble-vs-parabolic": ("ensemble", "parabolic", 1e-12, 1e-12),
+    "numeric-vs-parabolic": ("numeric", "parabolic", 1e-9, 1e-8),
+}
 
 
+@pytest.mark.parametrize("pair", list(PAIRS))
 @pytest.mark.parametrize("law", list(LAWS))
-def test_closed_form_flights_agree_with_the_stepped_engine_for_each_law(law):
+def test_every_path_applies_each_law_alike(law, pair):
+    """The first two impacts of the rod on two paths: the same constraints, times and
+    post-impact velocities (the ensemble once dropped the contact tangent: CoulombImpact's v⁺
+    was (0.419, 0.694, −3.850) for (1.674, −0.379, −4.329))."""
     _law_supported(LAWS[law])
+    path, ref, tol_t, tol_v = PAIRS[pair]
     system = rod(1.0, 1.0, law=LAWS[law])
-    t_n, v_n, c_n = _first_impacts(system, "numeric")
-    t_p, v_p, c_p = _first_impacts(system, "parabolic")
-    assert np.array_equal(c_n[:2], c_p[:2])
-    np.testing.assert_allclose(t_n[:2], t_p[:2], rtol=0, atol=1e-9)
-    np.testing.assert_allclose(v_n[:2], v_p[:2], rtol=0, atol=1e-8 * (1 + np.abs(v_p).max()))
+    t_a, v_a, c_a = _first_impacts(system, path)
+    t_b, v_b, c_b = _first_impacts(system, ref)
+    assert np.array_equal(c_a[:2], c_b[:2])
+    np.testing.assert_allclose(t_a[:2], t_b[:2], rtol=0, atol=tol_t)
+    np.testing.assert_allclose(v_a[:2], v_b[:2], rtol=0, atol=tol_v * (1 + np.abs(v_b).max()))
 
 
 def test_the_coulomb_rod_reproducer_of_issue_20():
